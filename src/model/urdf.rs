@@ -1,0 +1,390 @@
+//! Loading a robot from URDF: the only module that sees `urdf_rs` types. It converts them into
+//! [`Robot`], orders the links parent before child, and refuses what is not physical: non-positive
+//! masses, inertias that are not positive definite or break the triangle inequality, inverted or
+//! non-finite limits, joint kinds we do not model, and anything that is not a single tree.
+
+use super::error::ModelError;
+use super::robot::{ActuatedJoint, CollisionBox, JointKind, JointLimits, Link, LinkJoint, Robot};
+use super::spatial::{Placement, SpatialInertia};
+use nalgebra::{Isometry3, Matrix3, SymmetricEigen, Translation3, UnitQuaternion, Vector3};
+use std::collections::HashMap;
+use std::path::Path;
+
+impl Robot {
+    /// Read and validate a URDF file.
+    pub fn from_urdf_file(path: impl AsRef<Path>) -> Result<Robot, ModelError> {
+        let path = path.as_ref();
+        let text = std::fs::read_to_string(path).map_err(|e| ModelError::Read {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })?;
+        parse(&text).map_err(|e| match e {
+            ModelError::Malformed { message, .. } => ModelError::Malformed {
+                origin: Some(path.to_path_buf()),
+                message,
+            },
+            other => other,
+        })
+    }
+
+    /// Parse and validate URDF text.
+    pub fn from_urdf_str(text: &str) -> Result<Robot, ModelError> {
+        parse(text)
+    }
+}
+
+fn parse(text: &str) -> Result<Robot, ModelError> {
+    let urdf = urdf_rs::read_from_string(text).map_err(|e| ModelError::Malformed {
+        origin: None,
+        message: e.to_string(),
+    })?;
+    convert(&urdf)
+}
+
+fn pose(p: &urdf_rs::Pose) -> Placement {
+    let [x, y, z] = p.xyz.0;
+    let [r, pi, ya] = p.rpy.0;
+    Placement::from_isometry(&Isometry3::from_parts(
+        Translation3::new(x, y, z),
+        UnitQuaternion::from_euler_angles(r, pi, ya),
+    ))
+}
+
+fn is_identity(p: &urdf_rs::Pose) -> bool {
+    p.rpy.0.iter().all(|a| *a == 0.0)
+}
+
+struct Tree<'a> {
+    /// For each link name, the joint whose child it is.
+    parent_joint: HashMap<&'a str, &'a urdf_rs::Joint>,
+    /// For each link name, the joints whose parent it is, in file order.
+    children: HashMap<&'a str, Vec<&'a urdf_rs::Joint>>,
+}
+
+fn build_tree(urdf: &urdf_rs::Robot) -> Result<Tree<'_>, ModelError> {
+    let names: HashMap<&str, ()> = urdf.links.iter().map(|l| (l.name.as_str(), ())).collect();
+    if names.len() != urdf.links.len() {
+        return Err(ModelError::Structure("two links share a name".into()));
+    }
+    let mut parent_joint = HashMap::new();
+    let mut children: HashMap<&str, Vec<&urdf_rs::Joint>> = HashMap::new();
+    for j in &urdf.joints {
+        for end in [&j.parent.link, &j.child.link] {
+            if !names.contains_key(end.as_str()) {
+                return Err(ModelError::Structure(format!(
+                    "joint '{}' names link '{}', which does not exist",
+                    j.name, end
+                )));
+            }
+        }
+        if parent_joint.insert(j.child.link.as_str(), j).is_some() {
+            return Err(ModelError::Structure(format!(
+                "link '{}' has more than one parent joint",
+                j.child.link
+            )));
+        }
+        children.entry(j.parent.link.as_str()).or_default().push(j);
+    }
+    Ok(Tree {
+        parent_joint,
+        children,
+    })
+}
+
+fn convert(urdf: &urdf_rs::Robot) -> Result<Robot, ModelError> {
+    if urdf.links.is_empty() {
+        return Err(ModelError::Structure("the URDF has no links".into()));
+    }
+    let tree = build_tree(urdf)?;
+    let roots: Vec<&urdf_rs::Link> = urdf
+        .links
+        .iter()
+        .filter(|l| !tree.parent_joint.contains_key(l.name.as_str()))
+        .collect();
+    if roots.len() != 1 {
+        let names: Vec<&str> = roots.iter().map(|l| l.name.as_str()).collect();
+        return Err(ModelError::Structure(format!(
+            "expected exactly one root link, found {} ({})",
+            roots.len(),
+            names.join(", ")
+        )));
+    }
+    let by_name: HashMap<&str, &urdf_rs::Link> =
+        urdf.links.iter().map(|l| (l.name.as_str(), l)).collect();
+    // Actuated indices follow the joints' order in the file.
+    let mut actuated_names = Vec::new();
+    for j in &urdf.joints {
+        match j.joint_type {
+            urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous => {
+                actuated_names.push(j.name.as_str())
+            }
+            urdf_rs::JointType::Fixed => {}
+            ref other => {
+                return Err(ModelError::Joint {
+                    joint: j.name.clone(),
+                    message: format!(
+                        "type {other:?} is not supported (only revolute, continuous and fixed)"
+                    ),
+                });
+            }
+        }
+    }
+    let index_of: HashMap<&str, usize> = actuated_names
+        .iter()
+        .enumerate()
+        .map(|(i, n)| (*n, i))
+        .collect();
+
+    let mut links: Vec<Link> = Vec::with_capacity(urdf.links.len());
+    let mut actuated: Vec<Option<ActuatedJoint>> = vec![None; actuated_names.len()];
+    // Breadth-first from the root: parents come before children.
+    let mut queue: std::collections::VecDeque<(&str, Option<usize>)> =
+        std::collections::VecDeque::from([(roots[0].name.as_str(), None)]);
+    while let Some((name, parent)) = queue.pop_front() {
+        let ul = by_name[name];
+        let joint = match tree.parent_joint.get(name) {
+            Some(j) => Some(convert_joint(j, &index_of)?),
+            None => None,
+        };
+        let me = links.len();
+        if let Some(LinkJoint {
+            kind: JointKind::Revolute { index },
+            ..
+        }) = &joint
+        {
+            let uj = tree.parent_joint[name];
+            actuated[*index] = Some(ActuatedJoint {
+                name: uj.name.clone(),
+                link: me,
+                limits: convert_limits(uj)?,
+            });
+        }
+        links.push(convert_link(ul, parent, joint)?);
+        for cj in tree.children.get(name).map(Vec::as_slice).unwrap_or(&[]) {
+            queue.push_back((cj.child.link.as_str(), Some(me)));
+        }
+    }
+    if links.len() != urdf.links.len() {
+        return Err(ModelError::Structure(
+            "the links do not form one connected tree (a cycle or a detached part)".into(),
+        ));
+    }
+    check_massless_frames(&links)?;
+    let actuated: Vec<ActuatedJoint> = actuated.into_iter().flatten().collect();
+    let total_mass = links.iter().map(|l| l.mass).sum();
+    Ok(Robot {
+        name: urdf.name.clone(),
+        links,
+        actuated,
+        total_mass,
+    })
+}
+
+fn convert_joint(
+    j: &urdf_rs::Joint,
+    index_of: &HashMap<&str, usize>,
+) -> Result<LinkJoint, ModelError> {
+    let kind = match index_of.get(j.name.as_str()) {
+        Some(&index) => JointKind::Revolute { index },
+        None => JointKind::Fixed,
+    };
+    let axis = Vector3::from(j.axis.xyz.0);
+    let norm = axis.norm();
+    if matches!(kind, JointKind::Revolute { .. }) && !(norm.is_finite() && norm > 1e-9) {
+        return Err(ModelError::Joint {
+            joint: j.name.clone(),
+            message: "axis must be a non-zero finite vector".into(),
+        });
+    }
+    Ok(LinkJoint {
+        name: j.name.clone(),
+        kind,
+        origin: pose(&j.origin),
+        origin_is_translation: is_identity(&j.origin),
+        axis: if norm > 1e-9 {
+            axis / norm
+        } else {
+            Vector3::z()
+        },
+    })
+}
+
+fn joint_err(j: &urdf_rs::Joint, message: String) -> ModelError {
+    ModelError::Joint {
+        joint: j.name.clone(),
+        message,
+    }
+}
+
+fn convert_limits(j: &urdf_rs::Joint) -> Result<JointLimits, ModelError> {
+    let l = &j.limit;
+    let (lower, upper) = if j.joint_type == urdf_rs::JointType::Continuous {
+        (-f64::INFINITY, f64::INFINITY)
+    } else {
+        if !(l.lower.is_finite() && l.upper.is_finite()) {
+            return Err(joint_err(j, "lower and upper limits must be finite".into()));
+        }
+        if l.lower >= l.upper {
+            return Err(joint_err(
+                j,
+                format!(
+                    "inverted limits: lower {} must be below upper {}",
+                    l.lower, l.upper
+                ),
+            ));
+        }
+        (l.lower, l.upper)
+    };
+    if !(l.velocity.is_finite() && l.velocity > 0.0) {
+        return Err(joint_err(
+            j,
+            format!("velocity limit {} must be finite and > 0", l.velocity),
+        ));
+    }
+    if !(l.effort.is_finite() && l.effort > 0.0) {
+        return Err(joint_err(
+            j,
+            format!("effort limit {} must be finite and > 0", l.effort),
+        ));
+    }
+    Ok(JointLimits {
+        lower,
+        upper,
+        velocity: l.velocity,
+        effort: l.effort,
+    })
+}
+
+fn inertia_err(link: &str, message: String) -> ModelError {
+    ModelError::Inertia {
+        link: link.to_string(),
+        message,
+    }
+}
+
+fn convert_link(
+    ul: &urdf_rs::Link,
+    parent: Option<usize>,
+    joint: Option<LinkJoint>,
+) -> Result<Link, ModelError> {
+    let inertial = &ul.inertial;
+    let mass = inertial.mass.value;
+    let i = &inertial.inertia;
+    let tensor = Matrix3::new(
+        i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz,
+    );
+    if !mass.is_finite() || mass < 0.0 {
+        return Err(inertia_err(
+            &ul.name,
+            format!("mass {mass} kg must be finite and > 0"),
+        ));
+    }
+    let origin = pose(&inertial.origin);
+    // The tensor is given in the inertial frame; express it in the link frame.
+    let inertia_com = origin.rot * tensor * origin.rot.transpose();
+    if mass > 0.0 {
+        check_inertia(&ul.name, &tensor)?;
+    } else if tensor.iter().any(|v| *v != 0.0) {
+        return Err(inertia_err(
+            &ul.name,
+            "mass is 0 kg but the inertia is not zero".into(),
+        ));
+    }
+    let com = origin.pos;
+    let boxes = ul
+        .collision
+        .iter()
+        .filter_map(|c| match &c.geometry {
+            urdf_rs::Geometry::Box { size } => Some(CollisionBox {
+                origin: pose(&c.origin),
+                size: Vector3::from(size.0),
+            }),
+            _ => None,
+        })
+        .collect();
+    Ok(Link {
+        name: ul.name.clone(),
+        parent,
+        joint,
+        mass,
+        com,
+        inertia_com,
+        spatial: SpatialInertia::new(mass, &com, &inertia_com),
+        boxes,
+    })
+}
+
+/// Positive definite and the triangle inequality on the principal moments.
+fn check_inertia(link: &str, tensor: &Matrix3<f64>) -> Result<(), ModelError> {
+    if tensor.iter().any(|v| !v.is_finite()) {
+        return Err(inertia_err(link, "inertia has a non-finite entry".into()));
+    }
+    let eig = SymmetricEigen::new(*tensor).eigenvalues;
+    let scale = eig.amax().max(1e-300);
+    if eig.iter().any(|e| *e <= 1e-12 * scale) {
+        return Err(inertia_err(
+            link,
+            format!(
+                "inertia is not positive definite (principal moments {:.3e}, {:.3e}, {:.3e} kg m^2)",
+                eig[0], eig[1], eig[2]
+            ),
+        ));
+    }
+    for k in 0..3 {
+        let (a, b, c) = (eig[k], eig[(k + 1) % 3], eig[(k + 2) % 3]);
+        if a + b < c * (1.0 - 1e-9) {
+            return Err(inertia_err(
+                link,
+                format!(
+                    "inertia breaks the triangle inequality: principal moments {a:.3e} + {b:.3e} < {c:.3e} kg m^2"
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// A link of zero mass is a frame: it must hang on a fixed joint and carry only other frames.
+fn check_massless_frames(links: &[Link]) -> Result<(), ModelError> {
+    if links[0].mass <= 0.0 {
+        return Err(inertia_err(
+            &links[0].name,
+            "the root link is the floating base and needs mass > 0 kg".into(),
+        ));
+    }
+    for (idx, l) in links.iter().enumerate() {
+        if l.mass > 0.0 {
+            continue;
+        }
+        let on_fixed = matches!(
+            l.joint.as_ref().map(|j| j.kind),
+            Some(JointKind::Fixed) | None
+        );
+        let carries_mass = subtree_has_mass(links, idx);
+        if !on_fixed || carries_mass {
+            return Err(inertia_err(
+                &l.name,
+                "mass must be > 0 kg (massless links are allowed only as frames on fixed joints)"
+                    .into(),
+            ));
+        }
+    }
+    Ok(())
+}
+
+fn subtree_has_mass(links: &[Link], root: usize) -> bool {
+    links.iter().enumerate().any(|(i, l)| {
+        i != root && l.mass > 0.0 && {
+            let mut p = l.parent;
+            let mut found = false;
+            while let Some(pp) = p {
+                if pp == root {
+                    found = true;
+                    break;
+                }
+                p = links[pp].parent;
+            }
+            found
+        }
+    })
+}
