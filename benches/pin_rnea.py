@@ -17,7 +17,8 @@ accelerations -- and times, over a tight loop through those states:
   loop_overhead_ns  the bare Python loop over the states, with no call at all
 
 Every figure is the median over repetitions of (time of one pass over all states) / N,
-measured with time.perf_counter_ns after a warm-up pass, with the garbage collector off.
+measured with time.perf_counter_ns after a warm-up pass, with the garbage collector off
+(*_min_ns: the fastest repetition, less disturbed by other load on a shared machine).
 NOTE: these timings include the Python-to-C++ call overhead (argument conversion by
 eigenpy, result allocation) and the loop itself, so they over-state what the C++ costs:
 subtract call_overhead_ns (per call made) for a rough C++-only figure. pin.centerOfMass with
@@ -73,7 +74,7 @@ def random_states(model, n, rng):
 
 
 def median_ns_per_call(one_pass, n, seconds, min_reps=7):
-    """Warm up, then repeat one_pass() for about `seconds`; median ns per state."""
+    """Warm up, repeat one_pass() for about `seconds`: (median, min, reps), ns per state."""
     one_pass()
     per_call = []
     deadline = time.perf_counter_ns() + int(seconds * 1e9)
@@ -89,7 +90,7 @@ def median_ns_per_call(one_pass, n, seconds, min_reps=7):
     finally:
         if gc_was_on:
             gc.enable()
-    return statistics.median(per_call), len(per_call)
+    return statistics.median(per_call), min(per_call), len(per_call)
 
 
 def main():
@@ -130,10 +131,10 @@ def main():
         for q, v, a in states:
             pass
 
-    rnea_ns, reps = median_ns_per_call(pass_rnea, n, args.seconds)
-    full_ns, _ = median_ns_per_call(pass_full, n, args.seconds)
-    overhead_ns, _ = median_ns_per_call(pass_overhead, n, args.seconds / 2)
-    loop_ns, _ = median_ns_per_call(pass_loop, n, args.seconds / 4)
+    rnea_ns, rnea_min, reps = median_ns_per_call(pass_rnea, n, args.seconds)
+    full_ns, full_min, _ = median_ns_per_call(pass_full, n, args.seconds)
+    overhead_ns, _, _ = median_ns_per_call(pass_overhead, n, args.seconds / 2)
+    loop_ns, _, _ = median_ns_per_call(pass_loop, n, args.seconds / 4)
 
     print(json.dumps({
         "urdf": args.urdf,
@@ -141,6 +142,8 @@ def main():
         "nv": model.nv,
         "rnea_ns": round(rnea_ns, 1),
         "rnea_fk_com_ns": round(full_ns, 1),
+        "rnea_min_ns": round(rnea_min, 1),
+        "rnea_fk_com_min_ns": round(full_min, 1),
         "call_overhead_ns": round(overhead_ns, 1),
         "loop_overhead_ns": round(loop_ns, 1),
         "states": n,

@@ -8,5 +8,9 @@
 //! The library is the pure core; the ROS 2 node is a thin shell around it.
 //!
 //! - [`model`]: the robot from its URDF: kinematics, dynamics, contact wrenches, ZMP.
+//! - [`gait`]: the standing pose, key poses and splines, the walker that streams setpoints.
 
+pub mod gait;
 pub mod model;
+pub mod msgs;
+pub mod report;

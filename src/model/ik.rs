@@ -5,8 +5,8 @@
 //! of the sagittal model (least squares, exact when the target lies in the leg's plane).
 
 use super::robot::Robot;
-use super::spatial::Placement;
-use nalgebra::{DMatrix, DVector, Rotation3, Vector3};
+use super::spatial::{Placement, rotation_log};
+use nalgebra::{DMatrix, DVector, Vector3};
 
 /// Why inverse kinematics gave up.
 #[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
@@ -83,8 +83,7 @@ impl Chain {
         for _ in 0..MAX_ITERATIONS {
             let pose = self.pose_and_jacobian(robot, q, &mut jac);
             let dp = target.pos - pose.pos;
-            let dr =
-                Rotation3::from_matrix_unchecked(target.rot * pose.rot.transpose()).scaled_axis();
+            let dr = rotation_log(&(target.rot * pose.rot.transpose()));
             let e = DVector::from_column_slice(&[dp.x, dp.y, dp.z, dr.x, dr.y, dr.z]);
             residual = e.norm();
             if !residual.is_finite() {

@@ -324,7 +324,6 @@ def main(argv):
     if len(argv) == 2 and argv[1] == "--selftest":
         return selftest()
     if len(argv) != 3:
-        print(__doc__.strip().splitlines()[2].strip(), file=sys.stderr)
         print("usage: pin_check.py REQUEST.json RESPONSE.json | --selftest", file=sys.stderr)
         return 2
     run(argv[1], argv[2])

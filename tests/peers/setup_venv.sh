@@ -33,6 +33,7 @@ if ! "$base_python" -c 'import venv, ensurepip' >/dev/null 2>&1; then
     apt-get update >&2
     pyver="$("$base_python" -c 'import sys; print("%d.%d" % sys.version_info[:2])')"
     # python3-venv covers Debian's default python3; python3.X-venv a versioned one.
+    # (This helps only a Debian interpreter: a pyenv/custom build carries its own.)
     apt-get install -y --no-install-recommends python3-venv >&2 \
         || apt-get install -y --no-install-recommends "python${pyver}-venv" >&2
     "$base_python" -c 'import venv, ensurepip' \
@@ -42,7 +43,8 @@ fi
 mkdir -p "$venv"
 # Serialise concurrent runs (parallel tests, two engineers) on the same venv.
 if command -v flock >/dev/null; then
-    exec 9>"$venv/.setup.lock"
+    # Lock the directory itself: `venv --clear` empties it but keeps its inode.
+    exec 9<"$venv"
     flock 9
 fi
 
@@ -55,7 +57,6 @@ if [[ -e "$py" ]] && ! "$py" -c 'import sys' >/dev/null 2>&1; then
     log "venv at $venv is broken; recreating it"
     rm -f "$stamp"
     "$base_python" -m venv --clear "$venv" >&2
-    exec 9>"$venv/.setup.lock"
 fi
 
 if [[ -f "$stamp" && "$(cat "$stamp")" == "$want" && -x "$py" ]]; then

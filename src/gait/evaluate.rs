@@ -1,0 +1,421 @@
+//! Scoring a gait: the paper's cost (eq. 12) and constraints (GC1, GC2, VC, torque, FC1, FC2, ZC)
+//! evaluated densely over one cycle (both steps).
+//!
+//! Per sample the motion gives the contact wrench it needs (FC1, from floating-base Newton-Euler),
+//! the ZMP from that wrench, and the joint torques with the wrench applied at the stance sole, or
+//! split between both soles by the minimum-norm rule in double support (FC2).
+//!
+//! The cost is `beta_f * zmp_cost + (1 - beta_f) * torque_cost`, each the mean over samples of a
+//! normalised term: `zmp_cost = 1/2 |p_zmp - p_d|^2 / zmp_scale^2` (`p_d` the middle line of the
+//! support region: the stance sole's centre in single support, moving from the rear sole's centre to
+//! the front sole's in double support) and `torque_cost = mean_j (tau_j / torque_scale)^2`. The
+//! paper sums signed torques, which cancel; we square them. The scales are fixed settings, so costs
+//! compare across runs. An infeasible gait costs `PENALTY * (1 + violation)` more, so every
+//! feasible gait ranks above every infeasible one and less violation ranks above more.
+
+use super::plan::{GaitPlan, GaitSample, SampleScratch};
+use super::setpoint::Phase;
+use crate::model::{
+    ExternalWrench, GRAVITY, Side, Wrench, contact::at_point, split_min_norm,
+    zmp_from_wrench,
+};
+use nalgebra::{Point2, Point3};
+
+/// Added to the cost of an infeasible gait, times (1 + its normalised violation).
+pub const PENALTY: f64 = 1e3;
+
+/// Which balance the ZMP constraint and cost check.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Balance {
+    /// The ZMP in the full support polygon (x and y).
+    Full,
+    /// Only the forward (x) extent, as in the paper's planar model.
+    Sagittal,
+}
+
+/// How a gait is scored.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct CostSettings {
+    /// beta_f, the ZMP weight in [0, 1]; the torque weight is 1 - beta_f.
+    pub zmp_weight: f64,
+    /// ZMP deviation that costs 1/2, m.
+    pub zmp_scale_m: f64,
+    /// Joint torque that costs 1, N m.
+    pub torque_scale_nm: f64,
+    /// Samples per step (the paper's s_n is 10 per gait).
+    pub samples_per_step: usize,
+    /// The ZMP must stay this far inside the support polygon, m.
+    pub min_zmp_margin_m: f64,
+    /// Full or sagittal balance.
+    pub balance: Balance,
+}
+
+/// How far a gait breaks each constraint, as the mean over samples of the amount beyond the
+/// bound (in the unit named), and the count of samples that break any.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Violations {
+    /// GC2: joint positions beyond the URDF limits, rad.
+    pub joint_position_rad: f64,
+    /// VC: joint speeds beyond the URDF limits, rad/s.
+    pub joint_velocity_rad_s: f64,
+    /// Torques beyond the URDF effort limits, N m.
+    pub torque_nm: f64,
+    /// ZC: ZMP closer to the polygon edge than the margin (or outside), m.
+    pub zmp_m: f64,
+    /// GC1: swing sole below the floor, m.
+    pub swing_below_floor_m: f64,
+    /// GC1: feet overlapping sideways, m.
+    pub feet_overlap_m: f64,
+    /// FC1/FC2: a foot that would have to pull on the floor, N.
+    pub pulling_force_n: f64,
+    /// Samples where leg inverse kinematics failed.
+    pub ik_failures: u32,
+    /// Samples breaking any constraint.
+    pub bad_samples: u32,
+}
+
+impl Violations {
+    /// One number: the sum of the violations, each over its natural scale.
+    pub fn normalised(&self) -> f64 {
+        self.joint_position_rad / 0.01
+            + self.joint_velocity_rad_s / 0.1
+            + self.torque_nm / 0.1
+            + self.zmp_m / 0.001
+            + self.swing_below_floor_m / 0.001
+            + self.feet_overlap_m / 0.001
+            + self.pulling_force_n / 1.0
+            + f64::from(self.ik_failures)
+    }
+}
+
+/// The score of one gait.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Evaluation {
+    /// What the optimiser minimises.
+    pub cost: f64,
+    /// Every constraint met at every sample.
+    pub feasible: bool,
+    /// Mean normalised ZMP deviation.
+    pub zmp_cost: f64,
+    /// Mean normalised squared torque.
+    pub torque_cost: f64,
+    /// The constraint violations.
+    pub violations: Violations,
+    /// Smallest ZMP margin over the samples, m.
+    pub min_margin_m: f64,
+    /// Largest absolute joint torque, N m.
+    pub max_torque_nm: f64,
+    /// Largest joint speed as a fraction of its limit.
+    pub max_velocity_ratio: f64,
+    /// Samples evaluated.
+    pub samples: u32,
+}
+
+/// One evaluated sample, for export and pictures.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SampleRecord {
+    /// The kinematic sample.
+    pub sample: GaitSample,
+    /// ZMP on the floor, m.
+    pub zmp: Point2<f64>,
+    /// Desired ZMP, m.
+    pub desired: Point2<f64>,
+    /// Centre of mass, m.
+    pub com: Point3<f64>,
+    /// Joint torques, N m.
+    pub tau: Vec<f64>,
+    /// ZMP margin, m.
+    pub margin: f64,
+    /// The support polygon's vertices.
+    pub support: Vec<Point2<f64>>,
+}
+
+/// Per-thread buffers for evaluation.
+#[derive(Clone, Debug)]
+pub struct EvalScratch {
+    sample: GaitSample,
+    sampling: SampleScratch,
+    tau: Vec<f64>,
+}
+
+impl EvalScratch {
+    /// Buffers for `plan`'s robot.
+    pub fn new(plan: &GaitPlan) -> Self {
+        let dof = plan.context().robot.dof();
+        Self {
+            sample: GaitSample::new(dof),
+            sampling: plan.scratch(),
+            tau: vec![0.0; dof],
+        }
+    }
+}
+
+#[derive(Default)]
+struct Totals {
+    zmp: f64,
+    torque: f64,
+    v: Violations,
+    min_margin: f64,
+    max_torque: f64,
+    max_vel: f64,
+    n: u32,
+}
+
+/// Evaluate `plan` over one cycle at `settings.samples_per_step` samples per step, optionally
+/// keeping every sample.
+pub fn evaluate(
+    plan: &GaitPlan,
+    settings: &CostSettings,
+    scratch: &mut EvalScratch,
+    mut record: Option<&mut Vec<SampleRecord>>,
+) -> Evaluation {
+    let period = plan.spec().step_period_s;
+    let n = settings.samples_per_step.max(1);
+    let mut tot = Totals {
+        min_margin: f64::INFINITY,
+        ..Default::default()
+    };
+    for i in 0..2 * n {
+        let t = i as f64 * period / n as f64;
+        evaluate_sample(plan, settings, scratch, t, &mut tot, record.as_deref_mut());
+    }
+    finish(tot, settings)
+}
+
+fn finish(tot: Totals, settings: &CostSettings) -> Evaluation {
+    let count = f64::from(tot.n.max(1));
+    let mut v = tot.v;
+    v.joint_position_rad /= count;
+    v.joint_velocity_rad_s /= count;
+    v.torque_nm /= count;
+    v.zmp_m /= count;
+    v.swing_below_floor_m /= count;
+    v.feet_overlap_m /= count;
+    v.pulling_force_n /= count;
+    let zmp_cost = tot.zmp / count;
+    let torque_cost = tot.torque / count;
+    let feasible = v.bad_samples == 0 && v.ik_failures == 0;
+    let mut cost = settings.zmp_weight * zmp_cost + (1.0 - settings.zmp_weight) * torque_cost;
+    if !feasible {
+        cost += PENALTY * (1.0 + v.normalised());
+    }
+    if !cost.is_finite() {
+        cost = f64::MAX;
+    }
+    Evaluation {
+        cost,
+        feasible,
+        zmp_cost,
+        torque_cost,
+        violations: v,
+        min_margin_m: tot.min_margin,
+        max_torque_nm: tot.max_torque,
+        max_velocity_ratio: tot.max_vel,
+        samples: tot.n,
+    }
+}
+
+fn evaluate_sample(
+    plan: &GaitPlan,
+    settings: &CostSettings,
+    s: &mut EvalScratch,
+    t: f64,
+    tot: &mut Totals,
+    record: Option<&mut Vec<SampleRecord>>,
+) {
+    let ctx = plan.context();
+    let robot = &*ctx.robot;
+    if plan.sample(t, &mut s.sample, &mut s.sampling).is_err() {
+        tot.v.ik_failures += 1;
+        tot.v.bad_samples += 1;
+        return;
+    }
+    let smp = &s.sample;
+    let ws = &mut s.sampling.ws;
+    let total = robot.required_contact_wrench(
+        ws, &smp.base, &smp.q, &smp.qd, &smp.qdd, GRAVITY, &mut s.tau,
+    );
+    let mut bad = false;
+    let stance = smp.stance;
+    let swing = stance.other();
+    let feet = &ctx.feet;
+    let double = smp.phase == Phase::DoubleStance;
+    let contact: &[Side] = if double {
+        &[Side::Left, Side::Right]
+    } else if stance == Side::Left {
+        &[Side::Left]
+    } else {
+        &[Side::Right]
+    };
+    let poly = feet.support_polygon(ws, contact);
+    let stance_c = feet.get(stance).sole_center_world(ws);
+    let swing_c = feet.get(swing).sole_center_world(ws);
+    let desired = if double {
+        let ss = plan.spec().single_support_s();
+        let u = (smp.tau - ss) / (plan.spec().step_period_s - ss);
+        Point2::new(
+            stance_c.x + (swing_c.x - stance_c.x) * u,
+            stance_c.y + (swing_c.y - stance_c.y) * u,
+        )
+    } else {
+        Point2::new(stance_c.x, stance_c.y)
+    };
+    let zmp = zmp_from_wrench(&total);
+    let (zmp_pt, margin) = match zmp {
+        Some(z) => (z, margin_of(&poly, &z, settings.balance)),
+        None => {
+            tot.v.pulling_force_n += (-total.force.z).max(0.0) + 1.0;
+            bad = true;
+            (desired, f64::NEG_INFINITY)
+        }
+    };
+    if margin < settings.min_zmp_margin_m {
+        tot.v.zmp_m += (settings.min_zmp_margin_m - margin).min(1.0);
+        bad = true;
+    }
+    tot.min_margin = tot.min_margin.min(margin);
+    let dx = zmp_pt.x - desired.x;
+    let dy = if settings.balance == Balance::Full {
+        zmp_pt.y - desired.y
+    } else {
+        0.0
+    };
+    tot.zmp += 0.5 * (dx * dx + dy * dy) / (settings.zmp_scale_m * settings.zmp_scale_m);
+
+    // Joint torques with the contact wrench applied at the sole(s).
+    let ext = contact_wrenches(&total, double, stance, &stance_c, &swing_c, ctx, tot, &mut bad);
+    robot.rnea(
+        ws, &smp.base, &smp.q, &smp.qd, &smp.qdd, &ext[..if double { 2 } else { 1 }], GRAVITY,
+        &mut s.tau,
+    );
+    let mut tsum = 0.0;
+    for (j, joint) in robot.joints().iter().enumerate() {
+        let l = &joint.limits;
+        let (q, qd, tau) = (smp.q[j], smp.qd[j], s.tau[j]);
+        let over_q = (q - l.upper).max(l.lower - q).max(0.0);
+        let over_v = (qd.abs() - l.velocity).max(0.0);
+        let over_t = (tau.abs() - l.effort).max(0.0);
+        if over_q > 0.0 || over_v > 0.0 || over_t > 0.0 {
+            bad = true;
+        }
+        tot.v.joint_position_rad += over_q;
+        tot.v.joint_velocity_rad_s += over_v;
+        tot.v.torque_nm += over_t;
+        tot.max_torque = tot.max_torque.max(tau.abs());
+        tot.max_vel = tot.max_vel.max(qd.abs() / l.velocity);
+        let r = tau / settings.torque_scale_nm;
+        tsum += r * r;
+    }
+    tot.torque += tsum / robot.dof().max(1) as f64;
+    if !double {
+        bad |= swing_geometry(ctx, ws, stance, tot);
+    }
+    if bad {
+        tot.v.bad_samples += 1;
+    }
+    tot.n += 1;
+    if let Some(rec) = record {
+        rec.push(SampleRecord {
+            sample: smp.clone(),
+            zmp: zmp_pt,
+            desired,
+            com: robot.center_of_mass(ws),
+            tau: s.tau.clone(),
+            margin,
+            support: poly.vertices().to_vec(),
+        });
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn contact_wrenches(
+    total: &Wrench,
+    double: bool,
+    stance: Side,
+    stance_c: &Point3<f64>,
+    swing_c: &Point3<f64>,
+    ctx: &super::plan::GaitContext,
+    tot: &mut Totals,
+    bad: &mut bool,
+) -> [ExternalWrench; 2] {
+    let stance_link = ctx.feet.get(stance).sole;
+    let swing_link = ctx.feet.get(stance.other()).sole;
+    if !double {
+        let w = at_point(total, stance_c).about_origin();
+        return [
+            ExternalWrench {
+                link: stance_link,
+                wrench: w,
+            },
+            ExternalWrench {
+                link: swing_link,
+                wrench: Wrench::zero(),
+            },
+        ];
+    }
+    let [a, b] = split_min_norm(total, stance_c, swing_c);
+    for fw in [&a, &b] {
+        if fw.wrench.force.z < 0.0 {
+            tot.v.pulling_force_n += -fw.wrench.force.z;
+            *bad = true;
+        }
+    }
+    [
+        ExternalWrench {
+            link: stance_link,
+            wrench: a.about_origin(),
+        },
+        ExternalWrench {
+            link: swing_link,
+            wrench: b.about_origin(),
+        },
+    ]
+}
+
+/// Signed margin of the ZMP: to the polygon (full) or to its forward extent (sagittal).
+fn margin_of(poly: &crate::model::ConvexPolygon, z: &Point2<f64>, balance: Balance) -> f64 {
+    match balance {
+        Balance::Full => poly.signed_distance(z),
+        Balance::Sagittal => {
+            let (lo, hi) = poly
+                .vertices()
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| {
+                    (l.min(v.x), h.max(v.x))
+                });
+            (z.x - lo).min(hi - z.x)
+        }
+    }
+}
+
+/// GC1 in single support: the swing sole stays above the floor and clear of the stance foot.
+fn swing_geometry(
+    ctx: &super::plan::GaitContext,
+    ws: &crate::model::Workspace,
+    stance: Side,
+    tot: &mut Totals,
+) -> bool {
+    let sw = ctx.feet.get(stance.other()).corners_world(ws);
+    let st = ctx.feet.get(stance).corners_world(ws);
+    let mut bad = false;
+    let low = sw.iter().map(|c| c.z).fold(f64::INFINITY, f64::min);
+    if low < -1e-6 {
+        tot.v.swing_below_floor_m += -low;
+        bad = true;
+    }
+    let range = |c: &[Point3<f64>; 4], f: fn(&Point3<f64>) -> f64| {
+        c.iter()
+            .map(f)
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| (l.min(v), h.max(v)))
+    };
+    let (sx, sy) = (range(&sw, |p| p.x), range(&sw, |p| p.y));
+    let (tx, ty) = (range(&st, |p| p.x), range(&st, |p| p.y));
+    let overlap_x = sx.1.min(tx.1) - sx.0.max(tx.0);
+    let overlap_y = sy.1.min(ty.1) - sy.0.max(ty.0);
+    if overlap_x > 0.0 && overlap_y > 0.0 {
+        tot.v.feet_overlap_m += overlap_y;
+        bad = true;
+    }
+    bad
+}

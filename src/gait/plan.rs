@@ -1,0 +1,539 @@
+//! The walking gait as a function of time, built from three key poses per step.
+//!
+//! Per step (period `T`): single support from toe-off (`tau = 0`) through the swing apex to heel
+//! strike (`tau = T_ss`), then double support to `T`. Step 0 stands on the left foot; step 1 is its
+//! left/right mirror image; the cycle repeats every `2T`, advancing one step length per step.
+//!
+//! Every joint follows a periodic C2 cubic spline through its six knots per cycle (the three key
+//! poses and their mirror images). The equalities of the paper's closed chain are then met by
+//! construction and repair, never by penalty:
+//! - single support: the stance leg follows its spline, and the base follows from the stance sole
+//!   staying flat and fixed (forward kinematics inverted), so the stance foot cannot move;
+//! - the swing leg follows its spline in mid-swing and blends (quintic smoothstep, C2) into the
+//!   leg inverse kinematics that holds its sole on the lift-off or landing footprint, so the foot
+//!   leaves and meets the floor flat with zero velocity and acceleration (no impact);
+//! - double support: the base moves from the pose its rear leg's spline gives to the pose its front
+//!   leg's spline gives (a C2 blend of the two), and both legs are solved by inverse kinematics,
+//!   so both feet stay fixed (the closed chain) and the motion joins the next step's C2.
+//!
+//! Joint velocities and accelerations are central differences in time of this position-level map
+//! (it is C2, so the differences converge); the base's velocity and acceleration then follow
+//! exactly from the stance sole being fixed ([`crate::model::Robot::base_for_fixed_link`]).
+
+use super::mirror::Mirror;
+use super::setpoint::Phase;
+use super::spline::{PeriodicSpline, SplineError, smoother_step};
+use super::stand::{Legs, StandPose};
+use crate::model::spatial::rotation_log;
+use crate::model::{BaseState, Feet, IkError, ModelError, Placement, Robot, Side, Workspace};
+use nalgebra::{Rotation3, Vector3};
+use std::sync::Arc;
+
+/// Step timing and geometry: the gait's inputs.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct GaitSpec {
+    /// Forward displacement of one step, m.
+    pub step_length_m: f64,
+    /// Swing-sole clearance at the apex, m.
+    pub step_height_m: f64,
+    /// One step (half a cycle), s.
+    pub step_period_s: f64,
+    /// Fraction of a step spent in double support.
+    pub double_support_ratio: f64,
+    /// Apex time as a fraction of single support.
+    pub apex_ratio: f64,
+    /// Fraction of single support, at each end, over which the swing leg blends into its
+    /// footprint lock.
+    pub blend_ratio: f64,
+    /// Amplitude of the counter-phase arm swing at the shoulder pitch joints, rad (0: hold).
+    pub arm_swing_rad: f64,
+}
+
+impl GaitSpec {
+    /// Single-support duration, s.
+    pub fn single_support_s(&self) -> f64 {
+        self.step_period_s * (1.0 - self.double_support_ratio)
+    }
+
+    /// Times of the three key poses within a step: toe-off, apex, heel strike, s.
+    pub fn key_times(&self) -> [f64; 3] {
+        let ss = self.single_support_s();
+        [0.0, ss * self.apex_ratio, ss]
+    }
+
+    /// One full cycle (two steps), s.
+    pub fn cycle_s(&self) -> f64 {
+        2.0 * self.step_period_s
+    }
+}
+
+/// Why a gait could not be built or sampled.
+#[derive(Debug, thiserror::Error)]
+pub enum GaitError {
+    /// The robot model lacks something.
+    #[error(transparent)]
+    Model(#[from] ModelError),
+    /// Leg inverse kinematics failed (a footprint out of reach).
+    #[error("{what}: {source}")]
+    Ik {
+        /// Where.
+        what: String,
+        /// The failure.
+        source: IkError,
+    },
+    /// The key-pose timing is degenerate.
+    #[error(transparent)]
+    Spline(#[from] SplineError),
+    /// A key-pose vector has the wrong size.
+    #[error("key poses: expected {expected} values, got {got}")]
+    Dimension {
+        /// Expected.
+        expected: usize,
+        /// Got.
+        got: usize,
+    },
+}
+
+/// What a gait needs to know about the robot, computed once.
+#[derive(Clone, Debug)]
+pub struct GaitContext {
+    /// The robot.
+    pub robot: Arc<Robot>,
+    /// Its feet.
+    pub feet: Feet,
+    /// Its leg chains.
+    pub legs: Legs,
+    /// The mirror map.
+    pub mirror: Mirror,
+    /// The standing pose (nominal arms, footprints, pelvis height).
+    pub stand: StandPose,
+    /// Shoulder pitch joints and the sign of their swing (left +, right -).
+    pub arm_pitch: Vec<(usize, f64)>,
+    /// Whether the legs can move the pelvis sideways (hip and ankle roll): full 3-D balance.
+    pub lateral: bool,
+}
+
+impl GaitContext {
+    /// Build for a robot standing in `stand`.
+    pub fn new(robot: Arc<Robot>, stand: StandPose) -> Result<GaitContext, GaitError> {
+        let feet = Feet::find(&robot)?;
+        let legs = Legs::new(&robot, &feet);
+        let mirror = Mirror::new(&robot)?;
+        let arm_pitch = Side::BOTH
+            .iter()
+            .filter_map(|s| {
+                let sign = if *s == Side::Left { 1.0 } else { -1.0 };
+                robot
+                    .joint_index(&format!("{}_shoulder_pitch", s.prefix()))
+                    .map(|j| (j, sign))
+            })
+            .collect();
+        let lateral = robot.joint_index("left_hip_roll").is_some()
+            && robot.joint_index("right_hip_roll").is_some();
+        Ok(GaitContext {
+            robot,
+            feet,
+            legs,
+            mirror,
+            stand,
+            arm_pitch,
+            lateral,
+        })
+    }
+
+    /// The leg joints of one side, root first.
+    pub fn leg_joints(&self, side: Side) -> &[usize] {
+        &self.legs.get(side).joints
+    }
+
+    /// Number of decision variables: the stance leg's joints at the three key poses.
+    pub fn decision_len(&self) -> usize {
+        3 * self.leg_joints(Side::Left).len()
+    }
+
+    /// The sole pose in the world of `side` at footprint number `n` (footprints advance by one
+    /// step length each; the left foot stands on even numbers, the right on odd).
+    pub fn footprint(&self, side: Side, n: i64, spec: &GaitSpec) -> Placement {
+        let stand = &self.stand.soles[side as usize];
+        let mut p = *stand;
+        p.pos.x = stand.pos.x + n as f64 * spec.step_length_m;
+        p.pos.z = 0.0;
+        p
+    }
+
+    /// The base pose for which the sole of `side` is at `sole_world` with joints `q`.
+    pub fn base_from_sole(&self, side: Side, sole_world: &Placement, q: &[f64]) -> Placement {
+        let in_root = self.robot.pose_in_root(self.feet.get(side).sole, q);
+        sole_world.compose(&in_root.inverse())
+    }
+
+    /// Solve the leg of `side` so its sole is at `sole_world` with the base at `base`.
+    pub fn solve_leg(
+        &self,
+        side: Side,
+        base: &Placement,
+        sole_world: &Placement,
+        q: &mut [f64],
+    ) -> Result<(), IkError> {
+        let target = base.inverse().compose(sole_world);
+        self.legs.get(side).solve(&self.robot, &target, q).map(|_| ())
+    }
+}
+
+/// The three key poses of step 0 (left stance), as full joint vectors after repair.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct KeyPoses {
+    /// Toe-off, apex, heel strike; joint positions in URDF order, rad.
+    pub poses: [Vec<f64>; 3],
+}
+
+impl KeyPoses {
+    /// The decision vector: the left (stance) leg's joints at the three key poses.
+    pub fn decision(&self, ctx: &GaitContext) -> Vec<f64> {
+        let leg = ctx.leg_joints(Side::Left);
+        self.poses
+            .iter()
+            .flat_map(|q| leg.iter().map(|&j| q[j]))
+            .collect()
+    }
+
+    /// Key poses from a decision vector: the stance leg takes `x`, the other joints the stand's
+    /// nominal, and the swing leg is repaired by inverse kinematics onto its footprints (toe-off,
+    /// heel strike) and its apex (sole flat, `step_height_m` above the floor, midway), warm-started
+    /// from `warm`.
+    pub fn from_decision(
+        ctx: &GaitContext,
+        spec: &GaitSpec,
+        x: &[f64],
+        warm: &KeyPoses,
+    ) -> Result<KeyPoses, GaitError> {
+        let leg = ctx.leg_joints(Side::Left);
+        if x.len() != 3 * leg.len() {
+            return Err(GaitError::Dimension {
+                expected: 3 * leg.len(),
+                got: x.len(),
+            });
+        }
+        let mut poses = warm.poses.clone();
+        for (k, q) in poses.iter_mut().enumerate() {
+            for (i, &j) in leg.iter().enumerate() {
+                q[j] = x[k * leg.len() + i];
+            }
+            let stance = ctx.footprint(Side::Left, 0, spec);
+            let base = ctx.base_from_sole(Side::Left, &stance, q);
+            let target = swing_target(ctx, spec, k);
+            ctx.solve_leg(Side::Right, &base, &target, q)
+                .map_err(|source| GaitError::Ik {
+                    what: format!("key pose {k}: swing leg to its {}", KEY_NAMES[k]),
+                    source,
+                })?;
+        }
+        Ok(KeyPoses { poses })
+    }
+
+    /// A physically reasoned first guess: the pelvis at the stand's height and attitude, moving
+    /// forward at one step length per step and swaying sideways over the stance foot with the
+    /// amplitude a linear inverted pendulum needs to put its ZMP under the stance sole
+    /// (`A (1 + w^2 z / g) = y_sole`, `w = pi / T`); the legs placed by inverse kinematics.
+    pub fn initial(ctx: &GaitContext, spec: &GaitSpec) -> Result<KeyPoses, GaitError> {
+        let stand = &ctx.stand;
+        let stance = ctx.footprint(Side::Left, 0, spec);
+        let y_sole = stance.pos.y - stand.base.pos.y;
+        let sway = if ctx.lateral {
+            let w = std::f64::consts::PI / spec.step_period_s;
+            y_sole / (1.0 + w * w * stand.com.z / crate::model::GRAVITY)
+        } else {
+            0.0
+        };
+        let speed = spec.step_length_m / spec.step_period_s;
+        let ss = spec.single_support_s();
+        let x_rel = stand.base.pos.x - stand.soles[0].pos.x;
+        let times = spec.key_times();
+        let mut poses: [Vec<f64>; 3] = [stand.q.clone(), stand.q.clone(), stand.q.clone()];
+        for (k, q) in poses.iter_mut().enumerate() {
+            let tau = times[k];
+            let phase = std::f64::consts::PI * (tau - 0.5 * ss) / spec.step_period_s;
+            let mut base = stand.base;
+            base.pos.x = stance.pos.x + x_rel + speed * (tau - 0.5 * ss);
+            base.pos.y = stand.base.pos.y + sway * phase.cos();
+            ctx.solve_leg(Side::Left, &base, &stance, q)
+                .map_err(|source| GaitError::Ik {
+                    what: format!("initial key pose {k}: stance leg"),
+                    source,
+                })?;
+            let target = swing_target(ctx, spec, k);
+            ctx.solve_leg(Side::Right, &base, &target, q)
+                .map_err(|source| GaitError::Ik {
+                    what: format!("initial key pose {k}: swing leg to its {}", KEY_NAMES[k]),
+                    source,
+                })?;
+        }
+        Ok(KeyPoses { poses })
+    }
+}
+
+const KEY_NAMES: [&str; 3] = ["lift-off footprint", "apex", "landing footprint"];
+
+/// The swing (right) sole's world pose at key pose `k` of step 0.
+fn swing_target(ctx: &GaitContext, spec: &GaitSpec, k: usize) -> Placement {
+    match k {
+        0 => ctx.footprint(Side::Right, -1, spec),
+        2 => ctx.footprint(Side::Right, 1, spec),
+        _ => {
+            let mut p = ctx.footprint(Side::Right, 0, spec);
+            p.pos.z = spec.step_height_m;
+            p
+        }
+    }
+}
+
+/// A position-level sample: joints and base pose.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PoseSample {
+    /// Joint positions, rad.
+    pub q: Vec<f64>,
+    /// Base pose in the world.
+    pub base: Placement,
+}
+
+/// A full kinematic sample: what dynamics needs.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GaitSample {
+    /// Time, s.
+    pub t: f64,
+    /// Joint positions, rad.
+    pub q: Vec<f64>,
+    /// Joint velocities, rad/s.
+    pub qd: Vec<f64>,
+    /// Joint accelerations, rad/s^2.
+    pub qdd: Vec<f64>,
+    /// Base pose and motion.
+    pub base: BaseState,
+    /// The stance foot of the current step.
+    pub stance: Side,
+    /// The support phase.
+    pub phase: Phase,
+    /// Global step number.
+    pub step: i64,
+    /// Time within the step, s.
+    pub tau: f64,
+}
+
+impl GaitSample {
+    /// A zeroed sample for `dof` joints.
+    pub fn new(dof: usize) -> Self {
+        Self {
+            t: 0.0,
+            q: vec![0.0; dof],
+            qd: vec![0.0; dof],
+            qdd: vec![0.0; dof],
+            base: BaseState::at_rest(Placement::identity()),
+            stance: Side::Left,
+            phase: Phase::DoubleStance,
+            step: 0,
+            tau: 0.0,
+        }
+    }
+}
+
+/// Scratch buffers for sampling, one per thread.
+#[derive(Clone, Debug)]
+pub struct SampleScratch {
+    minus: PoseSample,
+    plus: PoseSample,
+    tmp: Vec<f64>,
+    pub(crate) ws: Workspace,
+}
+
+/// Time step of the central differences, s.
+const DIFF_STEP_S: f64 = 5e-4;
+
+/// A gait: the key poses, their splines, and how to sample them.
+#[derive(Clone, Debug)]
+pub struct GaitPlan {
+    ctx: Arc<GaitContext>,
+    spec: GaitSpec,
+    key: KeyPoses,
+    spline: PeriodicSpline,
+}
+
+impl GaitPlan {
+    /// Build the splines through `key` (step 0) and its mirror image (step 1).
+    pub fn new(ctx: Arc<GaitContext>, spec: GaitSpec, key: KeyPoses) -> Result<Self, GaitError> {
+        let times = spec.key_times();
+        let t = spec.step_period_s;
+        let knots = [
+            times[0],
+            times[1],
+            times[2],
+            t + times[0],
+            t + times[1],
+            t + times[2],
+        ];
+        let mut values: Vec<Vec<f64>> = key.poses.to_vec();
+        for q in &key.poses {
+            values.push(ctx.mirror.mirrored(q));
+        }
+        let spline = PeriodicSpline::new(&knots, &values, spec.cycle_s())?;
+        Ok(GaitPlan {
+            ctx,
+            spec,
+            key,
+            spline,
+        })
+    }
+
+    /// The step parameters.
+    pub fn spec(&self) -> &GaitSpec {
+        &self.spec
+    }
+
+    /// The key poses.
+    pub fn key_poses(&self) -> &KeyPoses {
+        &self.key
+    }
+
+    /// The robot context.
+    pub fn context(&self) -> &Arc<GaitContext> {
+        &self.ctx
+    }
+
+    /// The joint splines.
+    pub fn spline(&self) -> &PeriodicSpline {
+        &self.spline
+    }
+
+    /// Scratch for [`GaitPlan::sample`].
+    pub fn scratch(&self) -> SampleScratch {
+        let dof = self.ctx.robot.dof();
+        let pose = PoseSample {
+            q: vec![0.0; dof],
+            base: Placement::identity(),
+        };
+        SampleScratch {
+            minus: pose.clone(),
+            plus: pose,
+            tmp: vec![0.0; dof],
+            ws: self.ctx.robot.workspace(),
+        }
+    }
+
+    /// Step number, stance side and time within the step at `t`.
+    pub fn step_at(&self, t: f64) -> (i64, Side, f64) {
+        let n = (t / self.spec.step_period_s).floor();
+        let tau = t - n * self.spec.step_period_s;
+        let n = n as i64;
+        let side = if n.rem_euclid(2) == 0 {
+            Side::Left
+        } else {
+            Side::Right
+        };
+        (n, side, tau)
+    }
+
+    /// Joint positions and base pose at `t` (s since the gait's start, any real).
+    pub fn pose_at(&self, t: f64, out: &mut PoseSample, tmp: &mut [f64]) -> Result<(), IkError> {
+        let ctx = &*self.ctx;
+        let (n, stance, tau) = self.step_at(t);
+        let swing = stance.other();
+        self.spline.eval_all(t, &mut out.q, None, None);
+        self.add_arm_swing(t, &mut out.q);
+        let stance_sole = ctx.footprint(stance, n, &self.spec);
+        let landing = ctx.footprint(swing, n + 1, &self.spec);
+        let ss = self.spec.single_support_s();
+        if tau < ss {
+            out.base = ctx.base_from_sole(stance, &stance_sole, &out.q);
+            let blend = self.spec.blend_ratio * ss;
+            let (w, foot) = if tau < blend {
+                (1.0 - smoother_step(tau / blend), ctx.footprint(swing, n - 1, &self.spec))
+            } else if tau > ss - blend {
+                (smoother_step((tau - (ss - blend)) / blend), landing)
+            } else {
+                (0.0, landing)
+            };
+            if w > 0.0 {
+                tmp.copy_from_slice(&out.q);
+                ctx.solve_leg(swing, &out.base, &foot, tmp)?;
+                for &j in ctx.leg_joints(swing) {
+                    out.q[j] = (1.0 - w) * out.q[j] + w * tmp[j];
+                }
+            }
+        } else {
+            let from = ctx.base_from_sole(stance, &stance_sole, &out.q);
+            let to = ctx.base_from_sole(swing, &landing, &out.q);
+            let u = smoother_step((tau - ss) / (self.spec.step_period_s - ss));
+            out.base = interpolate(&from, &to, u);
+            ctx.solve_leg(stance, &out.base, &stance_sole, &mut out.q)?;
+            ctx.solve_leg(swing, &out.base, &landing, &mut out.q)?;
+        }
+        Ok(())
+    }
+
+    fn add_arm_swing(&self, t: f64, q: &mut [f64]) {
+        if self.spec.arm_swing_rad == 0.0 {
+            return;
+        }
+        let c = (std::f64::consts::PI * t / self.spec.step_period_s).cos();
+        for &(j, sign) in &self.ctx.arm_pitch {
+            q[j] += sign * self.spec.arm_swing_rad * c;
+        }
+    }
+
+    /// The full sample at `t`: joints with velocities and accelerations, the base motion that
+    /// keeps the stance sole fixed, and the phase.
+    pub fn sample(
+        &self,
+        t: f64,
+        out: &mut GaitSample,
+        s: &mut SampleScratch,
+    ) -> Result<(), IkError> {
+        let h = DIFF_STEP_S;
+        let mut mid = PoseSample {
+            q: std::mem::take(&mut out.q),
+            base: Placement::identity(),
+        };
+        let r = self
+            .pose_at(t, &mut mid, &mut s.tmp)
+            .and_then(|_| self.pose_at(t - h, &mut s.minus, &mut s.tmp))
+            .and_then(|_| self.pose_at(t + h, &mut s.plus, &mut s.tmp));
+        out.q = mid.q;
+        r?;
+        for j in 0..out.q.len() {
+            let (a, b, c) = (s.minus.q[j], out.q[j], s.plus.q[j]);
+            out.qd[j] = (c - a) / (2.0 * h);
+            out.qdd[j] = (c - 2.0 * b + a) / (h * h);
+        }
+        let (n, stance, tau) = self.step_at(t);
+        let sole = self.ctx.footprint(stance, n, &self.spec);
+        out.base = self.ctx.robot.base_for_fixed_link(
+            &mut s.ws,
+            self.ctx.feet.get(stance).sole,
+            &sole,
+            &out.q,
+            &out.qd,
+            &out.qdd,
+        );
+        out.t = t;
+        out.step = n;
+        out.stance = stance;
+        out.tau = tau;
+        out.phase = if tau < self.spec.single_support_s() {
+            match stance {
+                Side::Left => Phase::LeftStance,
+                Side::Right => Phase::RightStance,
+            }
+        } else {
+            Phase::DoubleStance
+        };
+        Ok(())
+    }
+}
+
+/// A C-infinity path between two poses: linear in position, geodesic in rotation.
+pub fn interpolate(a: &Placement, b: &Placement, u: f64) -> Placement {
+    let step: Vector3<f64> = rotation_log(&(a.rot.transpose() * b.rot)) * u;
+    Placement {
+        rot: a.rot * Rotation3::new(step).into_inner(),
+        pos: a.pos * (1.0 - u) + b.pos * u,
+    }
+}

@@ -1,0 +1,55 @@
+//! What the servo loop streams at each tick: joint positions, velocities and accelerations in URDF
+//! order, with the planned ZMP, the desired ZMP, the centre of mass, the balance margin and the
+//! support phase. Allocated once and refilled in place.
+
+/// The support phase (biped_interfaces/Phase numbering).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[repr(u8)]
+pub enum Phase {
+    /// Standing on the left foot only.
+    LeftStance = 0,
+    /// Standing on the right foot only.
+    RightStance = 1,
+    /// Both feet on the floor.
+    DoubleStance = 2,
+}
+
+/// One sample of the streamed motion.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Setpoint {
+    /// Joint positions, rad, URDF order.
+    pub positions: Vec<f64>,
+    /// Joint velocities, rad/s.
+    pub velocities: Vec<f64>,
+    /// Joint accelerations, rad/s^2.
+    pub accelerations: Vec<f64>,
+    /// Planned ZMP in the world, m.
+    pub zmp: [f64; 2],
+    /// Desired ZMP, m.
+    pub desired_zmp: [f64; 2],
+    /// Centre of mass in the world, m.
+    pub com: [f64; 3],
+    /// Signed distance of the ZMP to the support polygon's edge, m, > 0 inside.
+    pub margin: f64,
+    /// Support phase.
+    pub phase: Phase,
+    /// Time since the streamed gait started, s (0 while standing).
+    pub gait_time: f64,
+}
+
+impl Setpoint {
+    /// A zeroed setpoint for `dof` joints.
+    pub fn new(dof: usize) -> Self {
+        Self {
+            positions: vec![0.0; dof],
+            velocities: vec![0.0; dof],
+            accelerations: vec![0.0; dof],
+            zmp: [0.0; 2],
+            desired_zmp: [0.0; 2],
+            com: [0.0; 3],
+            margin: 0.0,
+            phase: Phase::DoubleStance,
+            gait_time: 0.0,
+        }
+    }
+}

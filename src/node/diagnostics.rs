@@ -1,0 +1,212 @@
+//! `/diagnostics`: every `diagnostics_period_s` one `diagnostic_msgs/DiagnosticArray` with one
+//! status, `re_gait: servo`, built from the servo loop's counters: the walker state, whether an
+//! optimisation runs, the configured and achieved rate, missed ticks, refused publishes, values the
+//! last-line guard had to hold inside the URDF limits, the worst wake-up lateness, the ZMP margin
+//! and the cost of the last optimisation.
+
+use super::servo::ServoStats;
+use crate::gait::WalkState;
+use crate::msgs::{DiagnosticArray, DiagnosticStatus, Header, KeyValue, Time};
+use std::sync::atomic::Ordering;
+use std::time::Instant;
+
+/// The counters at one moment.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Snapshot {
+    /// When taken.
+    pub at: Instant,
+    /// Ticks published so far.
+    pub ticks: u64,
+    /// Ticks skipped so far.
+    pub missed: u64,
+    /// Refused publishes so far.
+    pub publish_failures: u64,
+    /// Values held inside the limits so far.
+    pub clamped: u64,
+    /// Worst wake-up lateness since the previous snapshot, s.
+    pub max_late_s: f64,
+    /// Last ZMP margin, m.
+    pub margin_m: f64,
+    /// Last walker state.
+    pub state: WalkState,
+}
+
+impl Snapshot {
+    /// Read the counters (and restart the lateness maximum).
+    pub fn take(stats: &ServoStats) -> Snapshot {
+        Snapshot {
+            at: Instant::now(),
+            ticks: stats.ticks.load(Ordering::Relaxed),
+            missed: stats.missed.load(Ordering::Relaxed),
+            publish_failures: stats.publish_failures.load(Ordering::Relaxed),
+            clamped: stats.clamped.load(Ordering::Relaxed),
+            max_late_s: stats.max_late_ns.swap(0, Ordering::Relaxed) as f64 * 1e-9,
+            margin_m: stats.margin(),
+            state: stats.state(),
+        }
+    }
+}
+
+/// What goes into one status besides the counters.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Context {
+    /// Configured servo rate, Hz.
+    pub rate_hz: f64,
+    /// An optimisation is running.
+    pub optimising: bool,
+    /// Cost of the last successful optimisation.
+    pub last_cost: Option<f64>,
+    /// The robot's name, as the hardware id.
+    pub hardware_id: String,
+}
+
+/// Achieved rate over a window, Hz.
+pub fn achieved_rate_hz(prev: &Snapshot, now: &Snapshot) -> f64 {
+    let dt = now.at.saturating_duration_since(prev.at).as_secs_f64();
+    if dt > 0.0 {
+        now.ticks.saturating_sub(prev.ticks) as f64 / dt
+    } else {
+        0.0
+    }
+}
+
+/// The status for the window from `prev` to `now`.
+pub fn status(prev: &Snapshot, now: &Snapshot, ctx: &Context) -> DiagnosticStatus {
+    let rate = achieved_rate_hz(prev, now);
+    let missed_now = now.missed.saturating_sub(prev.missed);
+    let failed_now = now.publish_failures.saturating_sub(prev.publish_failures);
+    let mut problems: Vec<String> = Vec::new();
+    let mut level = DiagnosticStatus::OK;
+    if now.clamped > 0 {
+        level = DiagnosticStatus::ERROR;
+        problems.push(format!("{} setpoint values held at the URDF limits", now.clamped));
+    }
+    let mut warn = |p: String| {
+        level = level.max(DiagnosticStatus::WARN);
+        problems.push(p);
+    };
+    if missed_now > 0 {
+        warn(format!("{missed_now} ticks missed"));
+    }
+    if failed_now > 0 {
+        warn(format!("{failed_now} publishes refused (send window full)"));
+    }
+    if (rate - ctx.rate_hz).abs() > 0.01 * ctx.rate_hz {
+        warn(format!("rate {rate:.1} Hz of {:.1} Hz", ctx.rate_hz));
+    }
+    if now.margin_m < 0.0 {
+        warn(format!("ZMP {:.4} m outside the support polygon", -now.margin_m));
+    }
+    let mut message = now.state.name().to_string();
+    if ctx.optimising {
+        message.push_str(", optimising");
+    }
+    for p in &problems {
+        message.push_str("; ");
+        message.push_str(p);
+    }
+    let kv = |k: &str, v: String| KeyValue {
+        key: k.into(),
+        value: v,
+    };
+    DiagnosticStatus {
+        level,
+        name: "re_gait: servo".into(),
+        message,
+        hardware_id: ctx.hardware_id.clone(),
+        values: vec![
+            kv("state", now.state.name().into()),
+            kv("optimising", ctx.optimising.to_string()),
+            kv("servo_rate_hz", format!("{:.3}", ctx.rate_hz)),
+            kv("achieved_rate_hz", format!("{rate:.3}")),
+            kv("missed_ticks", now.missed.to_string()),
+            kv("publish_failures", now.publish_failures.to_string()),
+            kv("limit_holds", now.clamped.to_string()),
+            kv("max_wake_late_ms", format!("{:.3}", now.max_late_s * 1e3)),
+            kv("zmp_margin_m", format!("{:.5}", now.margin_m)),
+            kv(
+                "last_cost",
+                ctx.last_cost.map_or_else(|| "none".into(), |c| format!("{c:.6}")),
+            ),
+        ],
+    }
+}
+
+/// The array for one status, stamped `stamp`.
+pub fn array(stamp: Time, status: DiagnosticStatus) -> DiagnosticArray {
+    DiagnosticArray {
+        header: Header {
+            stamp,
+            frame_id: String::new(),
+        },
+        status: vec![status],
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::time::Duration;
+
+    fn snap(at: Instant, ticks: u64) -> Snapshot {
+        Snapshot {
+            at,
+            ticks,
+            missed: 0,
+            publish_failures: 0,
+            clamped: 0,
+            max_late_s: 0.0,
+            margin_m: 0.02,
+            state: WalkState::Standing,
+        }
+    }
+
+    fn ctx() -> Context {
+        Context {
+            rate_hz: 100.0,
+            optimising: false,
+            last_cost: None,
+            hardware_id: "robo_erectus".into(),
+        }
+    }
+
+    fn value<'a>(s: &'a DiagnosticStatus, key: &str) -> &'a str {
+        &s.values.iter().find(|kv| kv.key == key).expect(key).value
+    }
+
+    #[test]
+    fn steady_stream_is_ok() {
+        let t0 = Instant::now();
+        let s = status(&snap(t0, 0), &snap(t0 + Duration::from_secs(1), 100), &ctx());
+        assert_eq!(s.level, DiagnosticStatus::OK);
+        assert_eq!(s.message, "standing");
+        assert_eq!(value(&s, "achieved_rate_hz"), "100.000");
+        assert_eq!(value(&s, "last_cost"), "none");
+    }
+
+    #[test]
+    fn missed_ticks_and_slow_rate_warn() {
+        let t0 = Instant::now();
+        let mut now = snap(t0 + Duration::from_secs(1), 90);
+        now.missed = 10;
+        let mut c = ctx();
+        c.optimising = true;
+        c.last_cost = Some(1.5);
+        let s = status(&snap(t0, 0), &now, &c);
+        assert_eq!(s.level, DiagnosticStatus::WARN);
+        assert!(s.message.starts_with("standing, optimising; 10 ticks missed"), "{}", s.message);
+        assert_eq!(value(&s, "missed_ticks"), "10");
+        assert_eq!(value(&s, "last_cost"), "1.500000");
+    }
+
+    #[test]
+    fn held_limits_are_an_error() {
+        let t0 = Instant::now();
+        let mut now = snap(t0 + Duration::from_secs(1), 100);
+        now.clamped = 3;
+        assert_eq!(
+            status(&snap(t0, 0), &now, &ctx()).level,
+            DiagnosticStatus::ERROR
+        );
+    }
+}

@@ -1,0 +1,303 @@
+//! The node's services, answered off the servo thread.
+//!
+//! - `/walk` (`std_srvs/SetBool`): passed to the servo loop, which answers between two ticks.
+//! - `/optimize_gait` (`re_gait_msgs/OptimizeGait`): run on a worker thread by a
+//!   [`GaitOptimiser`]; the stream goes on meanwhile. **A request that arrives while one runs is
+//!   refused at once as busy** (success false, a message saying so): requests are not queued, so
+//!   no caller waits an unknown time for an optimisation it cannot see. With `apply` and a result
+//!   fit to stream, the optimiser's [`WalkerChange`] is run on the servo thread before the answer
+//!   is sent, so success means the gait is streaming.
+
+use super::servo::{ServoCommand, WalkerChange};
+use crate::gait::WalkState;
+use crate::msgs::{OptimizeGaitRequest, OptimizeGaitResponse, SetBoolResponse};
+use ros2_client::dds::rustdds::mio1::Waker;
+use ros2_client::RmwRequestId;
+use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::sync::Arc;
+use std::sync::mpsc::{self, Receiver, Sender, SyncSender, TryRecvError};
+use std::time::{Duration, Instant};
+
+/// How long a service waits for the servo loop to take a command (it takes them between ticks,
+/// within microseconds unless a tick is running).
+const SERVO_ANSWER_TIMEOUT: Duration = Duration::from_millis(500);
+
+/// The result of one optimisation.
+pub struct Optimised {
+    /// The answer to send (the node may turn success into failure if applying fails).
+    pub response: OptimizeGaitResponse,
+    /// With `apply` and a feasible result: how to put it on the stream. Ignored without `apply`.
+    pub apply: Option<WalkerChange>,
+}
+
+impl Optimised {
+    /// An answer with nothing to apply.
+    pub fn answer(response: OptimizeGaitResponse) -> Self {
+        Optimised {
+            response,
+            apply: None,
+        }
+    }
+}
+
+/// The optimisation behind `/optimize_gait`, supplied by the gait and optimiser modules. Called
+/// on the worker thread, one request at a time; it may take seconds. It validates the request's
+/// values against its own parameters (the node only rejects non-finite numbers).
+pub trait GaitOptimiser: Send + 'static {
+    /// Optimise for `request` (0 or false fields: keep the configured value).
+    fn optimise(&mut self, request: &OptimizeGaitRequest) -> Optimised;
+}
+
+impl<F> GaitOptimiser for F
+where
+    F: FnMut(&OptimizeGaitRequest) -> Optimised + Send + 'static,
+{
+    fn optimise(&mut self, request: &OptimizeGaitRequest) -> Optimised {
+        self(request)
+    }
+}
+
+/// The answer while this build has no optimiser behind the service.
+pub const UNAVAILABLE: &str = "optimiser not available in this build";
+
+/// A stand-in that refuses every request.
+// TODO(lead): replace with the real optimiser (gait + optim modules) where the node is started
+// (`cli::node`), returning the result and, for `apply`, the walker change.
+pub fn unavailable_optimiser() -> Box<dyn GaitOptimiser> {
+    Box::new(|_: &OptimizeGaitRequest| Optimised::answer(OptimizeGaitResponse::refused(UNAVAILABLE)))
+}
+
+/// Reject non-finite numbers, naming the field.
+pub fn check_finite(r: &OptimizeGaitRequest) -> Result<(), String> {
+    for (name, v) in [
+        ("step_length", r.step_length),
+        ("step_height", r.step_height),
+        ("step_period", r.step_period),
+        ("zmp_weight", r.zmp_weight),
+        ("learning_rate", r.learning_rate),
+    ] {
+        if !v.is_finite() {
+            return Err(format!("{name} = {v} is not a finite number"));
+        }
+    }
+    Ok(())
+}
+
+/// A finished optimisation, handed back to the node's thread.
+pub struct Done {
+    /// Whom to answer.
+    pub id: RmwRequestId,
+    /// Whether the caller asked to apply.
+    pub apply: bool,
+    /// What the optimiser produced.
+    pub outcome: Optimised,
+}
+
+struct Job {
+    id: RmwRequestId,
+    request: OptimizeGaitRequest,
+}
+
+/// The worker thread and the busy rule.
+pub struct Worker {
+    jobs: Sender<Job>,
+    done: Receiver<Done>,
+    busy_since: Option<Instant>,
+}
+
+impl Worker {
+    /// Start the worker; it wakes `waker` whenever a result is ready.
+    pub fn spawn(mut optimiser: Box<dyn GaitOptimiser>, waker: Arc<Waker>) -> std::io::Result<Self> {
+        let (jobs, job_rx) = mpsc::channel::<Job>();
+        let (done_tx, done) = mpsc::channel::<Done>();
+        std::thread::Builder::new()
+            .name("re_gait optimiser".into())
+            .spawn(move || {
+                for job in job_rx {
+                    let apply = job.request.apply;
+                    let outcome = run_guarded(optimiser.as_mut(), &job.request);
+                    if done_tx.send(Done { id: job.id, apply, outcome }).is_err() {
+                        return;
+                    }
+                    // A failed wake only delays the answer to the next poll timeout.
+                    let _ = waker.wake();
+                }
+            })?;
+        Ok(Worker {
+            jobs,
+            done,
+            busy_since: None,
+        })
+    }
+
+    /// An optimisation is running.
+    pub fn busy(&self) -> bool {
+        self.busy_since.is_some()
+    }
+
+    /// Start an optimisation, or say why not (the answer to send now).
+    pub fn submit(
+        &mut self,
+        id: RmwRequestId,
+        request: OptimizeGaitRequest,
+    ) -> Result<(), OptimizeGaitResponse> {
+        if let Some(since) = self.busy_since {
+            return Err(OptimizeGaitResponse::refused(format!(
+                "busy: an optimisation has been running for {:.1} s; requests are not queued, \
+                 call again when it has finished",
+                since.elapsed().as_secs_f64()
+            )));
+        }
+        if let Err(e) = check_finite(&request) {
+            return Err(OptimizeGaitResponse::refused(e));
+        }
+        self.jobs
+            .send(Job { id, request })
+            .map_err(|_| OptimizeGaitResponse::refused("the optimiser thread has stopped"))?;
+        self.busy_since = Some(Instant::now());
+        Ok(())
+    }
+
+    /// A finished optimisation, if any.
+    pub fn poll(&mut self) -> Option<Done> {
+        match self.done.try_recv() {
+            Ok(d) => {
+                self.busy_since = None;
+                Some(d)
+            }
+            Err(TryRecvError::Empty) => None,
+            Err(TryRecvError::Disconnected) => {
+                // The worker is gone; `submit` reports that.
+                self.busy_since = None;
+                None
+            }
+        }
+    }
+}
+
+/// Run the optimiser; a panic in it becomes a refusal rather than a dead service.
+fn run_guarded(optimiser: &mut dyn GaitOptimiser, request: &OptimizeGaitRequest) -> Optimised {
+    let started = Instant::now();
+    match catch_unwind(AssertUnwindSafe(|| optimiser.optimise(request))) {
+        Ok(o) => o,
+        Err(p) => {
+            let what = p
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| p.downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "unknown cause".into());
+            let mut r = OptimizeGaitResponse::refused(format!("the optimiser failed: {what}"));
+            r.elapsed = started.elapsed().as_secs_f64();
+            Optimised::answer(r)
+        }
+    }
+}
+
+/// The final answer to an optimisation: applies the result first when asked to and fit to.
+pub fn finish(done: Done, servo: &Sender<ServoCommand>) -> OptimizeGaitResponse {
+    let mut response = done.outcome.response;
+    if !done.apply || !response.success {
+        return response;
+    }
+    let Some(change) = done.outcome.apply else {
+        if response.feasible {
+            // The optimiser claims success with apply but handed over nothing to stream.
+            response.success = false;
+            response.message = "the optimiser returned no gait to apply".into();
+        }
+        return response;
+    };
+    let (reply, answer) = mpsc::sync_channel(1);
+    let outcome = servo
+        .send(ServoCommand::Change { change, reply })
+        .map_err(|_| "the servo loop has stopped".to_string())
+        .and_then(|()| wait_servo(&answer));
+    if let Err(e) = outcome.and_then(|r| r) {
+        response.success = false;
+        response.message = format!("optimised, but not applied: {e}");
+    }
+    response
+}
+
+/// Answer `/walk`.
+pub fn walk(servo: &Sender<ServoCommand>, on: bool) -> SetBoolResponse {
+    let (reply, answer): (SyncSender<_>, Receiver<_>) = mpsc::sync_channel(1);
+    let sent = servo
+        .send(ServoCommand::Walk { walk: on, reply })
+        .map_err(|_| "the servo loop has stopped".to_string());
+    match sent.and_then(|()| wait_servo(&answer)) {
+        Ok((Ok(()), state)) => SetBoolResponse {
+            success: true,
+            message: describe(state).into(),
+        },
+        Ok((Err(e), _)) => SetBoolResponse {
+            success: false,
+            message: e.to_string(),
+        },
+        Err(e) => SetBoolResponse {
+            success: false,
+            message: e,
+        },
+    }
+}
+
+fn wait_servo<T>(answer: &Receiver<T>) -> Result<T, String> {
+    answer
+        .recv_timeout(SERVO_ANSWER_TIMEOUT)
+        .map_err(|_| "the servo loop did not answer".to_string())
+}
+
+fn describe(state: WalkState) -> &'static str {
+    match state {
+        WalkState::Standing => "standing",
+        WalkState::Walking => "walking",
+        WalkState::Stopping => "stopping at the next double support, then standing",
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn non_finite_fields_are_named() {
+        let r = OptimizeGaitRequest {
+            step_height: f64::NAN,
+            ..Default::default()
+        };
+        assert!(check_finite(&r).expect_err("NaN").contains("step_height"));
+        check_finite(&OptimizeGaitRequest::default()).expect("zeros are fine");
+    }
+
+    #[test]
+    fn stand_in_refuses() {
+        let mut o = unavailable_optimiser();
+        let out = o.optimise(&OptimizeGaitRequest::default());
+        assert!(!out.response.success);
+        assert_eq!(out.response.message, UNAVAILABLE);
+        assert!(out.apply.is_none());
+    }
+
+    #[test]
+    fn a_panic_becomes_a_refusal() {
+        let mut o = |_: &OptimizeGaitRequest| -> Optimised { panic!("boom") };
+        let out = run_guarded(&mut o, &OptimizeGaitRequest::default());
+        assert!(!out.response.success);
+        assert!(out.response.message.contains("boom"));
+    }
+
+    #[test]
+    fn success_without_a_change_is_not_claimed_applied() {
+        let (tx, _rx) = mpsc::channel();
+        let done = Done {
+            id: RmwRequestId::default(),
+            apply: true,
+            outcome: Optimised::answer(OptimizeGaitResponse {
+                success: true,
+                feasible: true,
+                ..Default::default()
+            }),
+        };
+        assert!(!finish(done, &tx).success);
+    }
+}

@@ -1,0 +1,551 @@
+//! Property tests of the robot model over random states of both checked-in robots.
+//!
+//! Dynamics are checked against quantities built without the Newton-Euler recursion:
+//! - the power balance dT/dt = tau . qd + f_base . v_base (no gravity), by central differences of
+//!   [`Robot::kinetic_energy`];
+//! - the mass matrix assembled from RNEA columns is symmetric positive definite and gives the same
+//!   kinetic energy, and the RNEA is that matrix times the acceleration plus a bias;
+//! - each joint torque obeys Lagrange's equation, tau_j = d/dt(dT/dqd_j) - dT/dq_j + dV/dq_j,
+//!   with every derivative taken numerically from the kinetic energy and the centre of mass
+//!   (the base twist is a body-frame quasi-velocity, which adds no term to the joints' equations);
+//! - the required contact wrench equals the rate of change of the total momentum minus gravity's
+//!   wrench (Newton-Euler for the whole robot), the momentum differentiated along the motion.
+//!
+//! Kinematics: placement algebra round trips, forward kinematics against the chain walk, leg IK
+//! round trips. Contact and support: the minimum-norm split of a wrench between two feet, and the
+//! signed distance to a rectangle.
+
+use nalgebra::{DMatrix, DVector, Matrix3, Point2, Point3, Rotation3, Vector3};
+use proptest::prelude::*;
+use re_gait::model::{
+    BaseState, Chain, ConvexPolygon, GRAVITY, Motion, Placement, Robot, Wrench, split_min_norm,
+};
+use std::path::Path;
+use std::sync::LazyLock;
+
+const CASES: u32 = 64;
+/// More joints than either robot has; each robot uses the first `dof` entries.
+const MAX_DOF: usize = 23;
+
+static ROBOTS: LazyLock<Vec<Robot>> = LazyLock::new(|| {
+    ["robo_erectus.urdf", "re_sagittal7.urdf"]
+        .iter()
+        .map(|name| {
+            let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("urdf")
+                .join(name);
+            Robot::from_urdf_file(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+        })
+        .collect()
+});
+
+/// A random state, independent of the robot: joint positions as fractions of the limit range.
+#[derive(Clone, Debug)]
+struct Sample {
+    unit_q: Vec<f64>,
+    qd: Vec<f64>,
+    qdd: Vec<f64>,
+    rot: [f64; 3],
+    pos: [f64; 3],
+    twist: [f64; 6],
+    accel: [f64; 6],
+}
+
+fn sample() -> impl Strategy<Value = Sample> {
+    (
+        prop::collection::vec(0.0..1.0f64, MAX_DOF),
+        prop::collection::vec(-3.0..3.0f64, MAX_DOF),
+        prop::collection::vec(-20.0..20.0f64, MAX_DOF),
+        prop::array::uniform3(-1.8..1.8f64),
+        prop::array::uniform3(-1.0..1.0f64),
+        prop::array::uniform6(-2.0..2.0f64),
+        prop::array::uniform6(-10.0..10.0f64),
+    )
+        .prop_map(|(unit_q, qd, qdd, rot, pos, twist, accel)| Sample {
+            unit_q,
+            qd,
+            qdd,
+            rot,
+            pos,
+            twist,
+            accel,
+        })
+}
+
+/// A sample made concrete for one robot.
+struct State {
+    q: Vec<f64>,
+    qd: Vec<f64>,
+    qdd: Vec<f64>,
+    base: BaseState,
+}
+
+fn motion6(v: &[f64; 6]) -> Motion {
+    Motion::new(
+        Vector3::new(v[0], v[1], v[2]),
+        Vector3::new(v[3], v[4], v[5]),
+    )
+}
+
+fn placement(rot: &[f64; 3], pos: &[f64; 3]) -> Placement {
+    Placement {
+        rot: *Rotation3::new(Vector3::from(*rot)).matrix(),
+        pos: Vector3::from(*pos),
+    }
+}
+
+impl State {
+    fn new(robot: &Robot, s: &Sample) -> State {
+        let n = robot.dof();
+        let q = robot
+            .joints()
+            .iter()
+            .zip(&s.unit_q)
+            .map(|(j, u)| j.limits.lower + u * (j.limits.upper - j.limits.lower))
+            .collect();
+        State {
+            q,
+            qd: s.qd[..n].to_vec(),
+            qdd: s.qdd[..n].to_vec(),
+            base: BaseState {
+                pose: placement(&s.rot, &s.pos),
+                twist: motion6(&s.twist),
+                accel: motion6(&s.accel),
+            },
+        }
+    }
+
+    /// The state a time `t` later along q(t) = q + qd t + qdd t^2/2 and a base twist growing at
+    /// the constant rate `accel` (body frame), the base pose integrated exactly to second order.
+    fn at(&self, t: f64) -> State {
+        let n = self.q.len();
+        let q = (0..n)
+            .map(|k| self.q[k] + self.qd[k] * t + 0.5 * self.qdd[k] * t * t)
+            .collect();
+        let qd = (0..n).map(|k| self.qd[k] + self.qdd[k] * t).collect();
+        let b = &self.base;
+        let xi = b.twist.add_scaled(&b.accel, 0.5 * t);
+        let pose = b.pose.compose(&se3_exp(&xi.angular, &xi.linear, t));
+        State {
+            q,
+            qd,
+            qdd: self.qdd.clone(),
+            base: BaseState {
+                pose,
+                twist: b.twist.add_scaled(&b.accel, t),
+                accel: b.accel,
+            },
+        }
+    }
+}
+
+/// exp of the body twist (w, v) held for time t: rotation exp([w t]), translation J(w t) v t.
+fn se3_exp(w: &Vector3<f64>, v: &Vector3<f64>, t: f64) -> Placement {
+    let phi = w * t;
+    let theta = phi.norm();
+    // (1 - cos x) / x^2 and (x - sin x) / x^3, by their series where they cancel.
+    let (a, b) = if theta < 1e-2 {
+        let t2 = theta * theta;
+        (
+            0.5 - t2 / 24.0 + t2 * t2 / 720.0,
+            1.0 / 6.0 - t2 / 120.0 + t2 * t2 / 5040.0,
+        )
+    } else {
+        (
+            (1.0 - theta.cos()) / (theta * theta),
+            (theta - theta.sin()) / (theta * theta * theta),
+        )
+    };
+    let k = phi.cross_matrix();
+    let jac = Matrix3::identity() + k * a + k * k * b;
+    Placement {
+        rot: *Rotation3::new(phi).matrix(),
+        pos: jac * (v * t),
+    }
+}
+
+fn rnea(robot: &Robot, s: &State, gravity: f64) -> (Vec<f64>, Wrench) {
+    let mut ws = robot.workspace();
+    let mut tau = vec![0.0; robot.dof()];
+    let w = robot.rnea(
+        &mut ws,
+        &s.base,
+        &s.q,
+        &s.qd,
+        &s.qdd,
+        &[],
+        gravity,
+        &mut tau,
+    );
+    (tau, w)
+}
+
+/// Kinetic energy with generalised velocity nu = (base angular, base linear, joint rates).
+fn kinetic(robot: &Robot, q: &[f64], nu: &[f64]) -> f64 {
+    let mut ws = robot.workspace();
+    let v0 = Motion::new(
+        Vector3::new(nu[0], nu[1], nu[2]),
+        Vector3::new(nu[3], nu[4], nu[5]),
+    );
+    robot.kinetic_energy(&mut ws, q, &v0, &nu[6..])
+}
+
+fn nu_of(s: &State) -> Vec<f64> {
+    let t = &s.base.twist;
+    let mut nu = vec![
+        t.angular.x,
+        t.angular.y,
+        t.angular.z,
+        t.linear.x,
+        t.linear.y,
+        t.linear.z,
+    ];
+    nu.extend_from_slice(&s.qd);
+    nu
+}
+
+fn wrench_vec(w: &Wrench) -> [f64; 6] {
+    [
+        w.moment.x, w.moment.y, w.moment.z, w.force.x, w.force.y, w.force.z,
+    ]
+}
+
+/// The mass matrix by columns: the base wrench and torques for a unit generalised acceleration
+/// with zero velocity and no gravity. Rows pair with nu: (base moment, base force, torques).
+fn mass_matrix(robot: &Robot, pose: &Placement, q: &[f64]) -> DMatrix<f64> {
+    let n = robot.dof();
+    let mut m = DMatrix::zeros(n + 6, n + 6);
+    let zeros = vec![0.0; n];
+    for c in 0..n + 6 {
+        let mut acc = [0.0; 6];
+        let mut qdd = zeros.clone();
+        if c < 6 {
+            acc[c] = 1.0;
+        } else {
+            qdd[c - 6] = 1.0;
+        }
+        let s = State {
+            q: q.to_vec(),
+            qd: zeros.clone(),
+            qdd,
+            base: BaseState {
+                pose: *pose,
+                twist: Motion::zero(),
+                accel: motion6(&acc),
+            },
+        };
+        let (tau, w) = rnea(robot, &s, 0.0);
+        let col: Vec<f64> = wrench_vec(&w).into_iter().chain(tau).collect();
+        m.set_column(c, &DVector::from_vec(col));
+    }
+    m
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(CASES))]
+
+    /// With no gravity, the rate of change of kinetic energy is the power of the joint torques
+    /// and of the wrench on the base.
+    #[test]
+    fn energy_rate_is_the_power_of_torques_and_base_wrench(s in sample()) {
+        for robot in ROBOTS.iter() {
+            let st = State::new(robot, &s);
+            let (tau, w) = rnea(robot, &st, 0.0);
+            let power = dot(&tau, &st.qd) + st.base.twist.dot(&w);
+            let h = 1e-5;
+            let (sp, sm) = (st.at(h), st.at(-h));
+            let rate = (kinetic(robot, &sp.q, &nu_of(&sp)) - kinetic(robot, &sm.q, &nu_of(&sm)))
+                / (2.0 * h);
+            let scale = power.abs().max(1.0);
+            prop_assert!((rate - power).abs() < 1e-6 * scale,
+                "{}: dT/dt {rate} != power {power}", robot.name());
+        }
+    }
+
+    /// The mass matrix from RNEA columns is symmetric positive definite, gives the kinetic
+    /// energy as 1/2 nu^T M nu, and RNEA is M times the acceleration plus the zero-acceleration
+    /// bias.
+    #[test]
+    fn mass_matrix_from_rnea_columns(s in sample()) {
+        for robot in ROBOTS.iter() {
+            let st = State::new(robot, &s);
+            let m = mass_matrix(robot, &st.base.pose, &st.q);
+            let asym = (&m - m.transpose()).amax();
+            prop_assert!(asym < 1e-12 * m.amax(), "{}: M not symmetric ({asym:.3e})", robot.name());
+            let eig = m.clone().symmetric_eigen().eigenvalues;
+            prop_assert!(eig.min() > 0.0, "{}: M not positive definite ({})", robot.name(), eig.min());
+            let nu = DVector::from_vec(nu_of(&st));
+            let ke = 0.5 * nu.dot(&(&m * &nu));
+            let ke_direct = kinetic(robot, &st.q, nu.as_slice());
+            prop_assert!((ke - ke_direct).abs() < 1e-10 * ke_direct.max(1.0),
+                "{}: 1/2 nu^T M nu = {ke} but T = {ke_direct}", robot.name());
+            // tau(q, nu, nu') = M nu' + tau(q, nu, 0).
+            let (tau, w) = rnea(robot, &st, GRAVITY);
+            let mut rest = State { qdd: vec![0.0; robot.dof()], ..st.at(0.0) };
+            rest.base.accel = Motion::zero();
+            let (tau0, w0) = rnea(robot, &rest, GRAVITY);
+            let mut nu_dot = wrench_vec(&Wrench::new(st.base.accel.angular, st.base.accel.linear)).to_vec();
+            nu_dot.extend_from_slice(&st.qdd);
+            let predicted = &m * DVector::from_vec(nu_dot);
+            let full: Vec<f64> = wrench_vec(&w).into_iter().chain(tau).collect();
+            let bias: Vec<f64> = wrench_vec(&w0).into_iter().chain(tau0).collect();
+            for k in 0..full.len() {
+                let want = predicted[k] + bias[k];
+                prop_assert!((full[k] - want).abs() < 1e-9 * want.abs().max(1.0),
+                    "{}: row {k}: rnea {} != M a + b {want}", robot.name(), full[k]);
+            }
+        }
+    }
+
+    /// Lagrange's equations for the joints, every derivative taken numerically:
+    /// the generalised momentum dT/dqd_j exactly by a unit central difference (T is quadratic in
+    /// nu), its rate and dT/dq_j by central differences, and the gravity force dV/dq_j from the
+    /// centre of mass with the base pose fixed.
+    #[test]
+    fn joint_torques_obey_lagrange(s in sample()) {
+        for robot in ROBOTS.iter() {
+            let st = State::new(robot, &s);
+            let n = robot.dof();
+            let (tau, _) = rnea(robot, &st, GRAVITY);
+            let momentum = |q: &[f64], nu: &[f64], k: usize| {
+                let (mut up, mut down) = (nu.to_vec(), nu.to_vec());
+                up[k] += 1.0;
+                down[k] -= 1.0;
+                (kinetic(robot, q, &up) - kinetic(robot, q, &down)) / 2.0
+            };
+            let h = 1e-5;
+            let (sp, sm) = (st.at(h), st.at(-h));
+            let (nu, nup, num) = (nu_of(&st), nu_of(&sp), nu_of(&sm));
+            let weight = robot.total_mass() * GRAVITY;
+            let height = |q: &[f64]| {
+                let mut ws = robot.workspace();
+                robot.forward_kinematics(&mut ws, &st.base.pose, q);
+                weight * robot.center_of_mass(&ws).z
+            };
+            for j in 0..n {
+                let p_rate = (momentum(&sp.q, &nup, 6 + j) - momentum(&sm.q, &num, 6 + j)) / (2.0 * h);
+                let (mut qp, mut qm) = (st.q.clone(), st.q.clone());
+                qp[j] += h;
+                qm[j] -= h;
+                let dt_dq = (kinetic(robot, &qp, &nu) - kinetic(robot, &qm, &nu)) / (2.0 * h);
+                let dv_dq = (height(&qp) - height(&qm)) / (2.0 * h);
+                let want = p_rate - dt_dq + dv_dq;
+                prop_assert!((tau[j] - want).abs() < 1e-6 * want.abs().max(1.0),
+                    "{}: joint {j}: rnea {} != Lagrange {want}", robot.name(), tau[j]);
+            }
+        }
+    }
+
+    /// Newton-Euler for the whole robot: the contact wrench it needs is the rate of change of its
+    /// momentum (world axes, about the world origin) minus gravity's wrench.
+    #[test]
+    fn contact_wrench_is_momentum_rate_minus_gravity(s in sample()) {
+        for robot in ROBOTS.iter() {
+            let st = State::new(robot, &s);
+            let n = robot.dof();
+            let mut ws = robot.workspace();
+            let mut scratch = vec![0.0; n];
+            let needed = robot.required_contact_wrench(
+                &mut ws, &st.base, &st.q, &st.qd, &st.qdd, GRAVITY, &mut scratch);
+            let com = robot.center_of_mass(&ws);
+            let momentum_at = |t: f64| {
+                let sx = st.at(t);
+                let mut ws = robot.workspace();
+                let mut tau = vec![0.0; n];
+                robot.rnea(&mut ws, &sx.base, &sx.q, &sx.qd, &sx.qdd, &[], 0.0, &mut tau);
+                robot.momentum_world(&ws)
+            };
+            let h = 1e-5;
+            let (hp, hm) = (momentum_at(h), momentum_at(-h));
+            let rate = Wrench::new((hp.moment - hm.moment) / (2.0 * h), (hp.force - hm.force) / (2.0 * h));
+            let g = Vector3::new(0.0, 0.0, -robot.total_mass() * GRAVITY);
+            let gravity = Wrench::new(com.coords.cross(&g), g);
+            let want = rate - gravity;
+            let err = (needed.force - want.force).amax().max((needed.moment - want.moment).amax());
+            let scale = want.force.amax().max(want.moment.amax()).max(1.0);
+            prop_assert!(err < 1e-6 * scale, "{}: contact wrench off by {err:.3e}", robot.name());
+        }
+    }
+
+    /// Placements: compose with the inverse is the identity, composition is associative and acts
+    /// on points as the two in turn, the isometry round trip is exact, motions and wrenches go to
+    /// the child frame and back unchanged, and power does not depend on the frame.
+    #[test]
+    fn placement_round_trips(
+        ra in prop::array::uniform3(-3.0..3.0f64), pa in prop::array::uniform3(-2.0..2.0f64),
+        rb in prop::array::uniform3(-3.0..3.0f64), pb in prop::array::uniform3(-2.0..2.0f64),
+        rc in prop::array::uniform3(-3.0..3.0f64), pc in prop::array::uniform3(-2.0..2.0f64),
+        m in prop::array::uniform6(-5.0..5.0f64), f in prop::array::uniform6(-5.0..5.0f64),
+    ) {
+        let (a, b, c) = (placement(&ra, &pa), placement(&rb, &pb), placement(&rc, &pc));
+        let close = |x: &Placement, y: &Placement| (x.rot - y.rot).amax().max((x.pos - y.pos).amax());
+        prop_assert!(close(&a.compose(&a.inverse()), &Placement::identity()) < 1e-14);
+        prop_assert!(close(&a.inverse().compose(&a), &Placement::identity()) < 1e-14);
+        prop_assert!(close(&a.compose(&b).compose(&c), &a.compose(&b.compose(&c))) < 1e-14);
+        prop_assert!(close(&a.compose(&b).inverse(), &b.inverse().compose(&a.inverse())) < 1e-14);
+        let p = Point3::new(pc[0], pc[1], pc[2]);
+        let once = a.compose(&b).transform_point(&p);
+        let twice = a.transform_point(&b.transform_point(&p));
+        prop_assert!((once - twice).amax() < 1e-14);
+        prop_assert!(close(&Placement::from_isometry(&a.to_isometry()), &a) < 1e-14);
+        let (mo, wr) = (motion6(&m), Wrench::new(motion6(&f).angular, motion6(&f).linear));
+        let back = a.motion_to_parent(&a.motion_to_child(&mo));
+        prop_assert!((back.angular - mo.angular).amax().max((back.linear - mo.linear).amax()) < 1e-13);
+        let wback = a.wrench_to_parent(&a.wrench_to_child(&wr));
+        prop_assert!((wback.moment - wr.moment).amax().max((wback.force - wr.force).amax()) < 1e-13);
+        let power_child = a.motion_to_child(&mo).dot(&a.wrench_to_child(&wr));
+        prop_assert!((power_child - mo.dot(&wr)).abs() < 1e-12);
+        // Composite motion transforms act as the two in turn.
+        let via = b.motion_to_child(&a.motion_to_child(&mo));
+        let direct = a.compose(&b).motion_to_child(&mo);
+        prop_assert!((via.angular - direct.angular).amax().max((via.linear - direct.linear).amax()) < 1e-13);
+    }
+
+    /// Forward kinematics places every link at base * (its pose relative to the root).
+    #[test]
+    fn forward_kinematics_agrees_with_the_chain_walk(s in sample()) {
+        for robot in ROBOTS.iter() {
+            let st = State::new(robot, &s);
+            let mut ws = robot.workspace();
+            robot.forward_kinematics(&mut ws, &st.base.pose, &st.q);
+            for i in 0..robot.links().len() {
+                let want = st.base.pose.compose(&robot.pose_in_root(i, &st.q));
+                let got = ws.link_placement(i);
+                prop_assert!((got.rot - want.rot).amax().max((got.pos - want.pos).amax()) < 1e-14);
+            }
+        }
+    }
+
+    /// FK -> IK -> FK for both legs of both robots: from a start perturbed by up to 0.1 rad, leg
+    /// IK reaches the sole pose that forward kinematics gave. The 3-joint sagittal legs get
+    /// in-plane targets because the targets come from their own forward kinematics.
+    #[test]
+    fn leg_ik_round_trip(s in sample(), noise in prop::collection::vec(-0.1..0.1f64, MAX_DOF)) {
+        for robot in ROBOTS.iter() {
+            for side in ["left", "right"] {
+                let sole = robot.require_link(&format!("{side}_sole")).expect("sole");
+                let chain = Chain::new(robot, sole);
+                let mut q = leg_pose(robot, &chain, &s.unit_q);
+                let target = chain.tip_pose(robot, &q);
+                for (k, &j) in chain.joints.iter().enumerate() {
+                    q[j] += noise[k];
+                }
+                let residual = chain.solve(robot, &target, &mut q);
+                prop_assert!(residual.is_ok(), "{} {side}: {residual:?}", robot.name());
+                let got = chain.tip_pose(robot, &q);
+                let err = (got.rot - target.rot).amax().max((got.pos - target.pos).amax());
+                prop_assert!(err < 1e-9, "{} {side}: IK pose error {err:.3e}", robot.name());
+            }
+        }
+    }
+
+    /// The minimum-norm split adds up to the total, and any other split that adds up to the total
+    /// (moving some wrench from one foot to the other) has a larger norm; the least-norm solution
+    /// is orthogonal to every such move.
+    #[test]
+    fn split_min_norm_is_exact_and_least_norm(
+        total in prop::array::uniform6(-50.0..50.0f64),
+        left in prop::array::uniform3(-0.3..0.3f64),
+        right in prop::array::uniform3(-0.3..0.3f64),
+        moves in prop::collection::vec(prop::array::uniform6(-10.0..10.0f64), 8),
+    ) {
+        let total = Wrench::new(motion6(&total).angular, motion6(&total).linear);
+        let (pl, pr) = (Point3::from(Vector3::from(left)), Point3::from(Vector3::from(right)));
+        let [l, r] = split_min_norm(&total, &pl, &pr);
+        let sum = l.about_origin() + r.about_origin();
+        let scale = wrench_vec(&total).iter().fold(1.0f64, |a, b| a.max(b.abs()));
+        prop_assert!((sum.moment - total.moment).amax().max((sum.force - total.force).amax()) < 1e-12 * scale);
+        let x: Vec<f64> = wrench_vec(&l.wrench).into_iter().chain(wrench_vec(&r.wrench)).collect();
+        let norm2 = dot(&x, &x);
+        for mv in &moves {
+            // Move the wrench d (about the origin) from the right foot to the left one.
+            let d = Wrench::new(motion6(mv).angular, motion6(mv).linear);
+            let dl = Wrench::new(d.moment_about(&pl), d.force);
+            let dr = Wrench::new(-d.moment_about(&pr), -d.force);
+            let z: Vec<f64> = wrench_vec(&dl).into_iter().chain(wrench_vec(&dr)).collect();
+            let other: Vec<f64> = x.iter().zip(&z).map(|(a, b)| a + b).collect();
+            prop_assert!(dot(&other, &other) > norm2, "another split has a smaller norm");
+            prop_assert!(dot(&x, &z).abs() < 1e-9 * norm2.sqrt().max(1.0) * dot(&z, &z).sqrt());
+            // That other split is still valid: it adds up to the total.
+            let moved = (l.wrench + dl, r.wrench + dr);
+            let again = Wrench::new(moved.0.moment + pl.coords.cross(&moved.0.force), moved.0.force)
+                + Wrench::new(moved.1.moment + pr.coords.cross(&moved.1.force), moved.1.force);
+            prop_assert!((again.moment - total.moment).amax().max((again.force - total.force).amax()) < 1e-10 * scale);
+        }
+    }
+
+    /// Signed distance to an axis-aligned rectangle, against the closed form: inside, the distance
+    /// to the nearest edge; outside, minus the Euclidean distance to the rectangle (to a corner in
+    /// the corner regions).
+    #[test]
+    fn rectangle_signed_distance(
+        x0 in -1.0..1.0f64, y0 in -1.0..1.0f64, w in 0.05..1.0f64, h in 0.05..1.0f64,
+        interior in prop::collection::vec((0.0..1.0f64, 0.0..1.0f64), 0..6),
+        points in prop::collection::vec((-2.5..2.5f64, -2.5..2.5f64), 16),
+    ) {
+        let (x1, y1) = (x0 + w, y0 + h);
+        let mut pts = vec![
+            Point2::new(x1, y1), Point2::new(x0, y0), Point2::new(x0, y1), Point2::new(x1, y0),
+        ];
+        pts.extend(interior.iter().map(|(u, v)| Point2::new(x0 + u * w, y0 + v * h)));
+        let poly = ConvexPolygon::hull(&pts);
+        prop_assert_eq!(poly.vertices().len(), 4);
+        let closed_form = |p: &Point2<f64>| {
+            let dx = (x0 - p.x).max(0.0).max(p.x - x1);
+            let dy = (y0 - p.y).max(0.0).max(p.y - y1);
+            if dx > 0.0 || dy > 0.0 {
+                -(dx * dx + dy * dy).sqrt()
+            } else {
+                (p.x - x0).min(x1 - p.x).min(p.y - y0).min(y1 - p.y)
+            }
+        };
+        for (px, py) in &points {
+            let p = Point2::new(*px, *py);
+            prop_assert!((poly.signed_distance(&p) - closed_form(&p)).abs() < 1e-12,
+                "at {p:?}: {} != {}", poly.signed_distance(&p), closed_form(&p));
+        }
+        for corner in [Point2::new(x0, y0), Point2::new(x1, y1)] {
+            prop_assert!(poly.signed_distance(&corner).abs() < 1e-12);
+            let out = corner + (corner - Point2::new(x0 + w / 2.0, y0 + h / 2.0)).normalize() * 0.1;
+            prop_assert!((poly.signed_distance(&out) + 0.1).abs() < 1e-12);
+        }
+        let centre = Point2::new(x0 + w / 2.0, y0 + h / 2.0);
+        prop_assert!((poly.signed_distance(&centre) - w.min(h) / 2.0).abs() < 1e-12);
+    }
+}
+
+/// A leg pose away from the straight-knee singularity: every leg joint within the inner 80 % of
+/// its range, the knee bent at least 0.3 rad; the other joints at zero.
+fn leg_pose(robot: &Robot, chain: &Chain, unit: &[f64]) -> Vec<f64> {
+    let mut q = vec![0.0; robot.dof()];
+    for (k, &j) in chain.joints.iter().enumerate() {
+        let joint = &robot.joints()[j];
+        let (mut lo, mut hi) = (joint.limits.lower, joint.limits.upper);
+        if joint.name.ends_with("knee") {
+            lo = lo.max(0.3);
+        }
+        let margin = 0.1 * (hi - lo);
+        (lo, hi) = (lo + margin, hi - margin);
+        q[j] = lo + unit[k] * (hi - lo);
+    }
+    q
+}
+
+#[test]
+fn debug_ik_tmp() {
+    let robot = &ROBOTS[0];
+    let sole = robot.require_link("left_sole").unwrap();
+    let chain = Chain::new(robot, sole);
+    let mut q = leg_pose(robot, &chain, &[0.0; 23]);
+    let target = chain.tip_pose(robot, &q);
+    q[chain.joints[3]] += 0.04350910026389239;
+    q[chain.joints[4]] += -0.04143402421782369;
+    let res = chain.solve(robot, &target, &mut q);
+    let got = chain.tip_pose(robot, &q);
+    eprintln!("res {res:?} pos err {:e} rot err {:e}", (got.pos - target.pos).amax(), (got.rot - target.rot).amax());
+    for iters in [1usize, 2, 3, 5, 10, 20, 40] { let _ = iters; }
+}
