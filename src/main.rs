@@ -21,13 +21,30 @@ enum Command {
         /// The URDF (default: the checked-in Robo-Erectus).
         urdf: Option<PathBuf>,
     },
+    /// Run the ROS 2 node `re_gait` (also what no subcommand does).
+    Node(cli::node::NodeArgs),
+    /// Call a service of a running node: `call optimize [...]`, `call walk true|false`.
+    Call(cli::call::CallArgs),
+    /// Optimise a gait offline; write gait.yaml, trajectory.csv and SVG pictures.
+    Optimize(cli::optimize::OptimizeArgs),
+    /// Write the trajectory and pictures of an existing gait file.
+    Export(cli::optimize::ExportArgs),
+    /// Serve the cost function on stdin/stdout for external optimisers.
+    Evaluate(cli::optimize::EvaluateArgs),
 }
 
 fn main() {
-    let args = Args::parse();
+    // ROS launch appends `--ros-args ...`: take that part out before clap sees the rest.
+    let (argv, ros_args) = cli::node::split_ros_args(std::env::args_os());
+    let args = Args::parse_from(argv);
     let result: Result<()> = match args.command {
         Some(Command::Model { urdf }) => cli::model::run(urdf.as_deref()),
-        None => cli::model::run(None),
+        Some(Command::Node(a)) => cli::node::run(a, ros_args),
+        Some(Command::Call(c)) => cli::call::run(c),
+        Some(Command::Optimize(a)) => cli::optimize::run_optimize(a),
+        Some(Command::Export(a)) => cli::optimize::run_export(a),
+        Some(Command::Evaluate(a)) => cli::optimize::run_evaluate(a),
+        None => cli::node::run(Default::default(), ros_args),
     };
     if let Err(e) = result {
         eprintln!("re-gait: {e:#}");

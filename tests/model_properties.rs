@@ -534,18 +534,3 @@ fn leg_pose(robot: &Robot, chain: &Chain, unit: &[f64]) -> Vec<f64> {
     }
     q
 }
-
-#[test]
-fn debug_ik_tmp() {
-    let robot = &ROBOTS[0];
-    let sole = robot.require_link("left_sole").unwrap();
-    let chain = Chain::new(robot, sole);
-    let mut q = leg_pose(robot, &chain, &[0.0; 23]);
-    let target = chain.tip_pose(robot, &q);
-    q[chain.joints[3]] += 0.04350910026389239;
-    q[chain.joints[4]] += -0.04143402421782369;
-    let res = chain.solve(robot, &target, &mut q);
-    let got = chain.tip_pose(robot, &q);
-    eprintln!("res {res:?} pos err {:e} rot err {:e}", (got.pos - target.pos).amax(), (got.rot - target.rot).amax());
-    for iters in [1usize, 2, 3, 5, 10, 20, 40] { let _ = iters; }
-}

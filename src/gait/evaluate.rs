@@ -183,6 +183,25 @@ pub fn evaluate(
     finish(tot, settings)
 }
 
+/// Evaluate `plan` at `count` samples `dt` apart from time 0, keeping every sample (export).
+pub fn record(
+    plan: &GaitPlan,
+    settings: &CostSettings,
+    count: usize,
+    dt: f64,
+) -> (Evaluation, Vec<SampleRecord>) {
+    let mut scratch = EvalScratch::new(plan);
+    let mut out = Vec::with_capacity(count);
+    let mut tot = Totals {
+        min_margin: f64::INFINITY,
+        ..Default::default()
+    };
+    for i in 0..count {
+        evaluate_sample(plan, settings, &mut scratch, i as f64 * dt, &mut tot, Some(&mut out));
+    }
+    (finish(tot, settings), out)
+}
+
 fn finish(tot: Totals, settings: &CostSettings) -> Evaluation {
     let count = f64::from(tot.n.max(1));
     let mut v = tot.v;

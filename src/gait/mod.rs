@@ -2,6 +2,8 @@
 //! them into the stream of setpoints.
 
 pub mod evaluate;
+pub mod export;
+pub mod file;
 pub mod mirror;
 pub mod plan;
 pub mod setpoint;

@@ -76,6 +76,11 @@ pub struct NodeParams {
     pub service_mapping: ServiceMappingParam,
     /// Period of `/diagnostics`, s. Default 1.0, bounds [0.1, 60].
     pub diagnostics_period_s: f64,
+    /// Real-time (SCHED_FIFO) priority of the servo thread, as ros2_control's controller manager
+    /// uses for its loop; 0 keeps the normal scheduler. Default 50, bounds [0, 99]. Needs
+    /// CAP_SYS_NICE or an rtprio limit (`ulimit -r`); without either the node warns and runs at
+    /// normal priority.
+    pub servo_priority: u32,
 }
 
 impl Default for NodeParams {
@@ -85,6 +90,7 @@ impl Default for NodeParams {
             lookahead_points: 4,
             service_mapping: ServiceMappingParam::Auto,
             diagnostics_period_s: 1.0,
+            servo_priority: 50,
         }
     }
 }
@@ -147,6 +153,13 @@ impl NodeParams {
                 bound: "[1, 100] points",
             });
         }
+        if self.servo_priority > 99 {
+            return Err(ConfigError::OutOfRange {
+                field: "servo_priority",
+                value: self.servo_priority.to_string(),
+                bound: "[0, 99] (SCHED_FIFO priority; 0: normal scheduling)",
+            });
+        }
         check_f64(
             "diagnostics_period_s",
             self.diagnostics_period_s,
@@ -186,7 +199,13 @@ impl NodeParams {
         let ros = node
             .get("ros__parameters")
             .ok_or("no `re_gait: ros__parameters:` section")?;
-        match ros.get("node") {
+        Self::from_section(ros.get("node"))
+    }
+
+    /// Parse the `node:` section itself (`None`: absent, the defaults; not validated). For a
+    /// caller that has already split the params file into its sections.
+    pub fn from_section(node: Option<&serde_yaml::Value>) -> Result<NodeParams, String> {
+        match node {
             None => Ok(NodeParams::default()),
             Some(v) => {
                 serde_yaml::from_value(v.clone()).map_err(|e| format!("{NODE_SECTION}: {e}"))
@@ -318,6 +337,13 @@ mod tests {
                     ..Default::default()
                 },
                 "diagnostics_period_s",
+            ),
+            (
+                NodeParams {
+                    servo_priority: 100,
+                    ..Default::default()
+                },
+                "servo_priority",
             ),
         ] {
             let msg = p.validate().expect_err("out of range").to_string();

@@ -25,6 +25,8 @@ pub struct Snapshot {
     pub clamped: u64,
     /// Worst wake-up lateness since the previous snapshot, s.
     pub max_late_s: f64,
+    /// Longest tick since the previous snapshot, s.
+    pub max_tick_s: f64,
     /// Last ZMP margin, m.
     pub margin_m: f64,
     /// Last walker state.
@@ -41,6 +43,7 @@ impl Snapshot {
             publish_failures: stats.publish_failures.load(Ordering::Relaxed),
             clamped: stats.clamped.load(Ordering::Relaxed),
             max_late_s: stats.max_late_ns.swap(0, Ordering::Relaxed) as f64 * 1e-9,
+            max_tick_s: stats.max_tick_ns.swap(0, Ordering::Relaxed) as f64 * 1e-9,
             margin_m: stats.margin(),
             state: stats.state(),
         }
@@ -58,6 +61,8 @@ pub struct Context {
     pub last_cost: Option<f64>,
     /// The robot's name, as the hardware id.
     pub hardware_id: String,
+    /// The servo thread runs at real-time priority.
+    pub realtime: bool,
 }
 
 /// Achieved rate over a window, Hz.
@@ -123,6 +128,8 @@ pub fn status(prev: &Snapshot, now: &Snapshot, ctx: &Context) -> DiagnosticStatu
             kv("publish_failures", now.publish_failures.to_string()),
             kv("limit_holds", now.clamped.to_string()),
             kv("max_wake_late_ms", format!("{:.3}", now.max_late_s * 1e3)),
+            kv("max_tick_ms", format!("{:.3}", now.max_tick_s * 1e3)),
+            kv("realtime", ctx.realtime.to_string()),
             kv("zmp_margin_m", format!("{:.5}", now.margin_m)),
             kv(
                 "last_cost",
@@ -156,6 +163,7 @@ mod tests {
             publish_failures: 0,
             clamped: 0,
             max_late_s: 0.0,
+            max_tick_s: 0.0,
             margin_m: 0.02,
             state: WalkState::Standing,
         }
@@ -167,6 +175,7 @@ mod tests {
             optimising: false,
             last_cost: None,
             hardware_id: "robo_erectus".into(),
+            realtime: true,
         }
     }
 

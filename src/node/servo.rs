@@ -68,6 +68,8 @@ pub struct ServoStats {
     pub clamped: AtomicU64,
     /// Largest wake-up lateness since last taken, ns.
     pub max_late_ns: AtomicU64,
+    /// Longest tick (sample, fill, publish) since last taken, ns.
+    pub max_tick_ns: AtomicU64,
     /// ZMP margin of the last tick, m (f64 bits).
     pub margin_bits: AtomicU64,
     /// [`WalkState`] of the last tick, as [`state_code`].
@@ -109,6 +111,8 @@ pub struct Servo {
     pub walker: Walker,
     /// Tick rate, Hz.
     pub rate_hz: f64,
+    /// SCHED_FIFO priority to ask for (0: normal scheduling).
+    pub priority: u32,
     /// Points per trajectory message.
     pub lookahead_points: usize,
     /// Joint names in URDF order.
@@ -126,11 +130,40 @@ pub struct Servo {
 }
 
 impl Servo {
-    /// Start the loop on a thread of its own.
-    pub fn spawn(self) -> std::io::Result<JoinHandle<()>> {
-        std::thread::Builder::new()
+    /// Start the loop on a thread of its own. Also says whether the thread got the real-time
+    /// priority it asked for (`Err` with the reason when not).
+    pub fn spawn(self) -> std::io::Result<(JoinHandle<()>, Result<(), String>)> {
+        let (tx, rx) = std::sync::mpsc::sync_channel(1);
+        let handle = std::thread::Builder::new()
             .name("re_gait servo".into())
-            .spawn(move || Loop::new(self).run())
+            .spawn(move || {
+                let _ = tx.send(set_realtime(self.priority));
+                Loop::new(self).run()
+            })?;
+        let rt = rx
+            .recv()
+            .unwrap_or_else(|_| Err("the servo thread ended at once".into()));
+        Ok((handle, rt))
+    }
+}
+
+/// Ask for SCHED_FIFO at `priority` for the calling thread (0: leave it as it is).
+fn set_realtime(priority: u32) -> Result<(), String> {
+    if priority == 0 {
+        return Ok(());
+    }
+    let param = libc::sched_param {
+        sched_priority: priority as libc::c_int,
+    };
+    // SAFETY: pthread_self() is the calling thread, and `param` outlives the call.
+    let rc = unsafe { libc::pthread_setschedparam(libc::pthread_self(), libc::SCHED_FIFO, &param) };
+    if rc == 0 {
+        Ok(())
+    } else {
+        Err(format!(
+            "SCHED_FIFO priority {priority}: {}",
+            std::io::Error::from_raw_os_error(rc)
+        ))
     }
 }
 
@@ -199,7 +232,10 @@ impl Loop {
                 self.s.stats.missed.fetch_add(skip, Ordering::Relaxed);
                 k += skip;
             }
+            let began = Instant::now();
             self.tick(k as f64 * self.period_s);
+            let took = began.elapsed().as_nanos() as u64;
+            self.s.stats.max_tick_ns.fetch_max(took, Ordering::Relaxed);
             k += 1;
         }
     }

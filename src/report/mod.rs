@@ -8,7 +8,7 @@
 //!   the Gaussian density `N(mean, sigma)` the EDA samples from, one curve per recorded iteration
 //!   over the variable's range (radians), narrowing as the search converges. Peaks taller than a
 //!   fixed level (set by sigma below 1 % of the range) are clipped at the top edge; the caption
-//!   says so and the legend gives the true height of each clipped peak.
+//!   says so and the legend marks each clipped curve with an arrow.
 //! - [`torques_svg`] — Fig. 5, the joint torques over one gait cycle, one line per joint, with
 //!   the actuator limit drawn dashed at `+limit` and `-limit`.
 //! - [`zmp_svg`] — Fig. 6, the ZMP trajectory of the gait in the stable region, seen from above
@@ -19,7 +19,7 @@
 //! - [`line_plot`] — the general line chart the others build on.
 //!
 //! The conventions are shared: 1-2-5 ticks with light grid lines, the legend in a column right of
-//! the plot (labels longer than 28 characters are cut), numbers written with at most 4
+//! the plot (labels longer than 30 characters are cut), numbers written with at most 4
 //! significant digits, all text XML-escaped. Non-finite values (NaN, ±inf) are skipped — the
 //! lines join the neighbouring finite points — and never written; a constant series gets a
 //! padded range; empty input still gives a valid document with a "no data" note. The drawing
@@ -93,14 +93,9 @@ struct Extras {
     caption: String,
 }
 
-/// Draws `p` with one style per series (cycled if short).
+/// Draws `p` with `styles[i]` for series `i` (the default series style where `styles` is short).
 fn draw_lines(p: &LinePlot, styles: &[Style], extras: Extras) -> String {
-    let style = |i: usize| {
-        styles
-            .get(i % styles.len().max(1))
-            .cloned()
-            .unwrap_or_else(|| Style::series(i))
-    };
+    let style = |i: usize| styles.get(i).cloned().unwrap_or_else(|| Style::series(i));
     let usable = |&(x, y): &(f64, f64)| x.is_finite() && y.is_finite() && (!p.log_y || y > 0.0);
     let points = || {
         p.series
@@ -290,7 +285,7 @@ fn ramp(t: f64) -> String {
 ///
 /// Tiny sigma is handled by clipping: the y axis stops at the 1-2-5 number just below the peak
 /// height of sigma = 1 % of the range, and only when some curve is taller; those curves run out
-/// of the top edge and their legend row gives the true peak. The caption states the rule. If
+/// of the top edge and their legend row is marked with an arrow. The caption states the rule. If
 /// `[lower, upper]` is not a finite non-empty range, mean ± 4 sigma of the snapshots is used.
 pub fn probability_model_svg(
     variable: &str,
@@ -371,11 +366,7 @@ pub fn probability_model_svg(
                 fmt_sig(s.sigma, 2)
             );
             if *top > y_top {
-                label.push_str(&if top.is_finite() {
-                    format!(" (peak {})", fmt_sig(*top, 3))
-                } else {
-                    " (spike)".into()
-                });
+                label.push_str(" ↑");
             }
             // Values above the axis are cut just above the top edge, where the clip path hides them.
             let limit = y_top * 1.05;
@@ -393,8 +384,9 @@ pub fn probability_model_svg(
         log_y: false,
     };
     let caption = format!(
-        "Curves: density of N(μ, σ) for {variable} at each iteration, over [{}, {}] rad. Peaks above {} \
-         (σ < {} rad) are clipped at the top edge; {} of {} curves are clipped, their true peak is in the legend.",
+        "Curves: density of N(μ, σ) of {variable} at each iteration, over [{}, {}] rad. \
+         Peak heights are 1/(σ√(2π)); the axis stops at {} (σ = {} rad) and taller peaks are clipped \
+         at the top edge: {} of {} curves, marked ↑ in the legend.",
         fmt_sig(lo, 4),
         fmt_sig(hi, 4),
         fmt_sig(cap, 3),

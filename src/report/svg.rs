@@ -23,11 +23,13 @@ const FONT_CAPTION: f64 = 10.0;
 const LEGEND_ROW: f64 = 16.0;
 const LEGEND_SWATCH: f64 = 22.0;
 /// Longest legend label, in characters; longer labels are cut with an ellipsis.
-const LEGEND_MAX_CHARS: usize = 28;
+const LEGEND_MAX_CHARS: usize = 30;
 /// Pixel coordinates are clamped to this magnitude so a wild value cannot blow up the file.
 const PX_LIMIT: f64 = 1.0e5;
 /// Id of the clip path around the plot area.
 const CLIP_ID: &str = "plot-area";
+/// How far the clip path reaches past the plot frame, in pixels.
+const CLIP_MARGIN: f64 = 2.0;
 
 /// Ten distinguishable line colours (the Tableau 10 palette).
 pub const PALETTE: [&str; 10] = [
@@ -72,7 +74,7 @@ fn trim_zeros(s: &str) -> &str {
 }
 
 /// `v` with at most `sig` significant digits, trailing zeros dropped: `1234.5678 -> "1235"`,
-/// `0.000123456 -> "0.0001235"`, `-2.5 -> "-2.5"`; scientific (`"1.5e-5"`, `"2e6"`) below 1e-4 and
+/// `123456 -> "123500"`, `0.000123456 -> "0.0001235"`, `-2.5 -> "-2.5"`; scientific (`"1.5e-5"`, `"2e6"`) below 1e-4 and
 /// from 1e6 on. Non-finite input gives an empty string, so it can never print as `NaN` or `inf`.
 pub fn fmt_sig(v: f64, sig: usize) -> String {
     if !v.is_finite() {
@@ -89,8 +91,14 @@ pub fn fmt_sig(v: f64, sig: usize) -> String {
     if !(-4..6).contains(&exp) {
         format!("{}e{}", trim_zeros(mantissa), exp)
     } else {
-        let decimals = (sig as i32 - 1 - exp).max(0) as usize;
-        trim_zeros(&format!("{v:.decimals$}")).to_string()
+        let decimals = sig as i32 - 1 - exp;
+        if decimals >= 0 {
+            trim_zeros(&format!("{v:.*}", decimals as usize)).to_string()
+        } else {
+            // More integer digits than `sig`: round away the excess ones (123456 -> 123500).
+            let q = 10f64.powi(-decimals);
+            format!("{:.0}", (v / q).round() * q)
+        }
     }
 }
 
@@ -369,8 +377,9 @@ impl Axis {
         f.is_finite().then_some(f)
     }
 
-    /// The label of tick `v`: as many decimals as the step needs, switching to significant
-    /// digits in scientific form for very large values or very fine steps.
+    /// The label of tick `v`: as many decimals as the step needs, switching to scientific form
+    /// (with enough significant digits to tell neighbours apart) when the axis reaches 1e6 or
+    /// stays below 1e-3.
     pub fn label(&self, v: f64) -> String {
         if self.log {
             return fmt_sig(v, 3);
@@ -380,7 +389,7 @@ impl Axis {
         }
         let e = (self.step.log10() + 1e-9).floor() as i32;
         let big = self.lo.abs().max(self.hi.abs());
-        if big >= 1e6 || self.step < 1e-4 {
+        if !(1e-3..1e6).contains(&big) {
             let sig = (big.log10().floor() as i32 - e + 1).clamp(1, 15) as usize;
             fmt_sig(v, sig)
         } else {
@@ -705,18 +714,24 @@ impl Chart {
             fmt_px(r.w),
             fmt_px(r.h)
         );
+        // The clip reaches a little past the frame so a line lying on the frame (a maximum that
+        // is exactly the top tick) stays fully visible; it is drawn over the frame.
         let _ = writeln!(
             s,
-            "<defs><clipPath id=\"{CLIP_ID}\"><rect {rect_attrs}/></clipPath></defs>"
+            "<defs><clipPath id=\"{CLIP_ID}\"><rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\"/></clipPath></defs>",
+            fmt_px(r.x - CLIP_MARGIN),
+            fmt_px(r.y - CLIP_MARGIN),
+            fmt_px(r.w + 2.0 * CLIP_MARGIN),
+            fmt_px(r.h + 2.0 * CLIP_MARGIN)
         );
         self.grid(&mut s, frame);
-        let _ = writeln!(s, "<g clip-path=\"url(#{CLIP_ID})\">");
-        s.push_str(body);
-        let _ = writeln!(s, "</g>");
         let _ = writeln!(
             s,
             "<rect {rect_attrs} fill=\"none\" stroke=\"#333333\" stroke-width=\"1\"/>"
         );
+        let _ = writeln!(s, "<g clip-path=\"url(#{CLIP_ID})\">");
+        s.push_str(body);
+        let _ = writeln!(s, "</g>");
         self.ticks(&mut s, frame);
         self.labels(&mut s, frame);
         self.draw_legend(&mut s, frame);
@@ -1159,6 +1174,16 @@ mod tests {
         out
     }
 
+    /// The caption lines (font size 10) joined by spaces.
+    fn caption_text(s: &str) -> String {
+        let lines: Vec<&str> = s
+            .lines()
+            .filter(|l| l.starts_with("<text") && l.contains("font-size=\"10\""))
+            .filter_map(|l| Some(&l[l.find('>')? + 1..l.rfind("</text>")?]))
+            .collect();
+        lines.join(" ")
+    }
+
     fn count(s: &str, needle: &str) -> usize {
         s.matches(needle).count()
     }
@@ -1221,7 +1246,8 @@ mod tests {
             (0.000123456, "0.0001235"),
             (0.0000123456, "1.235e-5"),
             (9999.7, "10000"),
-            (123456.0, "1.235e5"),
+            (123456.0, "123500"),
+            (-98765.4, "-98770"),
             (2.0e6, "2e6"),
             (1.0 / 3.0, "0.3333"),
         ] {
@@ -1337,6 +1363,22 @@ mod tests {
             big.ticks.iter().map(|&t| big.label(t)).collect::<Vec<_>>(),
             ["0", "1e7", "2e7", "3e7"]
         );
+        let labels = |a: &Axis| a.ticks.iter().map(|&t| a.label(t)).collect::<Vec<_>>();
+        let narrow = Axis::nice(1.0 - 1e-6, 1.0 + 1e-6, 4);
+        assert_eq!(
+            labels(&narrow),
+            [
+                "0.9999990",
+                "0.9999995",
+                "1.0000000",
+                "1.0000005",
+                "1.0000010"
+            ]
+        );
+        let tiny = Axis::nice(0.0, 3.0e-5, 3);
+        assert_eq!(labels(&tiny), ["0", "1e-5", "2e-5", "3e-5"]);
+        let wide = Axis::nice(1.2e6, 1.50001e6, 3);
+        assert_eq!(labels(&wide), ["1.2e6", "1.3e6", "1.4e6", "1.5e6", "1.6e6"]);
     }
 
     #[test]
@@ -1470,7 +1512,7 @@ mod tests {
             "constant line at y = {y}"
         );
         assert!(
-            s.contains(">2.2</text>") && s.contains(">1.8</text>"),
+            s.contains(">2.20</text>") && s.contains(">1.80</text>"),
             "padded ticks around 2"
         );
         assert_eq!(count(&s, "<circle"), 1, "the lone point gets a dot");
@@ -1550,13 +1592,19 @@ mod tests {
         let s = probability_model_svg("q1", &snaps, -0.6, 0.8);
         assert_valid_svg(&s);
         assert_eq!(count(&s, "<polyline"), 10);
-        assert!(s.contains("are clipped at the top edge"));
-        // sigma 0.3 * 0.4^k drops below 1 % of the 1.4 rad range at k = 4 or so.
-        assert!(s.contains("(peak "), "clipped curves give their true peak");
+        // The axis stops at 20, the 1-2-5 number below the peak of sigma = 1.4 rad / 100 (28.5),
+        // so sigma = 0.3 * 0.4^k is clipped from k = 3 (0.0192 rad, peak 20.8) on.
+        assert!(s.contains(">20</text>"), "top tick");
+        let cap = caption_text(&s);
+        assert!(cap.contains("the axis stops at 20 (σ = 0.02 rad)"), "{cap}");
         assert!(
-            s.contains(">iter 180: μ=0.12, σ=7.9e-5 (peak 5060)</text>"),
-            "{s}"
+            cap.contains("taller peaks are clipped at the top edge: 7 of 10 curves, marked ↑"),
+            "{cap}"
         );
+        assert_eq!(count(&s, " ↑</text>"), 7);
+        assert!(s.contains(">iter 40: μ=0.167, σ=0.048</text>"));
+        assert!(s.contains(">iter 60: μ=0.15, σ=0.019 ↑</text>"));
+        assert!(s.contains(">iter 180: μ=0.12, σ=7.9e-5 ↑</text>"));
         assert!(s.contains("Probability model of q1"));
         // A narrow curve is resolved: its polyline rises off the axis.
         let last = &points_attrs(&s, "polyline")[9];
@@ -1597,9 +1645,9 @@ mod tests {
             "NaN mean and negative sigma skipped"
         );
         assert!(s.contains("q&lt;2&gt;"));
-        assert!(s.contains("(spike)"));
+        assert!(s.contains("σ=0 ↑</text>"), "sigma = 0 is a clipped spike");
         let plain = probability_model_svg("q1", &snaps[..1], -1.0, 1.0);
-        assert!(plain.contains("0 of 1 curves are clipped"));
+        assert!(caption_text(&plain).contains(": 0 of 1 curves"));
     }
 
     #[test]
@@ -1624,12 +1672,7 @@ mod tests {
         assert!(s.contains("limit ±2.94"));
         let dashed: Vec<f64> = s
             .lines()
-            .filter(|l| {
-                l.starts_with("<line")
-                    && l.contains("stroke-dasharray=\"6 4\"")
-                    && l.contains("x1=\"")
-                    && !l.contains("x2=\"") == false
-            })
+            .filter(|l| l.starts_with("<line") && l.contains("stroke-dasharray=\"6 4\""))
             .filter_map(|l| {
                 let k = l.find("y1=\"")? + 4;
                 l[k..l[k..].find('"')? + k].parse().ok()
@@ -1637,8 +1680,6 @@ mod tests {
             .collect();
         // Two limit lines plus the legend swatch.
         assert_eq!(dashed.len(), 3, "{dashed:?}");
-        let frame = Chart::default();
-        let _ = frame;
         let mid = 0.5 * (dashed[0] + dashed[1]);
         // The y axis is symmetric here (data and limits are), so the zero line is mid-way.
         let zero = s
@@ -1842,66 +1883,101 @@ mod tests {
             .collect();
         figures.push(("torques", torques_svg(&times, &names, &torques, 2.94)));
 
-        // Two steps of 8 cm; feet 10 x 6 cm at y = +-4 cm.
-        let foot = |x: f64, y: f64| {
+        // Two steps of 8 cm: left foot at x = 0, right at 0.08, left at 0.16; feet 10 x 6 cm
+        // centred at y = +-4 cm. Phases: double support, right single, double, left single.
+        fn foot(x: f64, y: f64) -> Vec<(f64, f64)> {
             vec![
-                (x - 0.035, y - 0.03),
-                (x + 0.065, y - 0.03),
-                (x + 0.065, y + 0.03),
-                (x - 0.035, y + 0.03),
+                (x - 0.05, y - 0.03),
+                (x + 0.05, y - 0.03),
+                (x + 0.05, y + 0.03),
+                (x - 0.05, y + 0.03),
             ]
-        };
-        let hull =
-            |a: Vec<(f64, f64)>, b: Vec<(f64, f64)>| vec![a[0], b[0], b[1], b[2], a[2], a[3]];
+        }
+        fn hull(mut pts: Vec<(f64, f64)>) -> Vec<(f64, f64)> {
+            pts.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
+            let cross = |o: (f64, f64), a: (f64, f64), b: (f64, f64)| {
+                (a.0 - o.0) * (b.1 - o.1) - (a.1 - o.1) * (b.0 - o.0)
+            };
+            let mut h: Vec<(f64, f64)> = Vec::new();
+            for pass in 0..2 {
+                let start = h.len();
+                let order: Vec<(f64, f64)> = if pass == 0 {
+                    pts.clone()
+                } else {
+                    pts.iter().rev().copied().collect()
+                };
+                for p in order {
+                    while h.len() >= start + 2 && cross(h[h.len() - 2], h[h.len() - 1], p) <= 0.0 {
+                        h.pop();
+                    }
+                    h.push(p);
+                }
+                h.pop();
+            }
+            h
+        }
+        let (l0, r1, l2) = (foot(0.0, 0.04), foot(0.08, -0.04), foot(0.16, 0.04));
         let support = vec![
             Polygon {
                 label: "double support 1".into(),
-                vertices: hull(foot(0.0, 0.04), foot(0.08, -0.04)),
+                vertices: hull([l0.clone(), r1.clone()].concat()),
             },
             Polygon {
                 label: "single support (right)".into(),
-                vertices: foot(0.08, -0.04),
+                vertices: r1.clone(),
             },
             Polygon {
                 label: "double support 2".into(),
-                vertices: vec![
-                    foot(0.08, -0.04)[0],
-                    foot(0.08, -0.04)[1],
-                    foot(0.16, 0.04)[1],
-                    foot(0.16, 0.04)[2],
-                    foot(0.16, 0.04)[3],
-                    foot(0.08, -0.04)[3],
-                ],
+                vertices: hull([r1.clone(), l2.clone()].concat()),
             },
             Polygon {
                 label: "single support (left)".into(),
-                vertices: foot(0.16, 0.04),
+                vertices: l2.clone(),
             },
         ];
-        let n = 160;
-        let desired: Vec<(f64, f64)> = (0..=n)
-            .map(|i| {
-                let s = i as f64 / n as f64;
-                let x = 0.015 + 0.16 * s;
-                let y = 0.04
-                    * (std::f64::consts::PI * (2.0 * s + 0.5))
-                        .cos()
-                        .clamp(-1.0, 1.0)
-                    * -1.0;
-                (x, y)
+        // Desired ZMP: the middle line, foot centre to foot centre in double support, held over
+        // the foot (moving 2 cm forward) in single support.
+        let keys = [
+            (0.0, 0.04),
+            (0.08, -0.04),
+            (0.1, -0.04),
+            (0.16, 0.04),
+            (0.18, 0.04),
+        ];
+        let per = 40;
+        let desired: Vec<(f64, f64)> = (0..keys.len() - 1)
+            .flat_map(|k| {
+                (0..per).map(move |i| {
+                    let s = i as f64 / per as f64;
+                    let s = s * s * (3.0 - 2.0 * s);
+                    (
+                        keys[k].0 + (keys[k + 1].0 - keys[k].0) * s,
+                        keys[k].1 + (keys[k + 1].1 - keys[k].1) * s,
+                    )
+                })
             })
+            .chain(std::iter::once(keys[keys.len() - 1]))
             .collect();
         let zmp: Vec<(f64, f64)> = desired
             .iter()
             .enumerate()
             .map(|(i, &(x, y))| {
+                let t = i as f64;
                 (
-                    x + 0.006 * (i as f64 * 0.3).sin(),
-                    y * 0.9 + 0.004 * (i as f64 * 0.21).cos(),
+                    x + 0.004 * (t * 0.37).sin(),
+                    y + 0.005 * (t * 0.23).cos() - 0.002,
                 )
             })
             .collect();
-        let com: Vec<(f64, f64)> = desired.iter().map(|&(x, y)| (x, 0.45 * y)).collect();
+        let com: Vec<(f64, f64)> = (0..=160)
+            .map(|i| {
+                let s = i as f64 / 160.0;
+                (
+                    0.01 + 0.16 * s,
+                    0.018 * (std::f64::consts::PI * 2.0 * s + 0.3).cos(),
+                )
+            })
+            .collect();
         figures.push(("zmp", zmp_svg(&zmp, &desired, &com, &support)));
 
         let plot = LinePlot {
@@ -1935,6 +2011,69 @@ mod tests {
             log_y: false,
         };
         figures.push(("line_plot", line_plot(&plot)));
+
+        // Awkward cases, to look at as well.
+        figures.push(("edge_empty", zmp_svg(&[], &[], &[], &[])));
+        figures.push((
+            "edge_many_series",
+            line_plot(&LinePlot {
+                title: "40 series with long names & a tiny range".into(),
+                x_label: "x".into(),
+                y_label: "y".into(),
+                series: (0..40)
+                    .map(|k| {
+                        series(
+                            &format!("joint number {k} with a very long name"),
+                            (0..30)
+                                .map(|i| {
+                                    (i as f64, 1e-6 * ((i * (k + 1)) as f64 * 0.05).sin() + 1.0)
+                                })
+                                .collect(),
+                        )
+                    })
+                    .collect(),
+                log_y: false,
+            }),
+        ));
+        figures.push((
+            "edge_odd_model",
+            probability_model_svg(
+                "q3",
+                &[
+                    GaussianSnapshot {
+                        iteration: 0,
+                        mean: 1.5,
+                        sigma: 2.0,
+                    },
+                    GaussianSnapshot {
+                        iteration: 5,
+                        mean: -0.5,
+                        sigma: 0.4,
+                    },
+                    GaussianSnapshot {
+                        iteration: 9,
+                        mean: 0.2,
+                        sigma: 0.0,
+                    },
+                ],
+                f64::NAN,
+                f64::NAN,
+            ),
+        ));
+        figures.push((
+            "edge_linear_convergence",
+            convergence_svg(
+                &(0..30)
+                    .map(|i| ConvergencePoint {
+                        iteration: i * 1000,
+                        best: 5.0 - 0.1 * i as f64,
+                        mean: 6.0,
+                        best_so_far: 5.0 - 0.1 * i as f64,
+                    })
+                    .collect::<Vec<_>>(),
+                "",
+            ),
+        ));
 
         let dir = std::env::var_os("REPORT_DEMO_DIR");
         for (name, svg) in &figures {

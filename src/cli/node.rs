@@ -1,0 +1,235 @@
+//! `re-gait [node] [--params FILE] [--urdf FILE] [--ros-args --params-file FILE ...]`: run the
+//! ROS 2 node until SIGINT or SIGTERM.
+//!
+//! Everything the user can get wrong (params file, URDF, environment) is checked before anything
+//! is printed, so a bad start is one line on stderr and a non-zero exit.
+
+use super::model::load_robot;
+use anyhow::{Context, Result, bail};
+use re_gait::gait::{StandPose, Walker};
+use re_gait::model::{ModelError, Robot};
+use re_gait::node::{self, NodeParams, NodeSetup, Shutdown, config};
+use signal_hook::consts::{SIGINT, SIGTERM};
+use std::ffi::OsString;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::Duration;
+
+/// Pelvis drop of the standing pose, m.
+// TODO(lead): take the stand pose's nominal joints and drop from the gait parameters.
+const STAND_DROP_M: f64 = 0.03;
+
+/// How long shutdown may take before the process exits regardless (the contract is 1 s).
+const SHUTDOWN_GRACE: Duration = Duration::from_millis(900);
+
+/// Options of `re-gait node`.
+#[derive(clap::Args, Debug, Default)]
+pub struct NodeArgs {
+    /// ROS 2 params file (`re_gait: ros__parameters: ...`); default: built-in defaults.
+    #[arg(long, value_name = "FILE")]
+    pub params: Option<PathBuf>,
+    /// The robot's URDF (default: the embedded Robo-Erectus).
+    #[arg(long, value_name = "FILE")]
+    pub urdf: Option<PathBuf>,
+}
+
+/// What was found between `--ros-args` and `--` (or the end).
+#[derive(Debug, Default, PartialEq)]
+pub struct RosArgs {
+    /// `--params-file FILE`.
+    pub params_files: Vec<PathBuf>,
+    /// Understood but not acted on (remaps, log settings, `-p`), reported as warnings.
+    pub ignored: Vec<String>,
+    /// Not understood; the node refuses to start with them.
+    pub problems: Vec<String>,
+}
+
+/// ROS arguments that take a value and that this node does not act on.
+const IGNORED_WITH_VALUE: &[&str] = &[
+    "-p",
+    "--param",
+    "-r",
+    "--remap",
+    "--log-level",
+    "-e",
+    "--enclave",
+    "--log-config-file",
+    "--log-file-name",
+];
+
+/// Split the command line into what clap parses and the `--ros-args` sections (as ROS launch
+/// passes them: `re-gait --ros-args --params-file FILE -r __node:=re_gait`).
+pub fn split_ros_args(args: impl IntoIterator<Item = OsString>) -> (Vec<OsString>, RosArgs) {
+    let mut ours = Vec::new();
+    let mut ros = RosArgs::default();
+    let mut it = args.into_iter();
+    while let Some(a) = it.next() {
+        if a != "--ros-args" {
+            ours.push(a);
+            continue;
+        }
+        while let Some(r) = it.next() {
+            let r = r.to_string_lossy().into_owned();
+            match r.as_str() {
+                "--" => break,
+                "--ros-args" => {}
+                "--params-file" => match it.next() {
+                    Some(f) => ros.params_files.push(PathBuf::from(f)),
+                    None => ros.problems.push("--params-file needs a file".into()),
+                },
+                flag if IGNORED_WITH_VALUE.contains(&flag) => match it.next() {
+                    Some(v) => ros
+                        .ignored
+                        .push(format!("{flag} {}", v.to_string_lossy())),
+                    None => ros.problems.push(format!("{flag} needs a value")),
+                },
+                flag if flag.starts_with("--enable-") || flag.starts_with("--disable-") => {
+                    ros.ignored.push(flag.to_string())
+                }
+                remap if remap.contains(":=") => ros.ignored.push(remap.to_string()),
+                other => ros.problems.push(format!("unknown ROS argument `{other}`")),
+            }
+        }
+    }
+    (ours, ros)
+}
+
+/// The params file to use: `--params` or one `--ros-args --params-file`.
+fn params_path(args: &NodeArgs, ros: &RosArgs) -> Result<Option<PathBuf>> {
+    if let Some(p) = ros.problems.first() {
+        bail!("--ros-args: {p}");
+    }
+    let mut all: Vec<&PathBuf> = args.params.iter().collect();
+    all.extend(ros.params_files.iter());
+    match all.as_slice() {
+        [] => Ok(None),
+        [one] => Ok(Some((*one).clone())),
+        _ => bail!("give one params file (--params or --ros-args --params-file), not {}", all.len()),
+    }
+}
+
+/// The walker mirrors steps left to right: every `left_*` joint needs its `right_*` partner and
+/// the other way round.
+// TODO(lead): drop this when the walker checks it itself (gait::mirror).
+fn check_mirror_partners(robot: &Robot) -> Result<(), ModelError> {
+    for j in robot.joints() {
+        let other = if let Some(rest) = j.name.strip_prefix("left_") {
+            format!("right_{rest}")
+        } else if let Some(rest) = j.name.strip_prefix("right_") {
+            format!("left_{rest}")
+        } else {
+            continue;
+        };
+        robot.require_joint(&other)?;
+    }
+    Ok(())
+}
+
+/// Stop the node on SIGINT or SIGTERM; exit at once on a second one, and regardless if shutting
+/// down takes longer than the grace period.
+fn handle_signals(shutdown: Arc<Shutdown>) -> Result<()> {
+    let mut signals =
+        signal_hook::iterator::Signals::new([SIGINT, SIGTERM]).context("installing signal handlers")?;
+    std::thread::Builder::new()
+        .name("re_gait signals".into())
+        .spawn(move || {
+            let mut seen = 0;
+            for _ in signals.forever() {
+                seen += 1;
+                if seen > 1 {
+                    std::process::exit(130);
+                }
+                shutdown.request();
+                std::thread::spawn(|| {
+                    std::thread::sleep(SHUTDOWN_GRACE);
+                    eprintln!("re-gait: shutdown took too long; exiting now");
+                    std::process::exit(0);
+                });
+            }
+        })
+        .context("starting the signal thread")?;
+    Ok(())
+}
+
+/// Run the node.
+pub fn run(args: NodeArgs, ros: RosArgs) -> Result<()> {
+    let shutdown = Shutdown::new();
+    handle_signals(Arc::clone(&shutdown))?;
+    let params = match params_path(&args, &ros)? {
+        Some(p) => NodeParams::from_params_file(&p)?,
+        None => NodeParams::default(),
+    };
+    let domain_id = config::domain_id_from_env()?;
+    let mapping = params.service_mapping.resolve_from_env();
+    let robot = load_robot(args.urdf.as_deref())?;
+    check_mirror_partners(&robot)?;
+    let nominal = vec![0.0; robot.dof()];
+    let stand = StandPose::compute(&robot, &nominal, STAND_DROP_M).context("standing pose")?;
+    let walker = Walker::standing(Arc::new(robot), stand);
+    let notes = ros
+        .ignored
+        .iter()
+        .map(|a| format!("ignored ROS argument `{a}` (not supported by this node)"))
+        .collect();
+    node::run(NodeSetup {
+        params,
+        domain_id,
+        mapping,
+        walker,
+        // TODO(lead): the real optimiser.
+        optimiser: node::unavailable_optimiser(),
+        shutdown,
+        notes,
+    })?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn split(v: &[&str]) -> (Vec<OsString>, RosArgs) {
+        split_ros_args(v.iter().map(OsString::from))
+    }
+
+    #[test]
+    fn launch_style_arguments() {
+        let (ours, ros) = split(&[
+            "re-gait",
+            "--ros-args",
+            "-r",
+            "__node:=re_gait",
+            "--params-file",
+            "/tmp/p.yaml",
+        ]);
+        assert_eq!(ours, vec![OsString::from("re-gait")]);
+        assert_eq!(ros.params_files, vec![PathBuf::from("/tmp/p.yaml")]);
+        assert_eq!(ros.ignored, vec!["-r __node:=re_gait".to_string()]);
+        assert!(ros.problems.is_empty());
+    }
+
+    #[test]
+    fn ros_section_ends_at_double_dash() {
+        let (ours, ros) = split(&["re-gait", "node", "--ros-args", "--log-level", "info", "--", "--urdf", "x"]);
+        assert_eq!(ours.len(), 4);
+        assert_eq!(ros.ignored.len(), 1);
+    }
+
+    #[test]
+    fn unknown_ros_argument_is_a_problem() {
+        let (_, ros) = split(&["re-gait", "--ros-args", "--bogus"]);
+        assert_eq!(ros.problems.len(), 1);
+        let a = NodeArgs::default();
+        assert!(params_path(&a, &ros).is_err());
+    }
+
+    #[test]
+    fn two_params_files_are_refused() {
+        let (_, ros) = split(&["re-gait", "--ros-args", "--params-file", "a"]);
+        let a = NodeArgs {
+            params: Some("b".into()),
+            urdf: None,
+        };
+        assert!(params_path(&a, &ros).is_err());
+    }
+}

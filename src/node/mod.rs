@@ -1,0 +1,425 @@
+//! The ROS 2 node `re_gait`: the thin shell around the gait. It owns the DDS side and four
+//! threads:
+//!
+//! - **servo** ([`servo`]): the fixed-rate stream of `/joint_trajectory` and `/zmp`;
+//! - **optimiser** ([`services::Worker`]): runs `/optimize_gait` requests, one at a time;
+//! - **spinner**: ros2-client's background work (graph discovery, parameter services, `/clock`);
+//! - **the caller's thread**: answers `/walk` and `/optimize_gait` and publishes `/diagnostics`
+//!   ([`diagnostics`]), waiting on a mio poll, until [`Shutdown::request`].
+//!
+//! Nothing here is computed: the walker ([`crate::gait::Walker`]) says what to stream and the
+//! supplied [`GaitOptimiser`] what to optimise.
+
+pub mod config;
+pub mod diagnostics;
+pub mod exec;
+pub mod servo;
+pub mod services;
+
+pub use config::{ConfigError, Mapping, NodeParams, ServiceMappingParam};
+pub use servo::WalkerChange;
+pub use services::{GaitOptimiser, Optimised, unavailable_optimiser};
+
+use crate::gait::Walker;
+use crate::msgs::{
+    DIAGNOSTIC_ARRAY_TYPE, DiagnosticArray, JOINT_TRAJECTORY_TYPE, JointTrajectory,
+    OPTIMIZE_GAIT_TYPE, OptimizeGaitRequest, OptimizeGaitResponse, SET_BOOL_TYPE, SetBoolRequest,
+    SetBoolResponse, Time, TypeName, ZMP_STATE_TYPE, ZmpState,
+};
+use ros2_client::dds::rustdds::mio1::{Events, Interest, Poll, Token, Waker};
+use ros2_client::log::LogLevel;
+use ros2_client::qos::{Durability, History, WhenFull};
+use ros2_client::{
+    Context, ContextOptions, MessageTypeName, Name, Node, NodeLoggingHandle, NodeName, NodeOptions,
+    Publisher, QosProfile, RosoutRaw, Server, ServiceMapping, ServiceTypeName,
+};
+use servo::{ServoCommand, ServoStats, Shared};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{self, Sender};
+use std::sync::{Arc, Mutex, PoisonError};
+use std::time::{Duration, Instant};
+
+/// The ROS 2 node name.
+pub const NODE_NAME: &str = "re_gait";
+
+const WALK: Token = Token(1);
+const OPTIMIZE: Token = Token(2);
+const WAKE: Token = Token(3);
+
+/// Why the node could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum NodeError {
+    /// A parameter or environment variable is bad.
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    /// The DDS side could not be set up.
+    #[error("DDS setup ({what}): {message}")]
+    Dds {
+        /// What was being created.
+        what: &'static str,
+        /// The middleware's message.
+        message: String,
+    },
+}
+
+fn dds<E: std::fmt::Display>(what: &'static str) -> impl FnOnce(E) -> NodeError {
+    move |e| NodeError::Dds {
+        what,
+        message: e.to_string(),
+    }
+}
+
+/// A request to end the node, from a signal handler's thread or anywhere else.
+#[derive(Default)]
+pub struct Shutdown {
+    requested: AtomicBool,
+    waker: Mutex<Option<Arc<Waker>>>,
+}
+
+impl Shutdown {
+    /// A fresh handle.
+    pub fn new() -> Arc<Shutdown> {
+        Arc::new(Shutdown::default())
+    }
+
+    /// Ask the node to end; it does within a few milliseconds.
+    pub fn request(&self) {
+        self.requested.store(true, Ordering::SeqCst);
+        if let Some(w) = self.lock().as_ref() {
+            // If waking fails the poll still times out within one diagnostics period.
+            let _ = w.wake();
+        }
+    }
+
+    /// Whether [`Self::request`] was called.
+    pub fn is_requested(&self) -> bool {
+        self.requested.load(Ordering::SeqCst)
+    }
+
+    fn attach(&self, waker: Arc<Waker>) {
+        *self.lock() = Some(waker);
+    }
+
+    fn lock(&self) -> std::sync::MutexGuard<'_, Option<Arc<Waker>>> {
+        self.waker.lock().unwrap_or_else(PoisonError::into_inner)
+    }
+}
+
+/// Log to the terminal (stderr, as ROS 2 does) and to `/rosout`. Not for the servo thread.
+pub struct Log {
+    handle: Option<NodeLoggingHandle>,
+}
+
+impl Log {
+    /// A terminal-only log (before the node exists).
+    pub fn terminal() -> Log {
+        Log { handle: None }
+    }
+
+    fn write(&self, level: LogLevel, tag: &str, msg: &str) {
+        let now = Time::now();
+        let ns = now.to_nanos();
+        eprintln!(
+            "[{tag}] [{}.{:09}] [{NODE_NAME}]: {msg}",
+            ns.div_euclid(1_000_000_000),
+            ns.rem_euclid(1_000_000_000)
+        );
+        if let Some(h) = &self.handle {
+            h.rosout_raw(now, level, NODE_NAME, msg, file!(), "", line!());
+        }
+    }
+
+    /// Informational.
+    pub fn info(&self, msg: &str) {
+        self.write(LogLevel::Info, "INFO", msg);
+    }
+
+    /// Something is off but the node carries on.
+    pub fn warn(&self, msg: &str) {
+        self.write(LogLevel::Warn, "WARN", msg);
+    }
+}
+
+/// Everything the node is started with.
+pub struct NodeSetup {
+    /// Validated parameters.
+    pub params: NodeParams,
+    /// DDS domain.
+    pub domain_id: u16,
+    /// Service mapping, resolved.
+    pub mapping: Mapping,
+    /// What to stream; starts standing.
+    pub walker: Walker,
+    /// What answers `/optimize_gait`.
+    pub optimiser: Box<dyn GaitOptimiser>,
+    /// When to stop.
+    pub shutdown: Arc<Shutdown>,
+    /// Warnings from startup to put on rosout once it exists (e.g. ignored `--ros-args`).
+    pub notes: Vec<String>,
+}
+
+/// The ros2-client mapping for ours.
+pub fn ros_mapping(m: Mapping) -> ServiceMapping {
+    match m {
+        Mapping::Enhanced => ServiceMapping::Enhanced,
+        Mapping::Cyclone => ServiceMapping::Cyclone,
+    }
+}
+
+/// QoS of the streams: reliable (a reliable subscriber such as joint_trajectory_controller
+/// matches only a reliable writer), keep-last, volatile, and never blocking the writer.
+pub fn stream_qos() -> QosProfile {
+    QosProfile::publisher_default()
+        .reliability_reliable(WhenFull::Fail)
+        .durability(Durability::Volatile)
+        .history(History::KeepLast { depth: 10 })
+}
+
+/// QoS of the services (the rmw default: reliable, volatile, keep-last 10).
+pub fn service_qos() -> QosProfile {
+    QosProfile::publisher_default()
+        .durability(Durability::Volatile)
+        .history(History::KeepLast { depth: 10 })
+}
+
+/// A ROS 2 name in the root namespace.
+pub fn root_name(base: &str) -> Result<Name, NodeError> {
+    Name::new("/", base).map_err(dds("a name"))
+}
+
+fn publisher<T: serde::Serialize>(
+    node: &mut Node,
+    topic: &str,
+    ty: TypeName,
+) -> Result<Publisher<T>, NodeError> {
+    let qos = stream_qos();
+    let t = node
+        .create_topic(&root_name(topic)?, MessageTypeName::new(ty.0, ty.1), &qos)
+        .map_err(dds("a topic"))?;
+    node.create_publisher::<T>(&t, None)
+        .map_err(dds("a publisher"))
+}
+
+fn server<Q, A>(
+    node: &mut Node,
+    name: &str,
+    ty: TypeName,
+    mapping: Mapping,
+) -> Result<Server<Q, A>, NodeError>
+where
+    Q: ros2_client::Message + Clone + 'static,
+    A: ros2_client::Message + 'static,
+{
+    node.create_server::<Q, A>(
+        ros_mapping(mapping),
+        &root_name(name)?,
+        &ServiceTypeName::new(ty.0, ty.1),
+        service_qos(),
+        service_qos(),
+    )
+    .map_err(dds("a service server"))
+}
+
+/// Run the node until `setup.shutdown` is requested.
+pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
+    let ctx = Context::with_options(ContextOptions::new().domain_id(setup.domain_id))
+        .map_err(dds("the DDS participant"))?;
+    let node_name = NodeName::new("/", NODE_NAME).map_err(dds("the node name"))?;
+    let mut node = ctx
+        .new_node(node_name, NodeOptions::new().enable_rosout(true))
+        .map_err(dds("the node"))?;
+    let log = Log {
+        handle: Some(node.logging_handle()),
+    };
+    let traj = publisher::<Shared<JointTrajectory>>(&mut node, "joint_trajectory", JOINT_TRAJECTORY_TYPE)?;
+    let zmp = publisher::<Shared<ZmpState>>(&mut node, "zmp", ZMP_STATE_TYPE)?;
+    let diag = publisher::<DiagnosticArray>(&mut node, "diagnostics", DIAGNOSTIC_ARRAY_TYPE)?;
+    let mut walk_srv =
+        server::<SetBoolRequest, SetBoolResponse>(&mut node, "walk", SET_BOOL_TYPE, setup.mapping)?;
+    let mut opt_srv = server::<OptimizeGaitRequest, OptimizeGaitResponse>(
+        &mut node,
+        "optimize_gait",
+        OPTIMIZE_GAIT_TYPE,
+        setup.mapping,
+    )?;
+    let spinner = node.spinner().map_err(dds("the spinner"))?;
+    std::thread::Builder::new()
+        .name("re_gait spinner".into())
+        .spawn(move || {
+            // It ends with an error only if its readers cannot be made; the node still streams.
+            let _ = exec::block_on(spinner.spin());
+        })
+        .map_err(dds("the spinner thread"))?;
+
+    let mut poll = Poll::new().map_err(dds("the poll"))?;
+    let waker = Arc::new(Waker::new(poll.registry(), WAKE).map_err(dds("the waker"))?);
+    setup.shutdown.attach(Arc::clone(&waker));
+    let reg = poll.registry();
+    reg.register(&mut walk_srv, WALK, Interest::READABLE)
+        .map_err(dds("polling /walk"))?;
+    reg.register(&mut opt_srv, OPTIMIZE, Interest::READABLE)
+        .map_err(dds("polling /optimize_gait"))?;
+    let mut worker =
+        services::Worker::spawn(setup.optimiser, waker).map_err(dds("the optimiser thread"))?;
+
+    let robot = Arc::clone(setup.walker.robot());
+    let (commands, command_rx) = mpsc::channel();
+    let stats = Arc::new(ServoStats::default());
+    let servo = servo::Servo {
+        walker: setup.walker,
+        rate_hz: setup.params.servo_rate_hz,
+        priority: setup.params.servo_priority,
+        lookahead_points: setup.params.lookahead_points as usize,
+        joint_names: robot.joint_names(),
+        limits: robot.joints().iter().map(|j| j.limits).collect(),
+        trajectory: traj,
+        zmp,
+        stats: Arc::clone(&stats),
+        commands: command_rx,
+    }
+    .spawn()
+    .map_err(dds("the servo thread"))?;
+    let (servo, realtime) = servo;
+    log.info(&format!(
+        "streaming {} joints of {} at {} Hz ({} points per message) on ROS_DOMAIN_ID {}, \
+         service mapping {}",
+        robot.dof(),
+        robot.name(),
+        setup.params.servo_rate_hz,
+        setup.params.lookahead_points,
+        setup.domain_id,
+        setup.mapping.name()
+    ));
+    for n in &setup.notes {
+        log.warn(n);
+    }
+    if let Err(e) = &realtime {
+        log.warn(&format!(
+            "servo thread at normal priority ({e}); set node.servo_priority: 0 to silence this"
+        ));
+    }
+
+    let mut shell = Shell {
+        walk_srv,
+        opt_srv,
+        diag,
+        commands,
+        log,
+        diag_ctx: diagnostics::Context {
+            rate_hz: setup.params.servo_rate_hz,
+            optimising: false,
+            last_cost: None,
+            hardware_id: robot.name().to_string(),
+            realtime: realtime.is_ok() && setup.params.servo_priority > 0,
+        },
+        prev: diagnostics::Snapshot::take(&stats),
+        stats,
+    };
+    let period = Duration::from_secs_f64(setup.params.diagnostics_period_s);
+    let mut next_diag = Instant::now() + period;
+    let mut events = Events::with_capacity(16);
+    while !setup.shutdown.is_requested() {
+        let timeout = next_diag.saturating_duration_since(Instant::now());
+        if let Err(e) = poll.poll(&mut events, Some(timeout))
+            && e.kind() != std::io::ErrorKind::Interrupted
+        {
+            shell.log.warn(&format!("poll failed: {e}"));
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        for ev in events.iter() {
+            match ev.token() {
+                WALK => shell.serve_walk(),
+                OPTIMIZE => shell.serve_optimize(&mut worker),
+                _ => {}
+            }
+        }
+        shell.finish_optimisations(&mut worker);
+        let now = Instant::now();
+        if now >= next_diag {
+            shell.publish_diagnostics(worker.busy());
+            next_diag = (next_diag + period).max(now);
+        }
+    }
+    shell.log.info("shutting down");
+    let Shell { commands, .. } = shell;
+    drop(commands);
+    // The loop sees the closed channel at once; it ends within one tick.
+    let _ = servo.join();
+    Ok(())
+}
+
+/// The node-thread side: servers, diagnostics, and the line to the servo loop.
+struct Shell {
+    walk_srv: Server<SetBoolRequest, SetBoolResponse>,
+    opt_srv: Server<OptimizeGaitRequest, OptimizeGaitResponse>,
+    diag: Publisher<DiagnosticArray>,
+    commands: Sender<ServoCommand>,
+    log: Log,
+    diag_ctx: diagnostics::Context,
+    prev: diagnostics::Snapshot,
+    stats: Arc<ServoStats>,
+}
+
+impl Shell {
+    fn serve_walk(&mut self) {
+        while let Ok(Some((id, req))) = self.walk_srv.receive_request() {
+            let resp = services::walk(&self.commands, req.data);
+            self.log.info(&format!(
+                "/walk {}: {} ({})",
+                req.data,
+                if resp.success { "accepted" } else { "refused" },
+                resp.message
+            ));
+            if let Err(e) = self.walk_srv.send_response(id, resp) {
+                self.log.warn(&format!("/walk: cannot send the answer: {e}"));
+            }
+        }
+    }
+
+    fn serve_optimize(&mut self, worker: &mut services::Worker) {
+        while let Ok(Some((id, req))) = self.opt_srv.receive_request() {
+            match worker.submit(id, req) {
+                Ok(()) => self.log.info("/optimize_gait: optimising"),
+                Err(resp) => {
+                    self.log
+                        .warn(&format!("/optimize_gait refused: {}", resp.message));
+                    self.answer_optimize(id, resp);
+                }
+            }
+        }
+    }
+
+    fn finish_optimisations(&mut self, worker: &mut services::Worker) {
+        while let Some(done) = worker.poll() {
+            let id = done.id;
+            let resp = services::finish(done, &self.commands);
+            if resp.success {
+                self.diag_ctx.last_cost = Some(resp.cost);
+                self.log.info(&format!(
+                    "/optimize_gait: cost {:.6} (feasible {}) in {:.2} s",
+                    resp.cost, resp.feasible, resp.elapsed
+                ));
+            } else {
+                self.log
+                    .warn(&format!("/optimize_gait failed: {}", resp.message));
+            }
+            self.answer_optimize(id, resp);
+        }
+    }
+
+    fn answer_optimize(&mut self, id: ros2_client::RmwRequestId, resp: OptimizeGaitResponse) {
+        if let Err(e) = self.opt_srv.send_response(id, resp) {
+            self.log
+                .warn(&format!("/optimize_gait: cannot send the answer: {e}"));
+        }
+    }
+
+    fn publish_diagnostics(&mut self, optimising: bool) {
+        let now = diagnostics::Snapshot::take(&self.stats);
+        self.diag_ctx.optimising = optimising;
+        let status = diagnostics::status(&self.prev, &now, &self.diag_ctx);
+        self.prev = now;
+        // Refused only when a reader stopped acknowledging; the next period tries again.
+        let _ = self.diag.publish(diagnostics::array(Time::now(), status));
+    }
+}

@@ -1,0 +1,389 @@
+//! Cross-check of the robot model against Pinocchio, an independent rigid-body library, on both
+//! checked-in URDFs. For each URDF, `STATES` random states (joint positions uniform within the
+//! limits, velocities, accelerations, a random base pose, twist and acceleration, and one or two
+//! random external wrenches on the soles) go to `tests/peers/pin_check.py` in one request file;
+//! the centre of mass, the sole poses, the joint torques, the base wrench, the ground wrench and
+//! the ZMP that come back must match ours to `TOLERANCE`, relative to the value's size or absolute
+//! (m, N, N m) where the value is below 1.
+//!
+//! The Python side runs in the peers' venv: set `RE_GAIT_PYTHON` to its interpreter, e.g.
+//!
+//! ```text
+//! RE_GAIT_PYTHON="$(tests/peers/setup_venv.sh | tail -n1)" cargo test --test pinocchio
+//! ```
+
+use nalgebra::{Point3, UnitQuaternion, Vector3};
+use rand::rngs::StdRng;
+use rand::{RngExt, SeedableRng};
+use re_gait::model::{
+    BaseState, ExternalWrench, GRAVITY, Motion, Placement, Robot, Wrench, zmp_from_wrench,
+};
+use serde_json::{Value, json};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+const STATES: usize = 128;
+/// Fewest states whose ZMP is compared (those where the floor pushes up with at least
+/// `MIN_LIFT` of the weight; elsewhere the ZMP is undefined or ill-conditioned).
+const MIN_ZMP_STATES: usize = 100;
+const MIN_LIFT: f64 = 0.1;
+const TOLERANCE: f64 = 1e-6;
+const SOLES: [&str; 2] = ["left_sole", "right_sole"];
+
+/// One random state, in our types.
+struct Case {
+    base: BaseState,
+    q: Vec<f64>,
+    qd: Vec<f64>,
+    qdd: Vec<f64>,
+    external: Vec<ExternalWrench>,
+}
+
+fn uniform3(scale: f64, rng: &mut StdRng) -> Vector3<f64> {
+    Vector3::from_fn(|_, _| rng.random_range(-scale..scale))
+}
+
+fn random_case(robot: &Robot, soles: &[usize; 2], rng: &mut StdRng) -> Case {
+    let n = robot.dof();
+    let q: Vec<f64> = robot
+        .joints()
+        .iter()
+        .map(|j| rng.random_range(j.limits.lower..j.limits.upper))
+        .collect();
+    let qd = (0..n).map(|_| rng.random_range(-3.0..3.0)).collect();
+    let qdd = (0..n).map(|_| rng.random_range(-10.0..10.0)).collect();
+    let axis = uniform3(1.0, rng).normalize();
+    let rot = UnitQuaternion::from_scaled_axis(axis * rng.random_range(-3.1..3.1));
+    let pose = Placement {
+        rot: *rot.to_rotation_matrix().matrix(),
+        pos: Vector3::new(
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+            rng.random_range(0.2..1.0),
+        ),
+    };
+    let base = BaseState {
+        pose,
+        twist: Motion::new(uniform3(1.5, rng), uniform3(1.5, rng)),
+        accel: Motion::new(uniform3(4.0, rng), uniform3(3.0, rng)),
+    };
+    // A push on the left sole, and on the right one half of the time: a force and a moment about
+    // a point near the sole, given about the world origin as the interface wants.
+    let mut ws = robot.workspace();
+    robot.forward_kinematics(&mut ws, &base.pose, &q);
+    let count = if rng.random_bool(0.5) { 2 } else { 1 };
+    let external = soles[..count]
+        .iter()
+        .map(|&link| {
+            let at = ws.link_placement(link).pos + uniform3(0.05, rng);
+            let force = uniform3(30.0, rng);
+            let moment = uniform3(3.0, rng) + at.cross(&force);
+            ExternalWrench {
+                link,
+                wrench: Wrench::new(moment, force),
+            }
+        })
+        .collect();
+    Case {
+        base,
+        q,
+        qd,
+        qdd,
+        external,
+    }
+}
+
+fn names_to(robot: &Robot, values: &[f64]) -> Value {
+    let map: serde_json::Map<String, Value> = robot
+        .joint_names()
+        .into_iter()
+        .zip(values)
+        .map(|(name, v)| (name, json!(v)))
+        .collect();
+    Value::Object(map)
+}
+
+fn motion_json(m: &Motion) -> Value {
+    // Pinocchio's spatial vectors put the linear part first.
+    json!([
+        m.linear.x,
+        m.linear.y,
+        m.linear.z,
+        m.angular.x,
+        m.angular.y,
+        m.angular.z
+    ])
+}
+
+fn request_state(robot: &Robot, case: &Case) -> Value {
+    let quat = case.base.pose.to_isometry().rotation;
+    let p = case.base.pose.pos;
+    let fext: Vec<Value> = case
+        .external
+        .iter()
+        .map(|e| {
+            let (f, m) = (e.wrench.force, e.wrench.moment);
+            json!({"link": robot.links()[e.link].name,
+                   "wrench_world": [f.x, f.y, f.z, m.x, m.y, m.z]})
+        })
+        .collect();
+    json!({
+        "base_pos": [p.x, p.y, p.z],
+        "base_quat": [quat.w, quat.i, quat.j, quat.k],
+        "base_twist": motion_json(&case.base.twist),
+        "base_acc": motion_json(&case.base.accel),
+        "q": names_to(robot, &case.q),
+        "qd": names_to(robot, &case.qd),
+        "qdd": names_to(robot, &case.qdd),
+        "fext": fext,
+    })
+}
+
+/// Our answers for one state, in the response's layout.
+struct Ours {
+    com: Point3<f64>,
+    soles: [Placement; 2],
+    tau: Vec<f64>,
+    base_wrench: Wrench,
+    ground: Wrench,
+}
+
+fn evaluate(robot: &Robot, soles: &[usize; 2], case: &Case) -> Ours {
+    let mut ws = robot.workspace();
+    let mut tau = vec![0.0; robot.dof()];
+    let c = case;
+    let base_wrench = robot.rnea(
+        &mut ws,
+        &c.base,
+        &c.q,
+        &c.qd,
+        &c.qdd,
+        &c.external,
+        GRAVITY,
+        &mut tau,
+    );
+    let com = robot.center_of_mass(&ws);
+    let soles = soles.map(|s| *ws.link_placement(s));
+    let mut scratch = vec![0.0; robot.dof()];
+    let ground =
+        robot.required_contact_wrench(&mut ws, &c.base, &c.q, &c.qd, &c.qdd, GRAVITY, &mut scratch);
+    Ours {
+        com,
+        soles,
+        tau,
+        base_wrench,
+        ground,
+    }
+}
+
+/// The largest error of one quantity over all states, and where it was.
+#[derive(Default)]
+struct Worst {
+    /// Error relative to max(|reference|, 1): the figure held to `TOLERANCE`.
+    scaled: f64,
+    /// The same error, absolute.
+    absolute: f64,
+    state: usize,
+    compared: usize,
+    /// The largest |reference value| seen, to show the comparison is not of zeros.
+    largest: f64,
+}
+
+impl Worst {
+    fn add(&mut self, state: usize, ours: &[f64], theirs: &[f64]) {
+        assert_eq!(ours.len(), theirs.len(), "length mismatch in state {state}");
+        for (a, b) in ours.iter().zip(theirs) {
+            self.largest = self.largest.max(b.abs());
+            let abs = (a - b).abs();
+            let scaled = abs / b.abs().max(1.0);
+            if scaled > self.scaled || !scaled.is_finite() {
+                (self.scaled, self.absolute, self.state) = (scaled, abs, state);
+            }
+        }
+        self.compared += 1;
+    }
+}
+
+fn numbers(v: &Value, what: &str) -> Vec<f64> {
+    fn flatten(v: &Value, out: &mut Vec<f64>) -> bool {
+        match v {
+            Value::Number(n) => n.as_f64().map(|x| out.push(x)).is_some(),
+            Value::Array(items) => items.iter().all(|i| flatten(i, out)),
+            _ => false,
+        }
+    }
+    let mut out = Vec::new();
+    assert!(
+        flatten(v, &mut out),
+        "response field {what} is not numeric: {v}"
+    );
+    out
+}
+
+fn rot_rows(p: &Placement) -> Vec<f64> {
+    (0..3)
+        .flat_map(|r| (0..3).map(move |c| p.rot[(r, c)]))
+        .collect()
+}
+
+fn python() -> String {
+    std::env::var("RE_GAIT_PYTHON").unwrap_or_else(|_| {
+        panic!(
+            "RE_GAIT_PYTHON is not set. This test compares the model with Pinocchio and needs \
+             the peers' venv: run\n\n    RE_GAIT_PYTHON=\"$(tests/peers/setup_venv.sh | tail -n1)\" \
+             cargo test\n\n(the test command in the README), or point RE_GAIT_PYTHON at a Python \
+             with pin 4.1.0 installed."
+        )
+    })
+}
+
+fn run_peer(request: &Value, dir: &Path, stem: &str) -> Value {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let req = dir.join(format!("{stem}_request.json"));
+    let resp = dir.join(format!("{stem}_response.json"));
+    std::fs::write(
+        &req,
+        serde_json::to_string(request).expect("serialise request"),
+    )
+    .unwrap_or_else(|e| panic!("writing {}: {e}", req.display()));
+    let _ = std::fs::remove_file(&resp);
+    let py = python();
+    let out = Command::new(&py)
+        .arg(root.join("tests/peers/pin_check.py"))
+        .arg(&req)
+        .arg(&resp)
+        .current_dir(root)
+        .output()
+        .unwrap_or_else(|e| panic!("cannot run RE_GAIT_PYTHON={py}: {e}"));
+    assert!(
+        out.status.success(),
+        "pin_check.py failed ({}):\n{}",
+        out.status,
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = std::fs::read_to_string(&resp)
+        .unwrap_or_else(|e| panic!("reading {}: {e}", resp.display()));
+    serde_json::from_str(&text).expect("pin_check.py wrote invalid JSON")
+}
+
+/// The quantities compared, in report order.
+const QUANTITIES: [&str; 8] = [
+    "com (m)",
+    "sole position (m)",
+    "sole rotation (-)",
+    "joint torque (N m)",
+    "base force (N)",
+    "base moment (N m)",
+    "ground wrench (N, N m)",
+    "zmp (m)",
+];
+
+fn compare(robot: &Robot, cases: &[Case], ours: &[Ours], response: &Value) -> [Worst; 8] {
+    let mut worst: [Worst; 8] = Default::default();
+    let results = response["results"].as_array().expect("results array");
+    assert_eq!(results.len(), cases.len(), "one result per state");
+    let mass = response["total_mass"].as_f64().expect("total_mass");
+    assert!(
+        (mass - robot.total_mass()).abs() < 1e-12,
+        "total mass {mass} != ours"
+    );
+    for (i, (r, o)) in results.iter().zip(ours).enumerate() {
+        worst[0].add(i, o.com.coords.as_slice(), &numbers(&r["com"], "com"));
+        for (k, name) in SOLES.iter().enumerate() {
+            let frame = &r["frames"][*name];
+            worst[1].add(i, o.soles[k].pos.as_slice(), &numbers(&frame["pos"], "pos"));
+            worst[2].add(i, &rot_rows(&o.soles[k]), &numbers(&frame["rot"], "rot"));
+        }
+        let tau: Vec<f64> = robot
+            .joint_names()
+            .iter()
+            .map(|n| r["tau"][n].as_f64().unwrap_or(f64::NAN))
+            .collect();
+        worst[3].add(i, &o.tau, &tau);
+        let bw = numbers(&r["base_wrench_local"], "base_wrench_local");
+        worst[4].add(i, o.base_wrench.force.as_slice(), &bw[0..3]);
+        worst[5].add(i, o.base_wrench.moment.as_slice(), &bw[3..6]);
+        let gw = numbers(&r["ground_wrench_world"], "ground_wrench_world");
+        let g: Vec<f64> = o
+            .ground
+            .force
+            .iter()
+            .chain(o.ground.moment.iter())
+            .copied()
+            .collect();
+        worst[6].add(i, &g, &gw);
+        let lifted = gw[2] > MIN_LIFT * robot.total_mass() * GRAVITY;
+        if let (true, Some(z)) = (lifted, zmp_from_wrench(&o.ground)) {
+            worst[7].add(i, &[z.x, z.y], &numbers(&r["zmp"], "zmp"));
+        }
+    }
+    worst
+}
+
+fn report(name: &str, version: &str, worst: &[Worst; 8]) -> String {
+    let mut s =
+        format!("\nPinocchio {version} vs re-gait on {name}, worst errors over {STATES} states:\n");
+    let _ = writeln!(
+        s,
+        "  {:<24} {:>12} {:>12} {:>7} {:>9} {:>10}",
+        "quantity", "absolute", "scaled", "state", "compared", "largest"
+    );
+    for (q, w) in QUANTITIES.iter().zip(worst) {
+        let _ = writeln!(
+            s,
+            "  {:<24} {:>12.3e} {:>12.3e} {:>7} {:>9} {:>10.3e}",
+            q, w.absolute, w.scaled, w.state, w.compared, w.largest
+        );
+    }
+    s
+}
+
+fn check_urdf(file: &str, seed: u64) {
+    let path: PathBuf = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("urdf")
+        .join(file);
+    let robot = Robot::from_urdf_file(&path).unwrap_or_else(|e| panic!("{e}"));
+    let soles = SOLES.map(|s| robot.require_link(s).expect("sole link"));
+    let mut rng = StdRng::seed_from_u64(seed);
+    let cases: Vec<Case> = (0..STATES)
+        .map(|_| random_case(&robot, &soles, &mut rng))
+        .collect();
+    let request = json!({
+        "urdf": path.to_string_lossy(),
+        "frames": SOLES,
+        "states": cases.iter().map(|c| request_state(&robot, c)).collect::<Vec<_>>(),
+    });
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("pinocchio");
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let stem = file.trim_end_matches(".urdf");
+    let response = run_peer(&request, &dir, stem);
+    let ours: Vec<Ours> = cases.iter().map(|c| evaluate(&robot, &soles, c)).collect();
+    let worst = compare(&robot, &cases, &ours, &response);
+    let version = response["pinocchio_version"].as_str().unwrap_or("?");
+    let table = report(file, version, &worst);
+    eprintln!("{table}");
+    assert!(
+        worst[7].compared >= MIN_ZMP_STATES,
+        "only {} states had a ZMP to compare{table}",
+        worst[7].compared
+    );
+    for (q, w) in QUANTITIES.iter().zip(&worst) {
+        assert!(
+            w.scaled <= TOLERANCE,
+            "{q} differs from Pinocchio by {:.3e} (state {}){table}",
+            w.scaled,
+            w.state
+        );
+    }
+}
+
+#[test]
+fn robo_erectus_agrees_with_pinocchio() {
+    check_urdf("robo_erectus.urdf", 0x5eed_0023);
+}
+
+#[test]
+fn sagittal_model_agrees_with_pinocchio() {
+    check_urdf("re_sagittal7.urdf", 0x5eed_0006);
+}

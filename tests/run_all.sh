@@ -1,0 +1,14 @@
+#!/usr/bin/env bash
+# Every check of the project, as CI runs it: formatting, lints, and the whole test suite,
+# including the cross-checks against independent programs in a venv this script makes.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+# The Python peers (Pinocchio, Cyclone DDS, rosbags, MuJoCo, CMA-ES), pinned, in .venv.
+RE_GAIT_PYTHON="$(bash tests/peers/setup_venv.sh | tail -n 1)"
+export RE_GAIT_PYTHON
+echo "peers: $RE_GAIT_PYTHON"
+
+cargo fmt --all -- --check
+cargo clippy --all-targets -- -D warnings
+cargo test --all-targets
