@@ -485,7 +485,10 @@ fn free_floating_motion_keeps_its_momentum() {
             worst = worst.max((h - h0).amax());
         }
         let scale = h0.amax().max(1e-3);
-        eprintln!("{name}: momentum {:?}, worst drift {worst:.3e} over 0.5 s", h0.as_slice());
+        eprintln!(
+            "{name}: momentum {:?}, worst drift {worst:.3e} over 0.5 s",
+            h0.as_slice()
+        );
         // The base really moved: it is not a trivial rest.
         assert!(
             (s.pos - start.pos).norm() > 1e-3,

@@ -36,7 +36,7 @@ pub enum CallService {
     /// /walk: true to walk with the current gait, false to stop at the next double support.
     Walk {
         /// true or false.
-        #[arg(value_parser = parse_bool)]
+        #[arg(value_parser = parse_bool, action = clap::ArgAction::Set)]
         walk: bool,
     },
 }
@@ -186,6 +186,53 @@ where
     // moment to match it too, or the answer would go to no one.
     std::thread::sleep(Duration::from_millis(100));
     exec::block_on_until(client.async_call_service(request), deadline)
-        .ok_or_else(|| anyhow!("/{service} did not answer within {secs} s"))?
+        .ok_or_else(|| {
+            anyhow!(
+                "/{service} did not answer within {secs} s (a server in the other mapping \
+                 matches but never answers: try --mapping {})",
+                match mapping {
+                    node::Mapping::Enhanced => "cyclone",
+                    node::Mapping::Cyclone => "enhanced",
+                }
+            )
+        })?
         .map_err(|e| anyhow!("/{service}: {e:?}"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::{Args, FromArgMatches};
+
+    fn parse(v: &[&str]) -> CallArgs {
+        let cmd = CallArgs::augment_args(clap::Command::new("call"));
+        let m = cmd.try_get_matches_from(v).expect("parses");
+        CallArgs::from_arg_matches(&m).expect("fits")
+    }
+
+    #[test]
+    fn definition_is_consistent() {
+        CallArgs::augment_args(clap::Command::new("call")).debug_assert();
+    }
+
+    #[test]
+    fn walk_takes_a_boolean() {
+        let a = parse(&["call", "walk", "false", "--mapping", "cyclone"]);
+        assert!(matches!(a.service, CallService::Walk { walk: false }));
+        assert_eq!(a.mapping, ServiceMappingParam::Cyclone);
+        assert!(matches!(parse(&["call", "walk", "on"]).service, CallService::Walk { walk: true }));
+    }
+
+    #[test]
+    fn optimize_fields_reach_the_request() {
+        let a = parse(&["call", "optimize", "--step-length", "0.05", "--apply", "--seed", "7"]);
+        let CallService::Optimize(o) = a.service else {
+            panic!("optimize expected");
+        };
+        let r = o.request();
+        assert!((r.step_length - 0.05).abs() < 1e-12);
+        assert!(r.apply);
+        assert_eq!(r.seed, 7);
+        assert_eq!(r.population, 0);
+    }
 }

@@ -99,14 +99,14 @@ impl Default for NodeParams {
 #[derive(Debug, thiserror::Error)]
 pub enum ConfigError {
     /// The file cannot be read.
-    #[error("cannot read params file {}: {source}", path.display())]
+    #[error("cannot read params file {}", path.display())]
     Read {
         /// The file.
         path: PathBuf,
         /// Why.
         source: std::io::Error,
     },
-    /// The file is not YAML, or a value has the wrong type or an unknown key.
+    /// The file is not YAML, or a value has the wrong type, an unknown key or is out of bounds.
     #[error("params file {}: {detail}", path.display())]
     Parse {
         /// The file.
@@ -181,7 +181,10 @@ impl NodeParams {
             path: path.to_path_buf(),
             detail,
         })?;
-        params.validate()?;
+        params.validate().map_err(|e| ConfigError::Parse {
+            path: path.to_path_buf(),
+            detail: e.to_string(),
+        })?;
         Ok(params)
     }
 

@@ -1,0 +1,37 @@
+# re-gait parameters for the Robo-Erectus humanoid, in the ROS 2 params-file shape.
+# Units are in the names; the bound of each value is in the comment. Unknown keys are errors.
+re_gait:
+  ros__parameters:
+    urdf: ""                     # empty: the embedded urdf/robo_erectus.urdf; else a file path
+    stand:
+      pelvis_drop_m: 0.03        # [0, 0.15] pelvis lowered from straight legs (bent knees)
+    gait:
+      step_length_m: 0.04        # [0, 0.12] forward displacement of one step
+      step_height_m: 0.03        # [0.005, 0.08] swing-sole clearance at the apex
+      step_period_s: 0.6         # [0.2, 5] one step, half a gait cycle
+      double_support_ratio: 0.2  # [0.05, 0.6] fraction of a step in double support
+      apex_ratio: 0.5            # [0.2, 0.8] apex time as a fraction of single support
+      blend_ratio: 0.25          # [0.05, 0.45] swing-leg blend into its footprint lock, each end
+      arm_swing_rad: 0.0         # [0, 0.6] counter-phase shoulder-pitch swing (0: hold)
+    cost:
+      zmp_weight: 0.5            # [0, 1] beta_f; the torque weight beta_g = 1 - beta_f
+      zmp_scale_m: 0.01          # (0, 1] ZMP deviation that costs 1/2
+      torque_scale_nm: 1.0       # (0, 100] joint torque that costs 1
+      samples_per_step: 100      # [5, 10000] dense sampling (the paper's s_n = 10 per gait is 5)
+      min_zmp_margin_m: 0.005    # [0, 0.05] ZMP kept this far inside the support polygon
+      balance: full              # full (x and y) | sagittal (x only, the paper's planar model)
+    optimizer:
+      population: 40             # [3, 10000] P
+      selected: 20               # 2 <= Q < P
+      learning_rate: 0.1         # (0, 1] alpha (the paper's 0.01 is the `paper` preset)
+      iterations: 100            # [1, 100000]
+      seed: 1                    # RNG seed; 0 draws a fresh one and reports it
+      search_radius_rad: 0.3     # (0, 1.5] each variable searched this far from its start
+      initial_sigma_rad: 0.02    # (0, 1] initial spread of every variable
+      threads: 2                 # [1, 64] evaluation threads
+    node:
+      servo_rate_hz: 100.0       # [1, 1000] setpoint rate on /joint_trajectory and /zmp
+      lookahead_points: 4        # [1, 100] trajectory points per message, (k+1)/rate apart
+      service_mapping: auto      # auto (from RMW_IMPLEMENTATION) | enhanced | cyclone
+      diagnostics_period_s: 1.0  # period of /diagnostics
+      servo_priority: 50         # real-time priority of the servo thread when allowed
