@@ -12,8 +12,8 @@
 
 pub mod gait;
 pub mod model;
-pub mod optim;
-pub mod params;
 pub mod msgs;
 pub mod node;
+pub mod optim;
+pub mod params;
 pub mod report;

@@ -285,7 +285,8 @@ mod schema_test {
     }
 
     fn shape_of<T: Serialize + ?Sized>(v: &T) -> Shape {
-        v.serialize(ShapeSer).expect("serializable into a ROS shape")
+        v.serialize(ShapeSer)
+            .expect("serializable into a ROS shape")
     }
 
     struct ShapeSer;
@@ -293,7 +294,9 @@ mod schema_test {
     struct StructShape(Vec<(String, Shape)>);
 
     fn unsupported<T>(what: &str) -> Result<T, Unsupported> {
-        Err(Unsupported(format!("{what} has no ROS IDL equivalent here")))
+        Err(Unsupported(format!(
+            "{what} has no ROS IDL equivalent here"
+        )))
     }
 
     impl ser::Serializer for ShapeSer {
@@ -410,11 +413,7 @@ mod schema_test {
         fn serialize_map(self, _: Option<usize>) -> Result<Self::SerializeMap, Unsupported> {
             unsupported("a map")
         }
-        fn serialize_struct(
-            self,
-            _: &'static str,
-            _: usize,
-        ) -> Result<StructShape, Unsupported> {
+        fn serialize_struct(self, _: &'static str, _: usize) -> Result<StructShape, Unsupported> {
             Ok(StructShape(Vec::new()))
         }
         fn serialize_struct_variant(
@@ -471,7 +470,10 @@ mod schema_test {
     const STANDARD: &[(&str, &str)] = &[
         ("builtin_interfaces/Time", "int32 sec\nuint32 nanosec"),
         ("builtin_interfaces/Duration", "int32 sec\nuint32 nanosec"),
-        ("std_msgs/Header", "builtin_interfaces/Time stamp\nstring frame_id"),
+        (
+            "std_msgs/Header",
+            "builtin_interfaces/Time stamp\nstring frame_id",
+        ),
         (
             "trajectory_msgs/JointTrajectory",
             "std_msgs/Header header\nstring[] joint_names\nJointTrajectoryPoint[] points",
@@ -503,7 +505,9 @@ mod schema_test {
             .map(|l| {
                 let mut it = l.split_whitespace();
                 let ty = it.next().expect("a type").to_string();
-                let name = it.next().unwrap_or_else(|| panic!("no field name in `{l}`"));
+                let name = it
+                    .next()
+                    .unwrap_or_else(|| panic!("no field name in `{l}`"));
                 (ty, name.to_string())
             })
             .collect()
@@ -523,7 +527,10 @@ mod schema_test {
                 if path.extension().and_then(|x| x.to_str()) != Some(ext) {
                     continue;
                 }
-                let stem = path.file_stem().and_then(|s| s.to_str()).expect("file name");
+                let stem = path
+                    .file_stem()
+                    .and_then(|s| s.to_str())
+                    .expect("file name");
                 let text = std::fs::read_to_string(&path).expect("readable definition");
                 if ext == "msg" {
                     defs.insert(format!("re_gait_msgs/{stem}"), text);
@@ -553,14 +560,16 @@ mod schema_test {
             };
             let elem = match base {
                 "bool" | "int8" | "int16" | "int32" | "int64" | "uint8" | "uint16" | "uint32"
-                | "uint64" | "float32" | "float64" | "string" => {
-                    Shape::Prim(primitive_name(base))
-                }
+                | "uint64" | "float32" | "float64" | "string" => Shape::Prim(primitive_name(base)),
                 "byte" | "char" => Shape::Prim("uint8"),
                 t if t.contains('/') => declared(defs, t),
                 t => declared(defs, &format!("{pkg}/{t}")),
             };
-            let s = if seq { Shape::Seq(Box::new(elem)) } else { elem };
+            let s = if seq {
+                Shape::Seq(Box::new(elem))
+            } else {
+                elem
+            };
             out.push((name, s));
         }
         Shape::Struct(out)
@@ -625,8 +634,16 @@ mod schema_test {
             ..Default::default()
         };
         check(&defs, "re_gait_msgs/OptimizeGait_Response", &resp);
-        check(&defs, "std_srvs/SetBool_Request", &SetBoolRequest::default());
-        check(&defs, "std_srvs/SetBool_Response", &SetBoolResponse::default());
+        check(
+            &defs,
+            "std_srvs/SetBool_Request",
+            &SetBoolRequest::default(),
+        );
+        check(
+            &defs,
+            "std_srvs/SetBool_Response",
+            &SetBoolResponse::default(),
+        );
         let diag = DiagnosticArray {
             header: header(),
             status: vec![DiagnosticStatus {
@@ -645,8 +662,14 @@ mod schema_test {
             "re_gait_msgs/OptimizeGait_Request",
             "re_gait_msgs/OptimizeGait_Response",
         ];
-        for name in definitions().keys().filter(|k| k.starts_with("re_gait_msgs/")) {
-            assert!(covered.contains(&name.as_str()), "{name} has no Rust struct");
+        for name in definitions()
+            .keys()
+            .filter(|k| k.starts_with("re_gait_msgs/"))
+        {
+            assert!(
+                covered.contains(&name.as_str()),
+                "{name} has no Rust struct"
+            );
         }
     }
 

@@ -124,7 +124,13 @@ impl GaitParams {
         check("gait.step_length_m", self.step_length_m, 0.0, 0.12, "m")?;
         check("gait.step_height_m", self.step_height_m, 0.005, 0.08, "m")?;
         check("gait.step_period_s", self.step_period_s, 0.2, 5.0, "s")?;
-        check("gait.double_support_ratio", self.double_support_ratio, 0.05, 0.6, "")?;
+        check(
+            "gait.double_support_ratio",
+            self.double_support_ratio,
+            0.05,
+            0.6,
+            "",
+        )?;
         check("gait.apex_ratio", self.apex_ratio, 0.2, 0.8, "")?;
         check("gait.blend_ratio", self.blend_ratio, 0.05, 0.45, "")?;
         check("gait.arm_swing_rad", self.arm_swing_rad, 0.0, 0.6, "rad")
@@ -180,9 +186,26 @@ impl CostParams {
     pub fn validate(&self) -> Result<(), ParamError> {
         check("cost.zmp_weight", self.zmp_weight, 0.0, 1.0, "")?;
         check_open("cost.zmp_scale_m", self.zmp_scale_m, 0.0, 1.0, "m")?;
-        check_open("cost.torque_scale_nm", self.torque_scale_nm, 0.0, 100.0, "N m")?;
-        check_int("cost.samples_per_step", self.samples_per_step.into(), 5, 10_000)?;
-        check("cost.min_zmp_margin_m", self.min_zmp_margin_m, 0.0, 0.05, "m")
+        check_open(
+            "cost.torque_scale_nm",
+            self.torque_scale_nm,
+            0.0,
+            100.0,
+            "N m",
+        )?;
+        check_int(
+            "cost.samples_per_step",
+            self.samples_per_step.into(),
+            5,
+            10_000,
+        )?;
+        check(
+            "cost.min_zmp_margin_m",
+            self.min_zmp_margin_m,
+            0.0,
+            0.05,
+            "m",
+        )
     }
 
     /// As cost settings.
@@ -251,8 +274,20 @@ impl OptimizerParams {
         }
         check_open("optimizer.learning_rate", self.learning_rate, 0.0, 1.0, "")?;
         check_int("optimizer.iterations", self.iterations.into(), 1, 100_000)?;
-        check_open("optimizer.search_radius_rad", self.search_radius_rad, 0.0, 1.5, "rad")?;
-        check_open("optimizer.initial_sigma_rad", self.initial_sigma_rad, 0.0, 1.0, "rad")?;
+        check_open(
+            "optimizer.search_radius_rad",
+            self.search_radius_rad,
+            0.0,
+            1.5,
+            "rad",
+        )?;
+        check_open(
+            "optimizer.initial_sigma_rad",
+            self.initial_sigma_rad,
+            0.0,
+            1.0,
+            "rad",
+        )?;
         check_int("optimizer.threads", self.threads.into(), 1, 64)
     }
 
@@ -300,7 +335,13 @@ struct File {
 impl Params {
     /// Check every bound.
     pub fn validate(&self) -> Result<(), ParamError> {
-        check("stand.pelvis_drop_m", self.stand.pelvis_drop_m, 0.0, 0.15, "m")?;
+        check(
+            "stand.pelvis_drop_m",
+            self.stand.pelvis_drop_m,
+            0.0,
+            0.15,
+            "m",
+        )?;
         self.gait.validate()?;
         self.cost.validate()?;
         self.optimizer.validate()

@@ -348,3 +348,67 @@ fn two_links_with_one_name() {
     let (_, shown) = refused(&with_extra(extra));
     assert_mentions(&shown, &["share a name"]);
 }
+
+#[test]
+fn a_foot_without_a_collision_box() {
+    let text = edited(
+        r#"<collision><origin xyz="0 0 -0.1"/><geometry><box size="0.1 0.05 0.02"/></geometry></collision>"#,
+        "",
+    );
+    let text = text.replace(
+        "</robot>",
+        r#"<joint name="right_sole_joint" type="fixed">
+    <parent link="base"/><child link="right_sole"/><origin xyz="0 -0.1 -0.3"/>
+  </joint>
+  <link name="right_sole"/>
+</robot>"#,
+    );
+    let robot = Robot::from_urdf_str(&text).expect("valid without the box");
+    let err = Feet::find(&robot).expect_err("the left foot has no box");
+    assert!(matches!(err, ModelError::NoSole { .. }), "{err:?}");
+    assert_mentions(&err.to_string(), &["'shank'", "no box collision geometry"]);
+}
+
+// Non-finite numbers in poses and geometry. These load today (the NaN then spreads through every
+// kinematic and dynamic result); they are refused once urdf.rs checks that joint origins,
+// inertial origins and box sizes are finite (and box sizes positive). Ignored until then.
+
+#[test]
+#[ignore = "model bug: urdf.rs accepts a non-finite joint origin"]
+fn non_finite_joint_origin() {
+    let (_, shown) = refused(&edited(
+        r#"<origin xyz="0 0 -0.1"/><axis xyz="0 1 0"/>"#,
+        r#"<origin xyz="nan 0 -0.1"/><axis xyz="0 1 0"/>"#,
+    ));
+    assert_mentions(&shown, &["'knee'", "origin"]);
+}
+
+#[test]
+#[ignore = "model bug: urdf.rs accepts a non-finite joint origin"]
+fn infinite_joint_rotation() {
+    let (_, shown) = refused(&edited(
+        r#"<origin xyz="0 0 -0.1"/><axis xyz="0 1 0"/>"#,
+        r#"<origin xyz="0 0 -0.1" rpy="inf 0 0"/><axis xyz="0 1 0"/>"#,
+    ));
+    assert_mentions(&shown, &["'knee'", "origin"]);
+}
+
+#[test]
+#[ignore = "model bug: urdf.rs accepts a non-finite centre of mass"]
+fn non_finite_centre_of_mass() {
+    let (_, shown) = refused(&edited(
+        r#"<inertial><origin xyz="0 0 0.05"/>"#,
+        r#"<inertial><origin xyz="0 NaN 0.05"/>"#,
+    ));
+    assert_mentions(&shown, &["'base'", "origin"]);
+}
+
+#[test]
+#[ignore = "model bug: urdf.rs accepts a negative or NaN box size"]
+fn bad_box_size() {
+    let (_, shown) = refused(&edited(
+        r#"<box size="0.1 0.05 0.02"/>"#,
+        r#"<box size="0.1 -0.05 nan"/>"#,
+    ));
+    assert_mentions(&shown, &["'shank'", "box"]);
+}

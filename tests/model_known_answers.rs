@@ -556,7 +556,7 @@ fn base_for_fixed_link_keeps_the_link_still() {
                     tw.angular.amax() < 1e-12 && tw.linear.amax() < 1e-12,
                     "{tw:?}"
                 );
-                // The base twist is the rate of the base pose, its acceleration the rate of the twist.
+                // The base twist is the rate of the base pose; its acceleration, the twist's rate.
                 let dt = 1e-5;
                 let (bm, bp) = (at(-dt, &mut ws), at(dt, &mut ws));
                 let twist_fd = finite_twist(&bm.pose, &b0.pose, &bp.pose, dt);

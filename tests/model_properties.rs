@@ -245,135 +245,39 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
+type Checked = Result<(), TestCaseError>;
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(CASES))]
 
-    /// With no gravity, the rate of change of kinetic energy is the power of the joint torques
-    /// and of the wrench on the base.
     #[test]
     fn energy_rate_is_the_power_of_torques_and_base_wrench(s in sample()) {
         for robot in ROBOTS.iter() {
-            let st = State::new(robot, &s);
-            let (tau, w) = rnea(robot, &st, 0.0);
-            let power = dot(&tau, &st.qd) + st.base.twist.dot(&w);
-            let h = 1e-5;
-            let (sp, sm) = (st.at(h), st.at(-h));
-            let rate = (kinetic(robot, &sp.q, &nu_of(&sp)) - kinetic(robot, &sm.q, &nu_of(&sm)))
-                / (2.0 * h);
-            let scale = power.abs().max(1.0);
-            prop_assert!((rate - power).abs() < 1e-6 * scale,
-                "{}: dT/dt {rate} != power {power}", robot.name());
+            energy_rate(robot, &State::new(robot, &s))?;
         }
     }
 
-    /// The mass matrix from RNEA columns is symmetric positive definite, gives the kinetic
-    /// energy as 1/2 nu^T M nu, and RNEA is M times the acceleration plus the zero-acceleration
-    /// bias.
     #[test]
     fn mass_matrix_from_rnea_columns(s in sample()) {
         for robot in ROBOTS.iter() {
-            let st = State::new(robot, &s);
-            let m = mass_matrix(robot, &st.base.pose, &st.q);
-            let asym = (&m - m.transpose()).amax();
-            prop_assert!(asym < 1e-12 * m.amax(), "{}: M not symmetric ({asym:.3e})", robot.name());
-            let eig = m.clone().symmetric_eigen().eigenvalues;
-            prop_assert!(eig.min() > 0.0, "{}: M not positive definite ({})", robot.name(), eig.min());
-            let nu = DVector::from_vec(nu_of(&st));
-            let ke = 0.5 * nu.dot(&(&m * &nu));
-            let ke_direct = kinetic(robot, &st.q, nu.as_slice());
-            prop_assert!((ke - ke_direct).abs() < 1e-10 * ke_direct.max(1.0),
-                "{}: 1/2 nu^T M nu = {ke} but T = {ke_direct}", robot.name());
-            // tau(q, nu, nu') = M nu' + tau(q, nu, 0).
-            let (tau, w) = rnea(robot, &st, GRAVITY);
-            let mut rest = State { qdd: vec![0.0; robot.dof()], ..st.at(0.0) };
-            rest.base.accel = Motion::zero();
-            let (tau0, w0) = rnea(robot, &rest, GRAVITY);
-            let mut nu_dot = wrench_vec(&Wrench::new(st.base.accel.angular, st.base.accel.linear)).to_vec();
-            nu_dot.extend_from_slice(&st.qdd);
-            let predicted = &m * DVector::from_vec(nu_dot);
-            let full: Vec<f64> = wrench_vec(&w).into_iter().chain(tau).collect();
-            let bias: Vec<f64> = wrench_vec(&w0).into_iter().chain(tau0).collect();
-            for k in 0..full.len() {
-                let want = predicted[k] + bias[k];
-                prop_assert!((full[k] - want).abs() < 1e-9 * want.abs().max(1.0),
-                    "{}: row {k}: rnea {} != M a + b {want}", robot.name(), full[k]);
-            }
+            mass_matrix_properties(robot, &State::new(robot, &s))?;
         }
     }
 
-    /// Lagrange's equations for the joints, every derivative taken numerically:
-    /// the generalised momentum dT/dqd_j exactly by a unit central difference (T is quadratic in
-    /// nu), its rate and dT/dq_j by central differences, and the gravity force dV/dq_j from the
-    /// centre of mass with the base pose fixed.
     #[test]
     fn joint_torques_obey_lagrange(s in sample()) {
         for robot in ROBOTS.iter() {
-            let st = State::new(robot, &s);
-            let n = robot.dof();
-            let (tau, _) = rnea(robot, &st, GRAVITY);
-            let momentum = |q: &[f64], nu: &[f64], k: usize| {
-                let (mut up, mut down) = (nu.to_vec(), nu.to_vec());
-                up[k] += 1.0;
-                down[k] -= 1.0;
-                (kinetic(robot, q, &up) - kinetic(robot, q, &down)) / 2.0
-            };
-            let h = 1e-5;
-            let (sp, sm) = (st.at(h), st.at(-h));
-            let (nu, nup, num) = (nu_of(&st), nu_of(&sp), nu_of(&sm));
-            let weight = robot.total_mass() * GRAVITY;
-            let height = |q: &[f64]| {
-                let mut ws = robot.workspace();
-                robot.forward_kinematics(&mut ws, &st.base.pose, q);
-                weight * robot.center_of_mass(&ws).z
-            };
-            for j in 0..n {
-                let p_rate = (momentum(&sp.q, &nup, 6 + j) - momentum(&sm.q, &num, 6 + j)) / (2.0 * h);
-                let (mut qp, mut qm) = (st.q.clone(), st.q.clone());
-                qp[j] += h;
-                qm[j] -= h;
-                let dt_dq = (kinetic(robot, &qp, &nu) - kinetic(robot, &qm, &nu)) / (2.0 * h);
-                let dv_dq = (height(&qp) - height(&qm)) / (2.0 * h);
-                let want = p_rate - dt_dq + dv_dq;
-                prop_assert!((tau[j] - want).abs() < 1e-6 * want.abs().max(1.0),
-                    "{}: joint {j}: rnea {} != Lagrange {want}", robot.name(), tau[j]);
-            }
+            lagrange(robot, &State::new(robot, &s))?;
         }
     }
 
-    /// Newton-Euler for the whole robot: the contact wrench it needs is the rate of change of its
-    /// momentum (world axes, about the world origin) minus gravity's wrench.
     #[test]
     fn contact_wrench_is_momentum_rate_minus_gravity(s in sample()) {
         for robot in ROBOTS.iter() {
-            let st = State::new(robot, &s);
-            let n = robot.dof();
-            let mut ws = robot.workspace();
-            let mut scratch = vec![0.0; n];
-            let needed = robot.required_contact_wrench(
-                &mut ws, &st.base, &st.q, &st.qd, &st.qdd, GRAVITY, &mut scratch);
-            let com = robot.center_of_mass(&ws);
-            let momentum_at = |t: f64| {
-                let sx = st.at(t);
-                let mut ws = robot.workspace();
-                let mut tau = vec![0.0; n];
-                robot.rnea(&mut ws, &sx.base, &sx.q, &sx.qd, &sx.qdd, &[], 0.0, &mut tau);
-                robot.momentum_world(&ws)
-            };
-            let h = 1e-5;
-            let (hp, hm) = (momentum_at(h), momentum_at(-h));
-            let rate = Wrench::new((hp.moment - hm.moment) / (2.0 * h), (hp.force - hm.force) / (2.0 * h));
-            let g = Vector3::new(0.0, 0.0, -robot.total_mass() * GRAVITY);
-            let gravity = Wrench::new(com.coords.cross(&g), g);
-            let want = rate - gravity;
-            let err = (needed.force - want.force).amax().max((needed.moment - want.moment).amax());
-            let scale = want.force.amax().max(want.moment.amax()).max(1.0);
-            prop_assert!(err < 1e-6 * scale, "{}: contact wrench off by {err:.3e}", robot.name());
+            momentum_rate(robot, &State::new(robot, &s))?;
         }
     }
 
-    /// Placements: compose with the inverse is the identity, composition is associative and acts
-    /// on points as the two in turn, the isometry round trip is exact, motions and wrenches go to
-    /// the child frame and back unchanged, and power does not depend on the frame.
     #[test]
     fn placement_round_trips(
         ra in prop::array::uniform3(-3.0..3.0f64), pa in prop::array::uniform3(-2.0..2.0f64),
@@ -381,71 +285,26 @@ proptest! {
         rc in prop::array::uniform3(-3.0..3.0f64), pc in prop::array::uniform3(-2.0..2.0f64),
         m in prop::array::uniform6(-5.0..5.0f64), f in prop::array::uniform6(-5.0..5.0f64),
     ) {
-        let (a, b, c) = (placement(&ra, &pa), placement(&rb, &pb), placement(&rc, &pc));
-        let close = |x: &Placement, y: &Placement| (x.rot - y.rot).amax().max((x.pos - y.pos).amax());
-        prop_assert!(close(&a.compose(&a.inverse()), &Placement::identity()) < 1e-14);
-        prop_assert!(close(&a.inverse().compose(&a), &Placement::identity()) < 1e-14);
-        prop_assert!(close(&a.compose(&b).compose(&c), &a.compose(&b.compose(&c))) < 1e-14);
-        prop_assert!(close(&a.compose(&b).inverse(), &b.inverse().compose(&a.inverse())) < 1e-14);
-        let p = Point3::new(pc[0], pc[1], pc[2]);
-        let once = a.compose(&b).transform_point(&p);
-        let twice = a.transform_point(&b.transform_point(&p));
-        prop_assert!((once - twice).amax() < 1e-14);
-        prop_assert!(close(&Placement::from_isometry(&a.to_isometry()), &a) < 1e-14);
-        let (mo, wr) = (motion6(&m), Wrench::new(motion6(&f).angular, motion6(&f).linear));
-        let back = a.motion_to_parent(&a.motion_to_child(&mo));
-        prop_assert!((back.angular - mo.angular).amax().max((back.linear - mo.linear).amax()) < 1e-13);
-        let wback = a.wrench_to_parent(&a.wrench_to_child(&wr));
-        prop_assert!((wback.moment - wr.moment).amax().max((wback.force - wr.force).amax()) < 1e-13);
-        let power_child = a.motion_to_child(&mo).dot(&a.wrench_to_child(&wr));
-        prop_assert!((power_child - mo.dot(&wr)).abs() < 1e-12);
-        // Composite motion transforms act as the two in turn.
-        let via = b.motion_to_child(&a.motion_to_child(&mo));
-        let direct = a.compose(&b).motion_to_child(&mo);
-        prop_assert!((via.angular - direct.angular).amax().max((via.linear - direct.linear).amax()) < 1e-13);
+        let abc = [placement(&ra, &pa), placement(&rb, &pb), placement(&rc, &pc)];
+        placement_algebra(&abc, &motion6(&m), &wrench6(&f))?;
     }
 
-    /// Forward kinematics places every link at base * (its pose relative to the root).
     #[test]
     fn forward_kinematics_agrees_with_the_chain_walk(s in sample()) {
         for robot in ROBOTS.iter() {
-            let st = State::new(robot, &s);
-            let mut ws = robot.workspace();
-            robot.forward_kinematics(&mut ws, &st.base.pose, &st.q);
-            for i in 0..robot.links().len() {
-                let want = st.base.pose.compose(&robot.pose_in_root(i, &st.q));
-                let got = ws.link_placement(i);
-                prop_assert!((got.rot - want.rot).amax().max((got.pos - want.pos).amax()) < 1e-14);
-            }
+            chain_walk(robot, &State::new(robot, &s))?;
         }
     }
 
-    /// FK -> IK -> FK for both legs of both robots: from a start perturbed by up to 0.1 rad, leg
-    /// IK reaches the sole pose that forward kinematics gave. The 3-joint sagittal legs get
-    /// in-plane targets because the targets come from their own forward kinematics.
     #[test]
     fn leg_ik_round_trip(s in sample(), noise in prop::collection::vec(-0.1..0.1f64, MAX_DOF)) {
         for robot in ROBOTS.iter() {
             for side in ["left", "right"] {
-                let sole = robot.require_link(&format!("{side}_sole")).expect("sole");
-                let chain = Chain::new(robot, sole);
-                let mut q = leg_pose(robot, &chain, &s.unit_q);
-                let target = chain.tip_pose(robot, &q);
-                for (k, &j) in chain.joints.iter().enumerate() {
-                    q[j] += noise[k];
-                }
-                let residual = chain.solve(robot, &target, &mut q);
-                prop_assert!(residual.is_ok(), "{} {side}: {residual:?}", robot.name());
-                let got = chain.tip_pose(robot, &q);
-                let err = (got.rot - target.rot).amax().max((got.pos - target.pos).amax());
-                prop_assert!(err < 1e-9, "{} {side}: IK pose error {err:.3e}", robot.name());
+                ik_round_trip(robot, side, &s.unit_q, &noise)?;
             }
         }
     }
 
-    /// The minimum-norm split adds up to the total, and any other split that adds up to the total
-    /// (moving some wrench from one foot to the other) has a larger norm; the least-norm solution
-    /// is orthogonal to every such move.
     #[test]
     fn split_min_norm_is_exact_and_least_norm(
         total in prop::array::uniform6(-50.0..50.0f64),
@@ -453,69 +312,349 @@ proptest! {
         right in prop::array::uniform3(-0.3..0.3f64),
         moves in prop::collection::vec(prop::array::uniform6(-10.0..10.0f64), 8),
     ) {
-        let total = Wrench::new(motion6(&total).angular, motion6(&total).linear);
-        let (pl, pr) = (Point3::from(Vector3::from(left)), Point3::from(Vector3::from(right)));
-        let [l, r] = split_min_norm(&total, &pl, &pr);
-        let sum = l.about_origin() + r.about_origin();
-        let scale = wrench_vec(&total).iter().fold(1.0f64, |a, b| a.max(b.abs()));
-        prop_assert!((sum.moment - total.moment).amax().max((sum.force - total.force).amax()) < 1e-12 * scale);
-        let x: Vec<f64> = wrench_vec(&l.wrench).into_iter().chain(wrench_vec(&r.wrench)).collect();
-        let norm2 = dot(&x, &x);
-        for mv in &moves {
-            // Move the wrench d (about the origin) from the right foot to the left one.
-            let d = Wrench::new(motion6(mv).angular, motion6(mv).linear);
-            let dl = Wrench::new(d.moment_about(&pl), d.force);
-            let dr = Wrench::new(-d.moment_about(&pr), -d.force);
-            let z: Vec<f64> = wrench_vec(&dl).into_iter().chain(wrench_vec(&dr)).collect();
-            let other: Vec<f64> = x.iter().zip(&z).map(|(a, b)| a + b).collect();
-            prop_assert!(dot(&other, &other) > norm2, "another split has a smaller norm");
-            prop_assert!(dot(&x, &z).abs() < 1e-9 * norm2.sqrt().max(1.0) * dot(&z, &z).sqrt());
-            // That other split is still valid: it adds up to the total.
-            let moved = (l.wrench + dl, r.wrench + dr);
-            let again = Wrench::new(moved.0.moment + pl.coords.cross(&moved.0.force), moved.0.force)
-                + Wrench::new(moved.1.moment + pr.coords.cross(&moved.1.force), moved.1.force);
-            prop_assert!((again.moment - total.moment).amax().max((again.force - total.force).amax()) < 1e-10 * scale);
-        }
+        let points = [left, right].map(|p| Point3::from(Vector3::from(p)));
+        let moves: Vec<Wrench> = moves.iter().map(wrench6).collect();
+        least_norm_split(&wrench6(&total), &points, &moves)?;
     }
 
-    /// Signed distance to an axis-aligned rectangle, against the closed form: inside, the distance
-    /// to the nearest edge; outside, minus the Euclidean distance to the rectangle (to a corner in
-    /// the corner regions).
     #[test]
     fn rectangle_signed_distance(
-        x0 in -1.0..1.0f64, y0 in -1.0..1.0f64, w in 0.05..1.0f64, h in 0.05..1.0f64,
+        corner in (-1.0..1.0f64, -1.0..1.0f64), size in (0.05..1.0f64, 0.05..1.0f64),
         interior in prop::collection::vec((0.0..1.0f64, 0.0..1.0f64), 0..6),
         points in prop::collection::vec((-2.5..2.5f64, -2.5..2.5f64), 16),
     ) {
-        let (x1, y1) = (x0 + w, y0 + h);
-        let mut pts = vec![
-            Point2::new(x1, y1), Point2::new(x0, y0), Point2::new(x0, y1), Point2::new(x1, y0),
-        ];
-        pts.extend(interior.iter().map(|(u, v)| Point2::new(x0 + u * w, y0 + v * h)));
-        let poly = ConvexPolygon::hull(&pts);
-        prop_assert_eq!(poly.vertices().len(), 4);
-        let closed_form = |p: &Point2<f64>| {
-            let dx = (x0 - p.x).max(0.0).max(p.x - x1);
-            let dy = (y0 - p.y).max(0.0).max(p.y - y1);
-            if dx > 0.0 || dy > 0.0 {
-                -(dx * dx + dy * dy).sqrt()
-            } else {
-                (p.x - x0).min(x1 - p.x).min(p.y - y0).min(y1 - p.y)
-            }
-        };
-        for (px, py) in &points {
-            let p = Point2::new(*px, *py);
-            prop_assert!((poly.signed_distance(&p) - closed_form(&p)).abs() < 1e-12,
-                "at {p:?}: {} != {}", poly.signed_distance(&p), closed_form(&p));
-        }
-        for corner in [Point2::new(x0, y0), Point2::new(x1, y1)] {
-            prop_assert!(poly.signed_distance(&corner).abs() < 1e-12);
-            let out = corner + (corner - Point2::new(x0 + w / 2.0, y0 + h / 2.0)).normalize() * 0.1;
-            prop_assert!((poly.signed_distance(&out) + 0.1).abs() < 1e-12);
-        }
-        let centre = Point2::new(x0 + w / 2.0, y0 + h / 2.0);
-        prop_assert!((poly.signed_distance(&centre) - w.min(h) / 2.0).abs() < 1e-12);
+        let (x1, y1) = (corner.0 + size.0, corner.1 + size.1);
+        let rect = Rect { x0: corner.0, y0: corner.1, x1, y1 };
+        rectangle_distance(&rect, &interior, &points)?;
     }
+}
+
+fn wrench6(v: &[f64; 6]) -> Wrench {
+    let m = motion6(v);
+    Wrench::new(m.angular, m.linear)
+}
+
+fn motion_vec(m: &Motion) -> [f64; 6] {
+    wrench_vec(&Wrench::new(m.angular, m.linear))
+}
+
+/// With no gravity, the rate of change of kinetic energy is the power of the joint torques and of
+/// the wrench on the base.
+fn energy_rate(robot: &Robot, st: &State) -> Checked {
+    let (tau, w) = rnea(robot, st, 0.0);
+    let power = dot(&tau, &st.qd) + st.base.twist.dot(&w);
+    let h = 1e-5;
+    let (sp, sm) = (st.at(h), st.at(-h));
+    let rate =
+        (kinetic(robot, &sp.q, &nu_of(&sp)) - kinetic(robot, &sm.q, &nu_of(&sm))) / (2.0 * h);
+    prop_assert!(
+        (rate - power).abs() < 1e-6 * power.abs().max(1.0),
+        "{}: dT/dt {rate} != power {power}",
+        robot.name()
+    );
+    Ok(())
+}
+
+/// The mass matrix from RNEA columns is symmetric positive definite, gives the kinetic energy as
+/// 1/2 nu^T M nu, and RNEA is M times the acceleration plus the zero-acceleration bias.
+fn mass_matrix_properties(robot: &Robot, st: &State) -> Checked {
+    let name = robot.name();
+    let m = mass_matrix(robot, &st.base.pose, &st.q);
+    let asym = (&m - m.transpose()).amax();
+    prop_assert!(
+        asym < 1e-12 * m.amax(),
+        "{name}: M not symmetric ({asym:.3e})"
+    );
+    let eig = m.clone().symmetric_eigen().eigenvalues;
+    prop_assert!(
+        eig.min() > 0.0,
+        "{name}: M not positive definite ({})",
+        eig.min()
+    );
+    let nu = DVector::from_vec(nu_of(st));
+    let ke = 0.5 * nu.dot(&(&m * &nu));
+    let ke_direct = kinetic(robot, &st.q, nu.as_slice());
+    prop_assert!(
+        (ke - ke_direct).abs() < 1e-10 * ke_direct.max(1.0),
+        "{name}: 1/2 nu^T M nu = {ke} but T = {ke_direct}"
+    );
+    // tau(q, nu, nu') = M nu' + tau(q, nu, 0).
+    let (tau, w) = rnea(robot, st, GRAVITY);
+    let mut rest = st.at(0.0);
+    rest.qdd = vec![0.0; robot.dof()];
+    rest.base.accel = Motion::zero();
+    let (tau0, w0) = rnea(robot, &rest, GRAVITY);
+    let nu_dot: Vec<f64> = motion_vec(&st.base.accel)
+        .into_iter()
+        .chain(st.qdd.clone())
+        .collect();
+    let predicted = &m * DVector::from_vec(nu_dot);
+    let full: Vec<f64> = wrench_vec(&w).into_iter().chain(tau).collect();
+    let bias: Vec<f64> = wrench_vec(&w0).into_iter().chain(tau0).collect();
+    for k in 0..full.len() {
+        let want = predicted[k] + bias[k];
+        prop_assert!(
+            (full[k] - want).abs() < 1e-9 * want.abs().max(1.0),
+            "{name}: row {k}: rnea {} != M a + b {want}",
+            full[k]
+        );
+    }
+    Ok(())
+}
+
+/// Lagrange's equations for the joints, every derivative taken numerically: the generalised
+/// momentum dT/dqd_j exactly by a unit central difference (T is quadratic in nu), its rate and
+/// dT/dq_j by central differences, and the gravity force dV/dq_j from the centre of mass with the
+/// base pose fixed.
+fn lagrange(robot: &Robot, st: &State) -> Checked {
+    let (tau, _) = rnea(robot, st, GRAVITY);
+    let momentum = |q: &[f64], nu: &[f64], k: usize| {
+        let (mut up, mut down) = (nu.to_vec(), nu.to_vec());
+        up[k] += 1.0;
+        down[k] -= 1.0;
+        (kinetic(robot, q, &up) - kinetic(robot, q, &down)) / 2.0
+    };
+    let h = 1e-5;
+    let (sp, sm) = (st.at(h), st.at(-h));
+    let (nu, nup, num) = (nu_of(st), nu_of(&sp), nu_of(&sm));
+    let weight = robot.total_mass() * GRAVITY;
+    let height = |q: &[f64]| {
+        let mut ws = robot.workspace();
+        robot.forward_kinematics(&mut ws, &st.base.pose, q);
+        weight * robot.center_of_mass(&ws).z
+    };
+    for j in 0..robot.dof() {
+        let p_rate = (momentum(&sp.q, &nup, 6 + j) - momentum(&sm.q, &num, 6 + j)) / (2.0 * h);
+        let (mut qp, mut qm) = (st.q.clone(), st.q.clone());
+        qp[j] += h;
+        qm[j] -= h;
+        let dt_dq = (kinetic(robot, &qp, &nu) - kinetic(robot, &qm, &nu)) / (2.0 * h);
+        let dv_dq = (height(&qp) - height(&qm)) / (2.0 * h);
+        let want = p_rate - dt_dq + dv_dq;
+        prop_assert!(
+            (tau[j] - want).abs() < 1e-6 * want.abs().max(1.0),
+            "{}: joint {j}: rnea {} != Lagrange {want}",
+            robot.name(),
+            tau[j]
+        );
+    }
+    Ok(())
+}
+
+/// Newton-Euler for the whole robot: the contact wrench it needs is the rate of change of its
+/// momentum (world axes, about the world origin) minus gravity's wrench.
+fn momentum_rate(robot: &Robot, st: &State) -> Checked {
+    let n = robot.dof();
+    let mut ws = robot.workspace();
+    let mut scratch = vec![0.0; n];
+    let (base, q, qd, qdd) = (&st.base, &st.q, &st.qd, &st.qdd);
+    let needed = robot.required_contact_wrench(&mut ws, base, q, qd, qdd, GRAVITY, &mut scratch);
+    let com = robot.center_of_mass(&ws);
+    let momentum_at = |t: f64| {
+        let sx = st.at(t);
+        let mut ws = robot.workspace();
+        let mut tau = vec![0.0; n];
+        robot.rnea(
+            &mut ws,
+            &sx.base,
+            &sx.q,
+            &sx.qd,
+            &sx.qdd,
+            &[],
+            0.0,
+            &mut tau,
+        );
+        robot.momentum_world(&ws)
+    };
+    let h = 1e-5;
+    let (hp, hm) = (momentum_at(h), momentum_at(-h));
+    let rate = Wrench::new(
+        (hp.moment - hm.moment) / (2.0 * h),
+        (hp.force - hm.force) / (2.0 * h),
+    );
+    let g = Vector3::new(0.0, 0.0, -robot.total_mass() * GRAVITY);
+    let want = rate - Wrench::new(com.coords.cross(&g), g);
+    let err = (needed.force - want.force)
+        .amax()
+        .max((needed.moment - want.moment).amax());
+    let scale = want.force.amax().max(want.moment.amax()).max(1.0);
+    prop_assert!(
+        err < 1e-6 * scale,
+        "{}: contact wrench off by {err:.3e}",
+        robot.name()
+    );
+    Ok(())
+}
+
+fn placement_gap(x: &Placement, y: &Placement) -> f64 {
+    (x.rot - y.rot).amax().max((x.pos - y.pos).amax())
+}
+
+fn motion_gap(a: &Motion, b: &Motion) -> f64 {
+    (a.angular - b.angular)
+        .amax()
+        .max((a.linear - b.linear).amax())
+}
+
+/// Placements: compose with the inverse is the identity, composition is associative and acts on
+/// points as the two in turn, the isometry round trip is exact, motions and wrenches go to the
+/// child frame and back unchanged, and power does not depend on the frame.
+fn placement_algebra([a, b, c]: &[Placement; 3], mo: &Motion, wr: &Wrench) -> Checked {
+    let id = Placement::identity();
+    prop_assert!(placement_gap(&a.compose(&a.inverse()), &id) < 1e-14);
+    prop_assert!(placement_gap(&a.inverse().compose(a), &id) < 1e-14);
+    prop_assert!(placement_gap(&a.compose(b).compose(c), &a.compose(&b.compose(c))) < 1e-14);
+    prop_assert!(
+        placement_gap(&a.compose(b).inverse(), &b.inverse().compose(&a.inverse())) < 1e-14
+    );
+    let p = Point3::from(c.pos);
+    let once = a.compose(b).transform_point(&p);
+    let twice = a.transform_point(&b.transform_point(&p));
+    prop_assert!((once - twice).amax() < 1e-14);
+    prop_assert!(placement_gap(&Placement::from_isometry(&a.to_isometry()), a) < 1e-14);
+    let back = a.motion_to_parent(&a.motion_to_child(mo));
+    prop_assert!(motion_gap(&back, mo) < 1e-13);
+    let wback = a.wrench_to_parent(&a.wrench_to_child(wr));
+    prop_assert!(
+        (wback.moment - wr.moment)
+            .amax()
+            .max((wback.force - wr.force).amax())
+            < 1e-13
+    );
+    let power_child = a.motion_to_child(mo).dot(&a.wrench_to_child(wr));
+    prop_assert!((power_child - mo.dot(wr)).abs() < 1e-12);
+    // A composite placement moves motions as its two parts in turn.
+    let via = b.motion_to_child(&a.motion_to_child(mo));
+    prop_assert!(motion_gap(&via, &a.compose(b).motion_to_child(mo)) < 1e-13);
+    Ok(())
+}
+
+/// Forward kinematics places every link at base * (its pose relative to the root).
+fn chain_walk(robot: &Robot, st: &State) -> Checked {
+    let mut ws = robot.workspace();
+    robot.forward_kinematics(&mut ws, &st.base.pose, &st.q);
+    for i in 0..robot.links().len() {
+        let want = st.base.pose.compose(&robot.pose_in_root(i, &st.q));
+        prop_assert!(placement_gap(ws.link_placement(i), &want) < 1e-14);
+    }
+    Ok(())
+}
+
+/// FK -> IK -> FK for one leg: from a start perturbed by up to 0.1 rad per joint, leg IK reaches
+/// the sole pose that forward kinematics gave. The 3-joint sagittal legs get in-plane targets
+/// because the targets come from their own forward kinematics.
+fn ik_round_trip(robot: &Robot, side: &str, unit: &[f64], noise: &[f64]) -> Checked {
+    let sole = robot.require_link(&format!("{side}_sole")).expect("sole");
+    let chain = Chain::new(robot, sole);
+    let mut q = leg_pose(robot, &chain, unit);
+    let target = chain.tip_pose(robot, &q);
+    for (k, &j) in chain.joints.iter().enumerate() {
+        q[j] += noise[k];
+    }
+    let residual = chain.solve(robot, &target, &mut q);
+    prop_assert!(residual.is_ok(), "{} {side}: {residual:?}", robot.name());
+    let err = placement_gap(&chain.tip_pose(robot, &q), &target);
+    prop_assert!(
+        err < 1e-9,
+        "{} {side}: IK pose error {err:.3e}",
+        robot.name()
+    );
+    Ok(())
+}
+
+/// The minimum-norm split adds up to the total, and any other split that adds up to the total
+/// (some wrench moved from one foot to the other) has a larger norm: the least-norm solution is
+/// orthogonal to every such move.
+fn least_norm_split(total: &Wrench, [pl, pr]: &[Point3<f64>; 2], moves: &[Wrench]) -> Checked {
+    let [l, r] = split_min_norm(total, pl, pr);
+    let scale = wrench_vec(total).iter().fold(1.0f64, |a, b| a.max(b.abs()));
+    let gap = |w: &Wrench| {
+        (w.moment - total.moment)
+            .amax()
+            .max((w.force - total.force).amax())
+    };
+    prop_assert!(gap(&(l.about_origin() + r.about_origin())) < 1e-12 * scale);
+    let x: Vec<f64> = wrench_vec(&l.wrench)
+        .into_iter()
+        .chain(wrench_vec(&r.wrench))
+        .collect();
+    let norm2 = dot(&x, &x);
+    for d in moves {
+        // Move the wrench d (about the origin) from the right foot to the left one, each part
+        // written about its own foot's point as the split's wrenches are.
+        let dl = Wrench::new(d.moment_about(pl), d.force);
+        let dr = Wrench::new(-d.moment_about(pr), -d.force);
+        let z: Vec<f64> = wrench_vec(&dl).into_iter().chain(wrench_vec(&dr)).collect();
+        let other: Vec<f64> = x.iter().zip(&z).map(|(a, b)| a + b).collect();
+        prop_assert!(
+            dot(&other, &other) > norm2,
+            "another split has a smaller norm"
+        );
+        prop_assert!(dot(&x, &z).abs() < 1e-9 * norm2.sqrt().max(1.0) * dot(&z, &z).sqrt());
+        // That other split is valid too: it adds up to the total.
+        let about_origin =
+            |w: Wrench, p: &Point3<f64>| Wrench::new(w.moment + p.coords.cross(&w.force), w.force);
+        let sum = about_origin(l.wrench + dl, pl) + about_origin(r.wrench + dr, pr);
+        prop_assert!(gap(&sum) < 1e-10 * scale);
+    }
+    Ok(())
+}
+
+/// An axis-aligned rectangle [x0, x1] x [y0, y1].
+struct Rect {
+    x0: f64,
+    y0: f64,
+    x1: f64,
+    y1: f64,
+}
+
+impl Rect {
+    /// Inside: the distance to the nearest edge; outside: minus the Euclidean distance to the
+    /// rectangle (to a corner in the corner regions).
+    fn signed_distance(&self, p: &Point2<f64>) -> f64 {
+        let dx = (self.x0 - p.x).max(0.0).max(p.x - self.x1);
+        let dy = (self.y0 - p.y).max(0.0).max(p.y - self.y1);
+        if dx > 0.0 || dy > 0.0 {
+            -(dx * dx + dy * dy).sqrt()
+        } else {
+            (p.x - self.x0)
+                .min(self.x1 - p.x)
+                .min(p.y - self.y0)
+                .min(self.y1 - p.y)
+        }
+    }
+}
+
+/// Signed distance to the hull of a rectangle's corners (and some interior points, which the
+/// hull must drop), against the closed form; at and beyond the corners; at the centre.
+fn rectangle_distance(r: &Rect, interior: &[(f64, f64)], points: &[(f64, f64)]) -> Checked {
+    let (w, h) = (r.x1 - r.x0, r.y1 - r.y0);
+    let mut pts = vec![
+        Point2::new(r.x1, r.y1),
+        Point2::new(r.x0, r.y0),
+        Point2::new(r.x0, r.y1),
+        Point2::new(r.x1, r.y0),
+    ];
+    pts.extend(
+        interior
+            .iter()
+            .map(|(u, v)| Point2::new(r.x0 + u * w, r.y0 + v * h)),
+    );
+    let poly = ConvexPolygon::hull(&pts);
+    prop_assert_eq!(poly.vertices().len(), 4);
+    for (px, py) in points {
+        let p = Point2::new(*px, *py);
+        let (got, want) = (poly.signed_distance(&p), r.signed_distance(&p));
+        prop_assert!((got - want).abs() < 1e-12, "at {p:?}: {got} != {want}");
+    }
+    let centre = Point2::new(r.x0 + w / 2.0, r.y0 + h / 2.0);
+    for corner in [Point2::new(r.x0, r.y0), Point2::new(r.x1, r.y1)] {
+        prop_assert!(poly.signed_distance(&corner).abs() < 1e-12);
+        let out = corner + (corner - centre).normalize() * 0.1;
+        prop_assert!((poly.signed_distance(&out) + 0.1).abs() < 1e-12);
+    }
+    prop_assert!((poly.signed_distance(&centre) - w.min(h) / 2.0).abs() < 1e-12);
+    Ok(())
 }
 
 /// A leg pose away from the straight-knee singularity: every leg joint within the inner 80 % of

@@ -19,6 +19,7 @@ use re_gait::model::{
     BaseState, ExternalWrench, GRAVITY, Motion, Placement, Robot, Wrench, zmp_from_wrench,
 };
 use serde_json::{Value, json};
+use std::f64::consts::PI;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -49,7 +50,14 @@ fn random_case(robot: &Robot, soles: &[usize; 2], rng: &mut StdRng) -> Case {
     let q: Vec<f64> = robot
         .joints()
         .iter()
-        .map(|j| rng.random_range(j.limits.lower..j.limits.upper))
+        .map(|j| {
+            let (lo, hi) = (j.limits.lower, j.limits.upper);
+            if lo.is_finite() && hi.is_finite() {
+                rng.random_range(lo..hi)
+            } else {
+                rng.random_range(-PI..PI) // a continuous joint
+            }
+        })
         .collect();
     let qd = (0..n).map(|_| rng.random_range(-3.0..3.0)).collect();
     let qdd = (0..n).map(|_| rng.random_range(-10.0..10.0)).collect();
@@ -339,11 +347,9 @@ fn report(name: &str, version: &str, worst: &[Worst; 8]) -> String {
     s
 }
 
-fn check_urdf(file: &str, seed: u64) {
-    let path: PathBuf = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("urdf")
-        .join(file);
-    let robot = Robot::from_urdf_file(&path).unwrap_or_else(|e| panic!("{e}"));
+fn check_urdf(path: &Path, seed: u64) {
+    let file = path.file_name().map_or("?".into(), |f| f.to_string_lossy());
+    let robot = Robot::from_urdf_file(path).unwrap_or_else(|e| panic!("{e}"));
     let soles = SOLES.map(|s| robot.require_link(s).expect("sole link"));
     let mut rng = StdRng::seed_from_u64(seed);
     let cases: Vec<Case> = (0..STATES)
@@ -361,7 +367,7 @@ fn check_urdf(file: &str, seed: u64) {
     let ours: Vec<Ours> = cases.iter().map(|c| evaluate(&robot, &soles, c)).collect();
     let worst = compare(&robot, &cases, &ours, &response);
     let version = response["pinocchio_version"].as_str().unwrap_or("?");
-    let table = report(file, version, &worst);
+    let table = report(&file, version, &worst);
     eprintln!("{table}");
     assert!(
         worst[7].compared >= MIN_ZMP_STATES,
@@ -378,12 +384,98 @@ fn check_urdf(file: &str, seed: u64) {
     }
 }
 
+fn checked_in(file: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("urdf")
+        .join(file)
+}
+
 #[test]
 fn robo_erectus_agrees_with_pinocchio() {
-    check_urdf("robo_erectus.urdf", 0x5eed_0023);
+    check_urdf(&checked_in("robo_erectus.urdf"), 0x5eed_0023);
 }
 
 #[test]
 fn sagittal_model_agrees_with_pinocchio() {
-    check_urdf("re_sagittal7.urdf", 0x5eed_0006);
+    check_urdf(&checked_in("re_sagittal7.urdf"), 0x5eed_0006);
+}
+
+/// The checked-in URDFs have only pure-translation joint origins, axis-aligned joint axes and
+/// diagonal inertias at unrotated centres of mass. This one exercises what they leave out:
+/// rotated joint origins, tilted axes, rotated inertial frames with products of inertia, a
+/// continuous joint, and mass on fixed joints (a link Pinocchio merges into its parent body).
+const TWISTED: &str = r#"<?xml version="1.0"?>
+<robot name="twisted">
+  <link name="base">
+    <inertial><origin xyz="0.01 -0.02 0.03" rpy="0.2 -0.1 0.3"/><mass value="2.0"/>
+      <inertia ixx="0.02" ixy="0.002" ixz="-0.001" iyy="0.03" iyz="0.003" izz="0.025"/></inertial>
+  </link>
+  <joint name="battery_mount" type="fixed">
+    <parent link="base"/><child link="battery"/><origin xyz="0.04 0 0.05" rpy="0.5 0.2 -0.4"/>
+  </joint>
+  <link name="battery">
+    <inertial><origin xyz="0.01 0.02 0" rpy="0 0.3 0"/><mass value="0.3"/>
+      <inertia ixx="0.0004" ixy="0.00005" ixz="0" iyy="0.0006" iyz="0" izz="0.0007"/></inertial>
+  </link>
+  <joint name="left_a" type="revolute">
+    <parent link="battery"/><child link="left_upper"/>
+    <origin xyz="0.05 0.08 -0.03" rpy="0.3 -0.2 0.5"/><axis xyz="0 0.6 0.8"/>
+    <limit lower="-1.2" upper="1.4" effort="5" velocity="5"/>
+  </joint>
+  <link name="left_upper">
+    <inertial><origin xyz="0.005 0 -0.06" rpy="0.1 0.2 -0.3"/><mass value="0.4"/>
+      <inertia ixx="0.0015" ixy="0.0001" ixz="0.0002" iyy="0.0014" iyz="-0.0001" izz="0.0004"/></inertial>
+  </link>
+  <joint name="left_b" type="continuous">
+    <parent link="left_upper"/><child link="left_lower"/>
+    <origin xyz="0 0.01 -0.12" rpy="-0.4 0.1 0.2"/><axis xyz="0.6 0.8 0"/>
+    <limit effort="5" velocity="5"/>
+  </joint>
+  <link name="left_lower">
+    <inertial><origin xyz="0 0 -0.05" rpy="0.3 0 0.1"/><mass value="0.3"/>
+      <inertia ixx="0.001" ixy="0" ixz="0.0001" iyy="0.0012" iyz="0" izz="0.0003"/></inertial>
+  </link>
+  <joint name="left_sole_joint" type="fixed">
+    <parent link="left_lower"/><child link="left_sole"/><origin xyz="0.01 0 -0.1" rpy="0.1 -0.2 0.3"/>
+  </joint>
+  <link name="left_sole"/>
+  <joint name="right_a" type="revolute">
+    <parent link="base"/><child link="right_upper"/>
+    <origin xyz="0.02 -0.08 -0.04" rpy="-0.3 0.2 -0.5"/><axis xyz="1 0 0"/>
+    <limit lower="-0.9" upper="0.7" effort="5" velocity="5"/>
+  </joint>
+  <link name="right_upper">
+    <inertial><origin xyz="0 -0.01 -0.05"/><mass value="0.35"/>
+      <inertia ixx="0.0012" ixy="0" ixz="0" iyy="0.0011" iyz="0" izz="0.0003"/></inertial>
+  </link>
+  <joint name="right_knee_mount" type="fixed">
+    <parent link="right_upper"/><child link="right_bracket"/><origin xyz="0 0 -0.1" rpy="0 0.4 0"/>
+  </joint>
+  <link name="right_bracket">
+    <inertial><origin xyz="0 0 -0.01"/><mass value="0.05"/>
+      <inertia ixx="0.00002" ixy="0" ixz="0" iyy="0.00002" iyz="0" izz="0.00002"/></inertial>
+  </link>
+  <joint name="right_b" type="revolute">
+    <parent link="right_bracket"/><child link="right_lower"/>
+    <origin xyz="0 0 -0.02" rpy="0.2 0 0.3"/><axis xyz="0 0 1"/>
+    <limit lower="-2" upper="2" effort="5" velocity="5"/>
+  </joint>
+  <link name="right_lower">
+    <inertial><origin xyz="0.01 0 -0.05" rpy="-0.2 0.1 0"/><mass value="0.25"/>
+      <inertia ixx="0.0009" ixy="0.00002" ixz="0" iyy="0.0008" iyz="0" izz="0.0002"/></inertial>
+  </link>
+  <joint name="right_sole_joint" type="fixed">
+    <parent link="right_lower"/><child link="right_sole"/><origin xyz="0 0 -0.1" rpy="0 0 -0.6"/>
+  </joint>
+  <link name="right_sole"/>
+</robot>
+"#;
+
+#[test]
+fn twisted_model_agrees_with_pinocchio() {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("pinocchio");
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let path = dir.join("twisted.urdf");
+    std::fs::write(&path, TWISTED).expect("write twisted.urdf");
+    check_urdf(&path, 0x5eed_0004);
 }

@@ -129,8 +129,13 @@ pub fn run(args: CallArgs) -> Result<()> {
             }
         }
         CallService::Optimize(o) => {
-            let resp: OptimizeGaitResponse =
-                call("optimize_gait", OPTIMIZE_GAIT_TYPE, &args, o.request(), timeout(600.0)?)?;
+            let resp: OptimizeGaitResponse = call(
+                "optimize_gait",
+                OPTIMIZE_GAIT_TYPE,
+                &args,
+                o.request(),
+                timeout(600.0)?,
+            )?;
             print!("{}", serde_yaml::to_string(&resp)?);
             if !resp.success {
                 bail!("/optimize_gait answered success = false: {}", resp.message);
@@ -141,7 +146,13 @@ pub fn run(args: CallArgs) -> Result<()> {
 }
 
 /// One call: a participant of our own, wait for the server, send, wait for the answer.
-fn call<Q, A>(service: &str, ty: TypeName, args: &CallArgs, request: Q, timeout: Duration) -> Result<A>
+fn call<Q, A>(
+    service: &str,
+    ty: TypeName,
+    args: &CallArgs,
+    request: Q,
+    timeout: Duration,
+) -> Result<A>
 where
     Q: Message + Clone + 'static,
     A: Message + 'static,
@@ -220,12 +231,23 @@ mod tests {
         let a = parse(&["call", "walk", "false", "--mapping", "cyclone"]);
         assert!(matches!(a.service, CallService::Walk { walk: false }));
         assert_eq!(a.mapping, ServiceMappingParam::Cyclone);
-        assert!(matches!(parse(&["call", "walk", "on"]).service, CallService::Walk { walk: true }));
+        assert!(matches!(
+            parse(&["call", "walk", "on"]).service,
+            CallService::Walk { walk: true }
+        ));
     }
 
     #[test]
     fn optimize_fields_reach_the_request() {
-        let a = parse(&["call", "optimize", "--step-length", "0.05", "--apply", "--seed", "7"]);
+        let a = parse(&[
+            "call",
+            "optimize",
+            "--step-length",
+            "0.05",
+            "--apply",
+            "--seed",
+            "7",
+        ]);
         let CallService::Optimize(o) = a.service else {
             panic!("optimize expected");
         };

@@ -78,9 +78,7 @@ pub fn split_ros_args(args: impl IntoIterator<Item = OsString>) -> (Vec<OsString
                     None => ros.problems.push("--params-file needs a file".into()),
                 },
                 flag if IGNORED_WITH_VALUE.contains(&flag) => match it.next() {
-                    Some(v) => ros
-                        .ignored
-                        .push(format!("{flag} {}", v.to_string_lossy())),
+                    Some(v) => ros.ignored.push(format!("{flag} {}", v.to_string_lossy())),
                     None => ros.problems.push(format!("{flag} needs a value")),
                 },
                 flag if flag.starts_with("--enable-") || flag.starts_with("--disable-") => {
@@ -104,7 +102,10 @@ fn params_path(args: &NodeArgs, ros: &RosArgs) -> Result<Option<PathBuf>> {
     match all.as_slice() {
         [] => Ok(None),
         [one] => Ok(Some((*one).clone())),
-        _ => bail!("give one params file (--params or --ros-args --params-file), not {}", all.len()),
+        _ => bail!(
+            "give one params file (--params or --ros-args --params-file), not {}",
+            all.len()
+        ),
     }
 }
 
@@ -128,8 +129,8 @@ fn check_mirror_partners(robot: &Robot) -> Result<(), ModelError> {
 /// Stop the node on SIGINT or SIGTERM; exit at once on a second one, and regardless if shutting
 /// down takes longer than the grace period.
 fn handle_signals(shutdown: Arc<Shutdown>) -> Result<()> {
-    let mut signals =
-        signal_hook::iterator::Signals::new([SIGINT, SIGTERM]).context("installing signal handlers")?;
+    let mut signals = signal_hook::iterator::Signals::new([SIGINT, SIGTERM])
+        .context("installing signal handlers")?;
     std::thread::Builder::new()
         .name("re_gait signals".into())
         .spawn(move || {
@@ -210,7 +211,16 @@ mod tests {
 
     #[test]
     fn ros_section_ends_at_double_dash() {
-        let (ours, ros) = split(&["re-gait", "node", "--ros-args", "--log-level", "info", "--", "--urdf", "x"]);
+        let (ours, ros) = split(&[
+            "re-gait",
+            "node",
+            "--ros-args",
+            "--log-level",
+            "info",
+            "--",
+            "--urdf",
+            "x",
+        ]);
         assert_eq!(ours.len(), 4);
         assert_eq!(ros.ignored.len(), 1);
     }

@@ -112,7 +112,8 @@ pub fn robot_for(params: &Params) -> Result<Robot> {
     }
     let path = Path::new(u);
     if !path.exists() && path.file_name().is_some_and(|f| f == "re_sagittal7.urdf") {
-        return Robot::from_urdf_str(SAGITTAL_URDF).context("loading the embedded re_sagittal7.urdf");
+        return Robot::from_urdf_str(SAGITTAL_URDF)
+            .context("loading the embedded re_sagittal7.urdf");
     }
     if !path.exists() && path.file_name().is_some_and(|f| f == "robo_erectus.urdf") {
         return super::model::load_robot(None);
@@ -177,7 +178,11 @@ impl Observer for Progress {
                 r.best,
                 r.mean,
                 r.best_so_far,
-                if r.feasible { " feasible" } else { " infeasible" }
+                if r.feasible {
+                    " feasible"
+                } else {
+                    " infeasible"
+                }
             );
         }
     }
@@ -204,7 +209,11 @@ pub fn effective_seed(seed: u64) -> u64 {
 }
 
 /// Run the optimiser of `params` (PBILc) from the problem's start.
-pub fn optimize(params: &Params, problem: &GaitProblem, observer: &mut dyn Observer) -> Result<Optimized> {
+pub fn optimize(
+    params: &Params,
+    problem: &GaitProblem,
+    observer: &mut dyn Observer,
+) -> Result<Optimized> {
     let o = &params.optimizer;
     let seed = effective_seed(o.seed);
     let (lo, hi) = problem.bounds();
@@ -281,12 +290,18 @@ pub fn run_optimize(a: OptimizeArgs) -> Result<()> {
 
 /// Read a gait file.
 pub fn read_gait(path: &Path) -> Result<GaitFile> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-    Ok(GaitFile::from_yaml(&text).with_context(|| format!("in {}", path.display()))?)
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    GaitFile::from_yaml(&text).with_context(|| format!("in {}", path.display()))
 }
 
 /// Write `gait.yaml`, `trajectory.csv` (1 kHz, two cycles) and the pictures into `dir`.
-pub fn write_outputs(dir: &Path, file: &GaitFile, plan: &GaitPlan, settings: &CostSettings) -> Result<()> {
+pub fn write_outputs(
+    dir: &Path,
+    file: &GaitFile,
+    plan: &GaitPlan,
+    settings: &CostSettings,
+) -> Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     let w = |name: &str, text: &str| -> Result<()> {
         let p = dir.join(name);
@@ -296,11 +311,19 @@ pub fn write_outputs(dir: &Path, file: &GaitFile, plan: &GaitPlan, settings: &Co
     let dt = 0.001;
     let count = (2.0 * plan.spec().cycle_s() / dt).round() as usize;
     let (_, records) = record(plan, settings, count, dt);
-    w("trajectory.csv", &trajectory_csv(&file.joint_names, &records))?;
+    w(
+        "trajectory.csv",
+        &trajectory_csv(&file.joint_names, &records),
+    )?;
     pictures(dir, file, plan, &records)
 }
 
-fn pictures(dir: &Path, file: &GaitFile, plan: &GaitPlan, records: &[re_gait::gait::evaluate::SampleRecord]) -> Result<()> {
+fn pictures(
+    dir: &Path,
+    file: &GaitFile,
+    plan: &GaitPlan,
+    records: &[re_gait::gait::evaluate::SampleRecord],
+) -> Result<()> {
     let w = |name: &str, text: String| -> Result<()> {
         let p = dir.join(name);
         std::fs::write(&p, text).with_context(|| format!("writing {}", p.display()))
@@ -315,7 +338,10 @@ fn pictures(dir: &Path, file: &GaitFile, plan: &GaitPlan, records: &[re_gait::ga
             best_so_far: h.best_so_far,
         })
         .collect();
-    w("convergence.svg", report::convergence_svg(&conv, "Cost over iterations"))?;
+    w(
+        "convergence.svg",
+        report::convergence_svg(&conv, "Cost over iterations"),
+    )?;
     let every = (file.history.len() / 10).max(1);
     let snaps: Vec<report::GaussianSnapshot> = file
         .history
@@ -332,23 +358,50 @@ fn pictures(dir: &Path, file: &GaitFile, plan: &GaitPlan, records: &[re_gait::ga
     let leg = ctx.leg_joints(re_gait::model::Side::Left);
     let var_joint = &ctx.robot.joints()[leg[0]];
     let var_name = format!("toe_off.{}", var_joint.name);
-    let (lo, hi) = snaps.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), s| {
-        (l.min(s.mean - 4.0 * s.sigma), h.max(s.mean + 4.0 * s.sigma))
-    });
-    let (lo, hi) = if lo.is_finite() && hi > lo { (lo, hi) } else { (var_joint.limits.lower, var_joint.limits.upper) };
-    w("probability_model.svg", report::probability_model_svg(&var_name, &snaps, lo, hi))?;
+    let (lo, hi) = snaps
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), s| {
+            (l.min(s.mean - 4.0 * s.sigma), h.max(s.mean + 4.0 * s.sigma))
+        });
+    let (lo, hi) = if lo.is_finite() && hi > lo {
+        (lo, hi)
+    } else {
+        (var_joint.limits.lower, var_joint.limits.upper)
+    };
+    w(
+        "probability_model.svg",
+        report::probability_model_svg(&var_name, &snaps, lo, hi),
+    )?;
     let one_cycle: Vec<&re_gait::gait::evaluate::SampleRecord> = records
         .iter()
         .filter(|r| r.sample.t < plan.spec().cycle_s())
         .collect();
     let times: Vec<f64> = one_cycle.iter().map(|r| r.sample.t).collect();
-    let legs: Vec<usize> = re_gait::model::Side::BOTH.iter().flat_map(|s| ctx.leg_joints(*s).to_vec()).collect();
-    let names: Vec<String> = legs.iter().map(|&j| ctx.robot.joints()[j].name.clone()).collect();
-    let torques: Vec<Vec<f64>> = legs.iter().map(|&j| one_cycle.iter().map(|r| r.tau[j]).collect()).collect();
-    let limit = legs.iter().map(|&j| ctx.robot.joints()[j].limits.effort).fold(0.0, f64::max);
-    w("torques.svg", report::torques_svg(&times, &names, &torques, limit))?;
+    let legs: Vec<usize> = re_gait::model::Side::BOTH
+        .iter()
+        .flat_map(|s| ctx.leg_joints(*s).to_vec())
+        .collect();
+    let names: Vec<String> = legs
+        .iter()
+        .map(|&j| ctx.robot.joints()[j].name.clone())
+        .collect();
+    let torques: Vec<Vec<f64>> = legs
+        .iter()
+        .map(|&j| one_cycle.iter().map(|r| r.tau[j]).collect())
+        .collect();
+    let limit = legs
+        .iter()
+        .map(|&j| ctx.robot.joints()[j].limits.effort)
+        .fold(0.0, f64::max);
+    w(
+        "torques.svg",
+        report::torques_svg(&times, &names, &torques, limit),
+    )?;
     let zmp: Vec<(f64, f64)> = one_cycle.iter().map(|r| (r.zmp.x, r.zmp.y)).collect();
-    let desired: Vec<(f64, f64)> = one_cycle.iter().map(|r| (r.desired.x, r.desired.y)).collect();
+    let desired: Vec<(f64, f64)> = one_cycle
+        .iter()
+        .map(|r| (r.desired.x, r.desired.y))
+        .collect();
     let com: Vec<(f64, f64)> = one_cycle.iter().map(|r| (r.com.x, r.com.y)).collect();
     let mut support: Vec<report::Polygon> = Vec::new();
     let mut last = None;
@@ -387,7 +440,11 @@ pub fn run_export(a: ExportArgs) -> Result<()> {
     params.stand.pelvis_drop_m = file.pelvis_drop_m;
     let ctx = context_for(&params)?;
     if ctx.robot.name() != file.robot {
-        bail!("the gait is for robot '{}' but the URDF is '{}'", file.robot, ctx.robot.name());
+        bail!(
+            "the gait is for robot '{}' but the URDF is '{}'",
+            file.robot,
+            ctx.robot.name()
+        );
     }
     let key = file.key_poses(&ctx)?;
     let plan = GaitPlan::new(ctx, file.spec, key)?;
@@ -433,7 +490,12 @@ pub fn run_evaluate(a: EvaluateArgs) -> Result<()> {
         let x: Vec<f64> = serde_json::from_str(&line)
             .with_context(|| format!("stdin line {}: expected a JSON array of numbers", n + 1))?;
         if x.len() != problem.dim() {
-            bail!("stdin line {}: expected {} numbers, got {}", n + 1, problem.dim(), x.len());
+            bail!(
+                "stdin line {}: expected {} numbers, got {}",
+                n + 1,
+                problem.dim(),
+                x.len()
+            );
         }
         if let Some(i) = x.iter().position(|v| !v.is_finite()) {
             bail!("stdin line {}: value {} is not finite", n + 1, i);
@@ -448,10 +510,4 @@ pub fn run_evaluate(a: EvaluateArgs) -> Result<()> {
         out.flush()?;
     }
     Ok(())
-}
-
-/// Keep the trait in scope for `opt.name()`.
-#[allow(dead_code)]
-fn _uses(o: &dyn Optimizer) -> &'static str {
-    o.name()
 }

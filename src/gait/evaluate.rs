@@ -16,8 +16,7 @@
 use super::plan::{GaitPlan, GaitSample, SampleScratch};
 use super::setpoint::Phase;
 use crate::model::{
-    ExternalWrench, GRAVITY, Side, Wrench, contact::at_point, split_min_norm,
-    zmp_from_wrench,
+    ExternalWrench, GRAVITY, Side, Wrench, contact::at_point, split_min_norm, zmp_from_wrench,
 };
 use nalgebra::{Point2, Point3};
 
@@ -197,7 +196,14 @@ pub fn record(
         ..Default::default()
     };
     for i in 0..count {
-        evaluate_sample(plan, settings, &mut scratch, i as f64 * dt, &mut tot, Some(&mut out));
+        evaluate_sample(
+            plan,
+            settings,
+            &mut scratch,
+            i as f64 * dt,
+            &mut tot,
+            Some(&mut out),
+        );
     }
     (finish(tot, settings), out)
 }
@@ -303,9 +309,17 @@ fn evaluate_sample(
     tot.zmp += 0.5 * (dx * dx + dy * dy) / (settings.zmp_scale_m * settings.zmp_scale_m);
 
     // Joint torques with the contact wrench applied at the sole(s).
-    let ext = contact_wrenches(&total, double, stance, &stance_c, &swing_c, ctx, tot, &mut bad);
+    let ext = contact_wrenches(
+        &total, double, stance, &stance_c, &swing_c, ctx, tot, &mut bad,
+    );
     robot.rnea(
-        ws, &smp.base, &smp.q, &smp.qd, &smp.qdd, &ext[..if double { 2 } else { 1 }], GRAVITY,
+        ws,
+        &smp.base,
+        &smp.q,
+        &smp.qd,
+        &smp.qdd,
+        &ext[..if double { 2 } else { 1 }],
+        GRAVITY,
         &mut s.tau,
     );
     let mut tsum = 0.0;
@@ -426,7 +440,9 @@ fn swing_geometry(
     let range = |c: &[Point3<f64>; 4], f: fn(&Point3<f64>) -> f64| {
         c.iter()
             .map(f)
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| (l.min(v), h.max(v)))
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| {
+                (l.min(v), h.max(v))
+            })
     };
     let (sx, sy) = (range(&sw, |p| p.x), range(&sw, |p| p.y));
     let (tx, ty) = (range(&st, |p| p.x), range(&st, |p| p.y));

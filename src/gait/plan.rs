@@ -176,7 +176,10 @@ impl GaitContext {
         q: &mut [f64],
     ) -> Result<(), IkError> {
         let target = base.inverse().compose(sole_world);
-        self.legs.get(side).solve(&self.robot, &target, q).map(|_| ())
+        self.legs
+            .get(side)
+            .solve(&self.robot, &target, q)
+            .map(|_| ())
     }
 }
 
@@ -445,7 +448,10 @@ impl GaitPlan {
             out.base = ctx.base_from_sole(stance, &stance_sole, &out.q);
             let blend = self.spec.blend_ratio * ss;
             let (w, foot) = if tau < blend {
-                (1.0 - smoother_step(tau / blend), ctx.footprint(swing, n - 1, &self.spec))
+                (
+                    1.0 - smoother_step(tau / blend),
+                    ctx.footprint(swing, n - 1, &self.spec),
+                )
             } else if tau > ss - blend {
                 (smoother_step((tau - (ss - blend)) / blend), landing)
             } else {

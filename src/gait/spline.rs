@@ -162,7 +162,13 @@ impl PeriodicSpline {
     }
 
     /// Every channel's value at `t` into `y` (and derivatives into `dy`, `ddy` when given).
-    pub fn eval_all(&self, t: f64, y: &mut [f64], mut dy: Option<&mut [f64]>, mut ddy: Option<&mut [f64]>) {
+    pub fn eval_all(
+        &self,
+        t: f64,
+        y: &mut [f64],
+        mut dy: Option<&mut [f64]>,
+        mut ddy: Option<&mut [f64]>,
+    ) {
         let (i, s, h) = self.locate(t);
         let j = (i + 1) % self.knots.len();
         for c in 0..y.len().min(self.channels()) {

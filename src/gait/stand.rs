@@ -13,7 +13,9 @@ pub enum StandError {
     #[error(transparent)]
     Model(#[from] ModelError),
     /// The legs cannot reach the floor with the requested crouch.
-    #[error("stand pose: the {side:?} leg cannot reach its footprint with pelvis drop {drop_m} m ({source})")]
+    #[error(
+        "stand pose: the {side:?} leg cannot reach its footprint with pelvis drop {drop_m} m ({source})"
+    )]
     Unreachable {
         /// Which leg.
         side: Side,
@@ -74,8 +76,18 @@ impl StandPose {
             pos: Vector3::new(p.pos.x, p.pos.y, 0.0),
         });
         let target_x = 0.5
-            * (feet.get(Side::Left).corners_in_sole.iter().map(|c| c.x).sum::<f64>()
-                + feet.get(Side::Right).corners_in_sole.iter().map(|c| c.x).sum::<f64>())
+            * (feet
+                .get(Side::Left)
+                .corners_in_sole
+                .iter()
+                .map(|c| c.x)
+                .sum::<f64>()
+                + feet
+                    .get(Side::Right)
+                    .corners_in_sole
+                    .iter()
+                    .map(|c| c.x)
+                    .sum::<f64>())
             / 4.0
             + 0.5 * (soles[0].pos.x + soles[1].pos.x);
         let mut q = nominal.to_vec();

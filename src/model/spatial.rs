@@ -271,7 +271,11 @@ impl SpatialInertia {
 /// Uses `atan2` so small angles keep full precision (an `acos` of the trace loses half the digits
 /// near the identity) and rounding can never produce NaN.
 pub fn rotation_log(r: &Matrix3<f64>) -> Vector3<f64> {
-    let v = Vector3::new(r[(2, 1)] - r[(1, 2)], r[(0, 2)] - r[(2, 0)], r[(1, 0)] - r[(0, 1)]) * 0.5;
+    let v = Vector3::new(
+        r[(2, 1)] - r[(1, 2)],
+        r[(0, 2)] - r[(2, 0)],
+        r[(1, 0)] - r[(0, 1)],
+    ) * 0.5;
     let s = v.norm();
     let c = ((r.trace() - 1.0) * 0.5).clamp(-1.0, 1.0);
     let angle = s.atan2(c);
@@ -286,7 +290,10 @@ pub fn rotation_log(r: &Matrix3<f64>) -> Vector3<f64> {
     let b = (r + Matrix3::identity()) * 0.5;
     let (k, _) = (0..3)
         .map(|i| (i, b[(i, i)]))
-        .fold((0, f64::NEG_INFINITY), |acc, x| if x.1 > acc.1 { x } else { acc });
+        .fold(
+            (0, f64::NEG_INFINITY),
+            |acc, x| if x.1 > acc.1 { x } else { acc },
+        );
     let col = b.column(k).into_owned();
     let axis = col / col.norm().max(1e-300);
     axis * angle

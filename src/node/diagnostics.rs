@@ -84,7 +84,10 @@ pub fn status(prev: &Snapshot, now: &Snapshot, ctx: &Context) -> DiagnosticStatu
     let mut level = DiagnosticStatus::OK;
     if now.clamped > 0 {
         level = DiagnosticStatus::ERROR;
-        problems.push(format!("{} setpoint values held at the URDF limits", now.clamped));
+        problems.push(format!(
+            "{} setpoint values held at the URDF limits",
+            now.clamped
+        ));
     }
     let mut warn = |p: String| {
         level = level.max(DiagnosticStatus::WARN);
@@ -100,7 +103,10 @@ pub fn status(prev: &Snapshot, now: &Snapshot, ctx: &Context) -> DiagnosticStatu
         warn(format!("rate {rate:.1} Hz of {:.1} Hz", ctx.rate_hz));
     }
     if now.margin_m < 0.0 {
-        warn(format!("ZMP {:.4} m outside the support polygon", -now.margin_m));
+        warn(format!(
+            "ZMP {:.4} m outside the support polygon",
+            -now.margin_m
+        ));
     }
     let mut message = now.state.name().to_string();
     if ctx.optimising {
@@ -133,7 +139,8 @@ pub fn status(prev: &Snapshot, now: &Snapshot, ctx: &Context) -> DiagnosticStatu
             kv("zmp_margin_m", format!("{:.5}", now.margin_m)),
             kv(
                 "last_cost",
-                ctx.last_cost.map_or_else(|| "none".into(), |c| format!("{c:.6}")),
+                ctx.last_cost
+                    .map_or_else(|| "none".into(), |c| format!("{c:.6}")),
             ),
         ],
     }
@@ -186,7 +193,11 @@ mod tests {
     #[test]
     fn steady_stream_is_ok() {
         let t0 = Instant::now();
-        let s = status(&snap(t0, 0), &snap(t0 + Duration::from_secs(1), 100), &ctx());
+        let s = status(
+            &snap(t0, 0),
+            &snap(t0 + Duration::from_secs(1), 100),
+            &ctx(),
+        );
         assert_eq!(s.level, DiagnosticStatus::OK);
         assert_eq!(s.message, "standing");
         assert_eq!(value(&s, "achieved_rate_hz"), "100.000");
@@ -203,7 +214,12 @@ mod tests {
         c.last_cost = Some(1.5);
         let s = status(&snap(t0, 0), &now, &c);
         assert_eq!(s.level, DiagnosticStatus::WARN);
-        assert!(s.message.starts_with("standing, optimising; 10 ticks missed"), "{}", s.message);
+        assert!(
+            s.message
+                .starts_with("standing, optimising; 10 ticks missed"),
+            "{}",
+            s.message
+        );
         assert_eq!(value(&s, "missed_ticks"), "10");
         assert_eq!(value(&s, "last_cost"), "1.500000");
     }

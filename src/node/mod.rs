@@ -13,12 +13,12 @@
 pub mod config;
 pub mod diagnostics;
 pub mod exec;
-pub mod servo;
 pub mod services;
+pub mod servo;
 
 pub use config::{ConfigError, Mapping, NodeParams, ServiceMappingParam};
-pub use servo::WalkerChange;
 pub use services::{GaitOptimiser, Optimised, unavailable_optimiser};
+pub use servo::WalkerChange;
 
 use crate::gait::Walker;
 use crate::msgs::{
@@ -231,7 +231,8 @@ pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
     let log = Log {
         handle: Some(node.logging_handle()),
     };
-    let traj = publisher::<Shared<JointTrajectory>>(&mut node, "joint_trajectory", JOINT_TRAJECTORY_TYPE)?;
+    let traj =
+        publisher::<Shared<JointTrajectory>>(&mut node, "joint_trajectory", JOINT_TRAJECTORY_TYPE)?;
     let zmp = publisher::<Shared<ZmpState>>(&mut node, "zmp", ZMP_STATE_TYPE)?;
     let diag = publisher::<DiagnosticArray>(&mut node, "diagnostics", DIAGNOSTIC_ARRAY_TYPE)?;
     let mut walk_srv =
@@ -371,7 +372,8 @@ impl Shell {
                 resp.message
             ));
             if let Err(e) = self.walk_srv.send_response(id, resp) {
-                self.log.warn(&format!("/walk: cannot send the answer: {e}"));
+                self.log
+                    .warn(&format!("/walk: cannot send the answer: {e}"));
             }
         }
     }
@@ -380,10 +382,9 @@ impl Shell {
         while let Ok(Some((id, req))) = self.opt_srv.receive_request() {
             match worker.submit(id, req) {
                 Ok(()) => self.log.info("/optimize_gait: optimising"),
-                Err(resp) => {
-                    self.log
-                        .warn(&format!("/optimize_gait refused: {}", resp.message));
-                    self.answer_optimize(id, resp);
+                Err(why) => {
+                    self.log.warn(&format!("/optimize_gait refused: {why}"));
+                    self.answer_optimize(id, OptimizeGaitResponse::refused(why));
                 }
             }
         }

@@ -11,8 +11,8 @@
 use super::servo::{ServoCommand, WalkerChange};
 use crate::gait::WalkState;
 use crate::msgs::{OptimizeGaitRequest, OptimizeGaitResponse, SetBoolResponse};
-use ros2_client::dds::rustdds::mio1::Waker;
 use ros2_client::RmwRequestId;
+use ros2_client::dds::rustdds::mio1::Waker;
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::sync::Arc;
 use std::sync::mpsc::{self, Receiver, Sender, SyncSender, TryRecvError};
@@ -64,7 +64,9 @@ pub const UNAVAILABLE: &str = "optimiser not available in this build";
 // TODO(lead): replace with the real optimiser (gait + optim modules) where the node is started
 // (`cli::node`), returning the result and, for `apply`, the walker change.
 pub fn unavailable_optimiser() -> Box<dyn GaitOptimiser> {
-    Box::new(|_: &OptimizeGaitRequest| Optimised::answer(OptimizeGaitResponse::refused(UNAVAILABLE)))
+    Box::new(|_: &OptimizeGaitRequest| {
+        Optimised::answer(OptimizeGaitResponse::refused(UNAVAILABLE))
+    })
 }
 
 /// Reject non-finite numbers, naming the field.
@@ -107,7 +109,10 @@ pub struct Worker {
 
 impl Worker {
     /// Start the worker; it wakes `waker` whenever a result is ready.
-    pub fn spawn(mut optimiser: Box<dyn GaitOptimiser>, waker: Arc<Waker>) -> std::io::Result<Self> {
+    pub fn spawn(
+        mut optimiser: Box<dyn GaitOptimiser>,
+        waker: Arc<Waker>,
+    ) -> std::io::Result<Self> {
         let (jobs, job_rx) = mpsc::channel::<Job>();
         let (done_tx, done) = mpsc::channel::<Done>();
         std::thread::Builder::new()
@@ -116,7 +121,14 @@ impl Worker {
                 for job in job_rx {
                     let apply = job.request.apply;
                     let outcome = run_guarded(optimiser.as_mut(), &job.request);
-                    if done_tx.send(Done { id: job.id, apply, outcome }).is_err() {
+                    if done_tx
+                        .send(Done {
+                            id: job.id,
+                            apply,
+                            outcome,
+                        })
+                        .is_err()
+                    {
                         return;
                     }
                     // A failed wake only delays the answer to the next poll timeout.
@@ -135,25 +147,19 @@ impl Worker {
         self.busy_since.is_some()
     }
 
-    /// Start an optimisation, or say why not (the answer to send now).
-    pub fn submit(
-        &mut self,
-        id: RmwRequestId,
-        request: OptimizeGaitRequest,
-    ) -> Result<(), OptimizeGaitResponse> {
+    /// Start an optimisation, or say why not (the message of the refusal to send now).
+    pub fn submit(&mut self, id: RmwRequestId, request: OptimizeGaitRequest) -> Result<(), String> {
         if let Some(since) = self.busy_since {
-            return Err(OptimizeGaitResponse::refused(format!(
+            return Err(format!(
                 "busy: an optimisation has been running for {:.1} s; requests are not queued, \
                  call again when it has finished",
                 since.elapsed().as_secs_f64()
-            )));
+            ));
         }
-        if let Err(e) = check_finite(&request) {
-            return Err(OptimizeGaitResponse::refused(e));
-        }
+        check_finite(&request)?;
         self.jobs
             .send(Job { id, request })
-            .map_err(|_| OptimizeGaitResponse::refused("the optimiser thread has stopped"))?;
+            .map_err(|_| "the optimiser thread has stopped".to_string())?;
         self.busy_since = Some(Instant::now());
         Ok(())
     }

@@ -10,12 +10,14 @@
 use crate::gait::walker::WalkError;
 use crate::gait::{Setpoint, WalkState, Walker};
 use crate::model::JointLimits;
-use crate::msgs::{Duration as WireDuration, JointTrajectory, JointTrajectoryPoint, Time, ZmpState};
+use crate::msgs::{
+    Duration as WireDuration, JointTrajectory, JointTrajectoryPoint, Time, ZmpState,
+};
 use ros2_client::Publisher;
 use serde::{Serialize, Serializer};
+use std::sync::Arc;
 use std::sync::atomic::{AtomicU8, AtomicU64, Ordering};
 use std::sync::mpsc::{Receiver, RecvTimeoutError, SyncSender};
-use std::sync::Arc;
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
@@ -225,7 +227,10 @@ impl Loop {
             }
             let late = Instant::now().saturating_duration_since(self.due(k));
             let late_ns = late.as_nanos() as u64;
-            self.s.stats.max_late_ns.fetch_max(late_ns, Ordering::Relaxed);
+            self.s
+                .stats
+                .max_late_ns
+                .fetch_max(late_ns, Ordering::Relaxed);
             if late_ns >= self.period_ns {
                 // Too late for this tick's setpoint to matter: skip to the latest one due.
                 let skip = late_ns / self.period_ns;
@@ -279,7 +284,10 @@ impl Loop {
         let stamp = Time::now();
         let Some(traj) = Arc::get_mut(&mut self.trajectory) else {
             // Unreachable while the writer drops its handle in `publish`; never block on it.
-            self.s.stats.publish_failures.fetch_add(1, Ordering::Relaxed);
+            self.s
+                .stats
+                .publish_failures
+                .fetch_add(1, Ordering::Relaxed);
             return;
         };
         traj.header.stamp = stamp;
@@ -314,7 +322,12 @@ impl Loop {
 pub fn fill_point(point: &mut JointTrajectoryPoint, sp: &Setpoint, limits: &[JointLimits]) -> u64 {
     let mut held = 0;
     for (j, lim) in limits.iter().enumerate() {
-        held += put(&mut point.positions[j], sp.positions[j], lim.lower, lim.upper);
+        held += put(
+            &mut point.positions[j],
+            sp.positions[j],
+            lim.lower,
+            lim.upper,
+        );
         held += put(
             &mut point.velocities[j],
             sp.velocities[j],
@@ -405,7 +418,10 @@ mod tests {
         let mut z = ZmpState::default();
         fill_zmp(&mut z, &sp, Time::new(5, 6));
         assert_eq!(z.header.stamp, Time::new(5, 6));
-        assert_eq!((z.zmp_x, z.zmp_y, z.desired_x, z.desired_y), (0.1, 0.2, 0.3, 0.4));
+        assert_eq!(
+            (z.zmp_x, z.zmp_y, z.desired_x, z.desired_y),
+            (0.1, 0.2, 0.3, 0.4)
+        );
         assert_eq!((z.com_x, z.com_y, z.com_z), (0.5, 0.6, 0.7));
         assert_eq!((z.margin, z.phase, z.gait_time), (0.02, 1, 1.5));
     }

@@ -278,6 +278,9 @@ fn ramp(t: f64) -> String {
     )
 }
 
+/// A snapshot with its pdf points and its tallest visible value.
+type Curve = (GaussianSnapshot, Vec<(f64, f64)>, f64);
+
 /// Paper Fig. 4: the probability model of `variable` — the density of N(mean, sigma) of each
 /// snapshot over `[lower, upper]` (radians), labelled by iteration and coloured from light (early)
 /// to dark (late). Snapshots with a non-finite mean or sigma, or sigma < 0, are skipped; sigma = 0
@@ -314,7 +317,7 @@ pub fn probability_model_svg(
     let sigma_cap = 1.0 / (cap * (2.0 * std::f64::consts::PI).sqrt());
 
     // Each curve with its tallest visible value (a spike for sigma = 0 counts as infinitely tall).
-    let curves: Vec<(GaussianSnapshot, Vec<(f64, f64)>, f64)> = valid
+    let curves: Vec<Curve> = valid
         .iter()
         .map(|s| {
             if s.sigma > 0.0 {

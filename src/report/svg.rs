@@ -199,7 +199,8 @@ pub fn ticks_in(lo: f64, hi: f64, step: f64) -> Vec<f64> {
     }
     let k0 = snap(lo / step, f64::ceil);
     let k1 = snap(hi / step, f64::floor);
-    if !(k1 - k0 <= 500.0) {
+    let span = k1 - k0;
+    if span.is_nan() || span > 500.0 {
         return Vec::new();
     }
     let mut ticks = Vec::new();
@@ -1025,8 +1026,8 @@ mod tests {
                     return Err("processing instruction after the root".into());
                 }
                 i += rest.find("?>").ok_or("unterminated <?")? + 2;
-            } else if rest.starts_with("<!--") {
-                let end = rest[4..].find("-->").ok_or("unterminated comment")?;
+            } else if let Some(body) = rest.strip_prefix("<!--") {
+                let end = body.find("-->").ok_or("unterminated comment")?;
                 i += 4 + end + 3;
             } else if rest.starts_with("<!") {
                 return Err("unexpected <! declaration".into());
@@ -1779,11 +1780,7 @@ mod tests {
         );
         assert!(s.contains("fill-opacity=\"0.12\""));
         assert!(s.contains(">support 2</text>") && s.contains(">desired ZMP</text>"));
-        let desired_line = s
-            .lines()
-            .filter(|l| l.starts_with("<polyline"))
-            .next()
-            .unwrap();
+        let desired_line = s.lines().find(|l| l.starts_with("<polyline")).unwrap();
         assert!(
             desired_line.contains("stroke-dasharray"),
             "desired ZMP dashed"

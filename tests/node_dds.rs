@@ -1,0 +1,554 @@
+//! The real node binary against an independent DDS participant (Eclipse Cyclone DDS from PyPI,
+//! the peers in `tests/peers/`), on loopback, on a random free ROS_DOMAIN_ID.
+//!
+//! Needs the peers' venv: `RE_GAIT_PYTHON=$(bash tests/peers/setup_venv.sh | tail -n1) cargo
+//! test --test node_dds`. The tests take a lock so that only one node runs at a time (they measure
+//! rates on a small machine); every child process is killed when its guard drops, and every test
+//! runs under a timeout that kills what it started.
+
+use serde_json::Value;
+use std::collections::BTreeSet;
+use std::fs;
+use std::hash::{BuildHasher, Hasher};
+use std::net::UdpSocket;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::mpsc;
+use std::sync::{Mutex, MutexGuard, PoisonError};
+use std::time::{Duration, Instant};
+
+const BIN: &str = env!("CARGO_BIN_EXE_re-gait");
+const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+const NO_GAIT: &str = "no gait to walk with: call /optimize_gait with apply = true first";
+
+static SERIAL: Mutex<()> = Mutex::new(());
+static CHILDREN: Mutex<Vec<u32>> = Mutex::new(Vec::new());
+static DOMAINS: Mutex<BTreeSet<u16>> = Mutex::new(BTreeSet::new());
+
+fn serial() -> MutexGuard<'static, ()> {
+    SERIAL.lock().unwrap_or_else(PoisonError::into_inner)
+}
+
+fn signal(pid: u32, sig: libc::c_int) {
+    // SAFETY: kill(2) on a child we started; no memory is shared.
+    unsafe {
+        libc::kill(pid as libc::pid_t, sig);
+    }
+}
+
+/// Run `body` with a deadline; on timeout kill every child still registered and fail.
+fn with_timeout(limit: Duration, body: impl FnOnce() + Send + 'static) {
+    let (tx, rx) = mpsc::channel();
+    let h = std::thread::spawn(move || {
+        body();
+        let _ = tx.send(());
+    });
+    match rx.recv_timeout(limit) {
+        Ok(()) => h.join().expect("test body"),
+        Err(mpsc::RecvTimeoutError::Disconnected) => {
+            // The body panicked: re-raise its panic.
+            if let Err(p) = h.join() {
+                std::panic::resume_unwind(p);
+            }
+        }
+        Err(mpsc::RecvTimeoutError::Timeout) => {
+            for pid in CHILDREN
+                .lock()
+                .unwrap_or_else(PoisonError::into_inner)
+                .drain(..)
+            {
+                signal(pid, libc::SIGKILL);
+            }
+            panic!("test timed out after {limit:?}");
+        }
+    }
+}
+
+/// A temporary directory removed on drop.
+struct TempDir(PathBuf);
+
+impl TempDir {
+    fn new(tag: &str) -> TempDir {
+        let p = std::env::temp_dir().join(format!(
+            "re_gait_node_dds_{}_{tag}_{}",
+            std::process::id(),
+            random() % 1_000_000
+        ));
+        fs::create_dir_all(&p).expect("temp dir");
+        TempDir(p)
+    }
+    fn file(&self, name: &str, text: &str) -> PathBuf {
+        let p = self.0.join(name);
+        fs::write(&p, text).expect("temp file");
+        p
+    }
+}
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        let _ = fs::remove_dir_all(&self.0);
+    }
+}
+
+/// A child process, killed on drop; its stdout and stderr go to files.
+struct Proc {
+    child: Option<Child>,
+    out: PathBuf,
+    err: PathBuf,
+}
+
+impl Proc {
+    fn spawn(mut cmd: Command, dir: &TempDir, name: &str) -> Proc {
+        let out = dir.0.join(format!("{name}.out"));
+        let err = dir.0.join(format!("{name}.err"));
+        cmd.stdin(Stdio::null())
+            .stdout(fs::File::create(&out).expect("stdout file"))
+            .stderr(fs::File::create(&err).expect("stderr file"));
+        let child = cmd
+            .spawn()
+            .unwrap_or_else(|e| panic!("cannot start {name}: {e}"));
+        CHILDREN
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .push(child.id());
+        Proc {
+            child: Some(child),
+            out,
+            err,
+        }
+    }
+
+    fn pid(&self) -> u32 {
+        self.child.as_ref().expect("running").id()
+    }
+
+    /// Wait up to `limit`; the exit code (None: killed by a signal), or None on timeout.
+    fn wait(&mut self, limit: Duration) -> Option<Option<i32>> {
+        let t0 = Instant::now();
+        let child = self.child.as_mut()?;
+        loop {
+            if let Some(st) = child.try_wait().expect("try_wait") {
+                self.child = None;
+                return Some(st.code());
+            }
+            if t0.elapsed() > limit {
+                return None;
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+    }
+
+    fn stdout(&self) -> String {
+        fs::read_to_string(&self.out).unwrap_or_default()
+    }
+
+    fn stderr(&self) -> String {
+        fs::read_to_string(&self.err).unwrap_or_default()
+    }
+}
+
+impl Drop for Proc {
+    fn drop(&mut self) {
+        if let Some(mut c) = self.child.take() {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+    }
+}
+
+fn random() -> u64 {
+    let mut h = std::collections::hash_map::RandomState::new().build_hasher();
+    let now = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap_or_default();
+    h.write_u128(now.as_nanos());
+    h.write_u32(std::process::id());
+    h.finish()
+}
+
+/// A domain in 1..=100 that nobody here uses: participant 0's unicast ports are free.
+fn free_domain() -> u16 {
+    let mut used = DOMAINS.lock().unwrap_or_else(PoisonError::into_inner);
+    for _ in 0..200 {
+        let d = (random() % 100 + 1) as u16;
+        if used.contains(&d) {
+            continue;
+        }
+        let base = 7400 + 250 * u32::from(d);
+        let free = [base + 10, base + 11]
+            .iter()
+            .all(|p| UdpSocket::bind(("0.0.0.0", *p as u16)).is_ok());
+        if free {
+            used.insert(d);
+            return d;
+        }
+    }
+    panic!("no free ROS_DOMAIN_ID in 1..=100");
+}
+
+fn python() -> PathBuf {
+    match std::env::var_os("RE_GAIT_PYTHON") {
+        Some(p) => PathBuf::from(p),
+        None => panic!(
+            "RE_GAIT_PYTHON is not set: these tests need the Cyclone DDS peer's venv; run \
+             RE_GAIT_PYTHON=$(bash tests/peers/setup_venv.sh | tail -n1) cargo test --test node_dds"
+        ),
+    }
+}
+
+fn node(domain: u16, params: &Path, dir: &TempDir) -> Proc {
+    let mut cmd = Command::new(BIN);
+    cmd.args(["node", "--params"])
+        .arg(params)
+        .env("ROS_DOMAIN_ID", domain.to_string())
+        .env_remove("RMW_IMPLEMENTATION");
+    Proc::spawn(cmd, dir, "node")
+}
+
+fn peer(script: &str, domain: u16, args: &[&str], dir: &TempDir, name: &str) -> Proc {
+    let mut cmd = Command::new(python());
+    cmd.arg(Path::new(ROOT).join("tests/peers").join(script))
+        .arg("--domain")
+        .arg(domain.to_string())
+        .args(args)
+        .env(
+            "CYCLONEDDS_URI",
+            format!("file://{ROOT}/tests/peers/cyclone_lo.xml"),
+        );
+    Proc::spawn(cmd, dir, name)
+}
+
+/// Wait for a peer and parse the JSON it printed.
+fn result(mut p: Proc, limit: Duration, node: &Proc) -> Value {
+    let code = p.wait(limit);
+    let out = p.stdout();
+    let parsed = serde_json::from_str::<Value>(out.trim());
+    match (code, parsed) {
+        (Some(Some(0)), Ok(v)) => v,
+        (code, _) => panic!(
+            "peer failed ({code:?}).\nstdout: {out}\nstderr: {}\nnode stderr: {}",
+            p.stderr(),
+            node.stderr()
+        ),
+    }
+}
+
+fn urdf_joint_names() -> Vec<String> {
+    let text = fs::read_to_string(Path::new(ROOT).join("urdf/robo_erectus.urdf")).expect("urdf");
+    text.lines()
+        .filter(|l| l.contains("<joint ") && !l.contains("type=\"fixed\""))
+        .filter_map(|l| {
+            l.split("name=\"")
+                .nth(1)?
+                .split('"')
+                .next()
+                .map(String::from)
+        })
+        .collect()
+}
+
+fn listen(domain: u16, rate: f64, dir: &TempDir) -> Proc {
+    let urdf = format!("{ROOT}/urdf/robo_erectus.urdf");
+    let rate = rate.to_string();
+    peer(
+        "dds_listen.py",
+        domain,
+        &[
+            "--urdf",
+            &urdf,
+            "--rate",
+            &rate,
+            "--duration",
+            "5",
+            "--warmup",
+            "1",
+        ],
+        dir,
+        "listen",
+    )
+}
+
+/// How late a plain sleeping thread of this process wakes at 1 kHz (ms: p50, p99, max): the
+/// machine's own contribution, for the failure message.
+fn machine_latency_ms() -> (f64, f64, f64) {
+    let t0 = Instant::now();
+    let mut late: Vec<f64> = (1..=1000u32)
+        .map(|k| {
+            let due = t0 + Duration::from_millis(u64::from(k));
+            std::thread::sleep(due.saturating_duration_since(Instant::now()));
+            Instant::now().saturating_duration_since(due).as_secs_f64() * 1e3
+        })
+        .collect();
+    late.sort_by(f64::total_cmp);
+    (late[500], late[990], late[999])
+}
+
+/// The checks on one listener report at `rate` Hz with `points` per message.
+fn check_stream(v: &Value, rate: f64, points: u64, node: &Proc) {
+    let context = || {
+        let (p50, p99, max) = machine_latency_ms();
+        format!(
+            "\nreport: {v}\nnode stderr: {}\nthis machine's sleep lateness at 1 kHz: p50 {p50:.3} \
+             ms, p99 {p99:.3} ms, max {max:.3} ms",
+            node.stderr()
+        )
+    };
+    let window = v["window_s"].as_f64().expect("window");
+    let want = rate * window;
+    for topic in ["trajectory", "zmp"] {
+        let t = &v[topic];
+        let count = t["count"].as_f64().expect("count");
+        assert!(
+            (count - want).abs() <= 0.01 * want,
+            "{topic}: {count} messages in {window} s, want {want} within 1 %{}",
+            context()
+        );
+        let stamp_rate = t["stamp_rate_hz"].as_f64().expect("stamp rate");
+        assert!(
+            (stamp_rate - rate).abs() <= 0.01 * rate,
+            "{topic}: stamps at {stamp_rate} Hz, want {rate} within 1 %{}",
+            context()
+        );
+        assert_eq!(t["duplicate_stamps"], 0, "{topic}: duplicate stamps");
+    }
+    assert!(
+        v["zmp_same_stamp_fraction"].as_f64().expect("fraction") > 0.999,
+        "/zmp stamps differ from /joint_trajectory stamps: {v}"
+    );
+    let names: Vec<String> = serde_json::from_value(v["joint_names"].clone()).expect("names");
+    assert_eq!(names.len(), 23, "the Robo-Erectus has 23 actuated joints");
+    assert_eq!(names, urdf_joint_names());
+    assert_eq!(v["name_mismatches"], 0, "{v}");
+    assert_eq!(
+        v["limit_violations"], 0,
+        "values outside the URDF limits: {}",
+        v["problems"]
+    );
+    assert_eq!(v["points_per_message"], serde_json::json!([points]));
+    assert_eq!(v["zmp_frame_ids"], serde_json::json!(["world"]));
+    let d = &v["diagnostics"];
+    assert_eq!(d["name"], "re_gait: servo", "{v}");
+    for key in [
+        "state",
+        "achieved_rate_hz",
+        "missed_ticks",
+        "zmp_margin_m",
+        "last_cost",
+    ] {
+        assert!(d["values"][key].is_string(), "diagnostics lacks {key}: {d}");
+    }
+    assert_eq!(d["values"]["state"], "standing");
+    let diag = v["diagnostics_count"].as_u64().expect("diagnostics count");
+    assert!(
+        (4..=6).contains(&diag),
+        "{diag} /diagnostics in {window} s at 1 Hz"
+    );
+}
+
+/// Signal the node and check it exits 0 within 1 s without a panic.
+fn stop(mut node: Proc, sig: libc::c_int) {
+    let t0 = Instant::now();
+    signal(node.pid(), sig);
+    let code = node.wait(Duration::from_secs(3));
+    let took = t0.elapsed();
+    assert_eq!(
+        code,
+        Some(Some(0)),
+        "exit after signal {sig}; stderr: {}",
+        node.stderr()
+    );
+    assert!(
+        took < Duration::from_secs(1),
+        "took {took:?} to exit after signal {sig}"
+    );
+    assert!(!node.stderr().contains("panicked"), "{}", node.stderr());
+}
+
+#[test]
+fn stream_at_100_hz_with_cyclone_services_then_sigterm() {
+    let _one = serial();
+    with_timeout(Duration::from_secs(90), || {
+        let dir = TempDir::new("100");
+        let params = dir.file(
+            "params.yaml",
+            "re_gait:\n  ros__parameters:\n    node:\n      servo_rate_hz: 100\n      \
+             service_mapping: cyclone\n",
+        );
+        let domain = free_domain();
+        let node = node(domain, &params, &dir);
+        let listener = listen(domain, 100.0, &dir);
+        // Inside the measured window: the services must not disturb the stream.
+        std::thread::sleep(Duration::from_secs(3));
+        let call = |args: &[&str], name: &str| {
+            let mut a = vec!["--timeout", "15"];
+            a.extend_from_slice(args);
+            result(
+                peer("dds_call.py", domain, &a, &dir, name),
+                Duration::from_secs(30),
+                &node,
+            )
+        };
+        let walk = call(&["walk", "true"], "walk_true");
+        assert_eq!(walk["answered"], true, "{walk}");
+        assert_eq!(walk["response"]["success"], false, "{walk}");
+        assert_eq!(walk["response"]["message"], NO_GAIT);
+        let stand = call(&["walk", "false"], "walk_false");
+        assert_eq!(stand["response"]["success"], true, "{stand}");
+        let opt = call(&["optimize_gait", "--apply"], "optimize");
+        assert_eq!(opt["response"]["success"], false, "{opt}");
+        assert_eq!(
+            opt["response"]["message"],
+            "optimiser not available in this build"
+        );
+        let report = result(listener, Duration::from_secs(40), &node);
+        check_stream(&report, 100.0, 4, &node);
+        stop(node, libc::SIGTERM);
+    });
+}
+
+#[test]
+fn stream_at_1_khz_then_enhanced_call_then_sigint() {
+    let _one = serial();
+    with_timeout(Duration::from_secs(90), || {
+        let dir = TempDir::new("1k");
+        let params = dir.file(
+            "params.yaml",
+            "re_gait:\n  ros__parameters:\n    node:\n      servo_rate_hz: 1000\n      \
+             lookahead_points: 2\n",
+        );
+        let domain = free_domain();
+        let node = node(domain, &params, &dir);
+        let report = result(listen(domain, 1000.0, &dir), Duration::from_secs(40), &node);
+        check_stream(&report, 1000.0, 2, &node);
+        let call = |data: &str, name: &str| {
+            let mut cmd = Command::new(BIN);
+            cmd.args(["call", "walk", data, "--timeout-s", "15"])
+                .env("ROS_DOMAIN_ID", domain.to_string())
+                .env_remove("RMW_IMPLEMENTATION");
+            let mut p = Proc::spawn(cmd, &dir, name);
+            let code = p.wait(Duration::from_secs(30)).expect("call finished");
+            (code, p.stdout(), p.stderr())
+        };
+        let (code, out, err) = call("false", "call_false");
+        assert_eq!(code, Some(0), "stdout {out} stderr {err}");
+        assert!(
+            out.contains("success: true") && out.contains("standing"),
+            "{out}"
+        );
+        let (code, out, err) = call("true", "call_true");
+        assert_eq!(code, Some(1), "stdout {out} stderr {err}");
+        assert!(out.contains("success: false"), "{out}");
+        assert!(err.contains(NO_GAIT), "{err}");
+        stop(node, libc::SIGINT);
+    });
+}
+
+/// Start the node with bad input; it must exit non-zero with one line on stderr that contains
+/// `expect`, and no panic.
+fn refused(args: &[&str], env: &[(&str, &str)], expect: &str, dir: &TempDir) {
+    let mut cmd = Command::new(BIN);
+    cmd.args(args).env("ROS_DOMAIN_ID", "0");
+    for (k, v) in env {
+        cmd.env(k, v);
+    }
+    let mut p = Proc::spawn(cmd, dir, "bad");
+    let code = p.wait(Duration::from_secs(10));
+    let err = p.stderr();
+    let lines: Vec<&str> = err.lines().filter(|l| !l.trim().is_empty()).collect();
+    assert!(
+        matches!(code, Some(Some(c)) if c != 0),
+        "{args:?}: exit {code:?}, stderr {err}"
+    );
+    assert_eq!(lines.len(), 1, "{args:?}: want one line, got:\n{err}");
+    assert!(lines[0].starts_with("re-gait: "), "{}", lines[0]);
+    assert!(
+        lines[0].contains(expect),
+        "{args:?}: `{}` lacks `{expect}`",
+        lines[0]
+    );
+    assert!(!err.contains("panicked"), "{err}");
+}
+
+/// One bad start: arguments, extra environment, and what the error line must contain.
+struct Case {
+    args: Vec<String>,
+    env: Vec<(&'static str, &'static str)>,
+    expect: &'static str,
+}
+
+impl Case {
+    fn new(args: Vec<String>, expect: &'static str) -> Case {
+        Case {
+            args,
+            env: Vec::new(),
+            expect,
+        }
+    }
+}
+
+#[test]
+fn bad_input_exits_non_zero_with_one_clear_line() {
+    let _one = serial();
+    with_timeout(Duration::from_secs(60), || {
+        let dir = TempDir::new("bad");
+        let section = |body: &str| format!("re_gait:\n  ros__parameters:\n    node:\n{body}");
+        let unknown = dir.file("unknown.yaml", &section("      servo_rate: 100\n"));
+        let range = dir.file("range.yaml", &section("      servo_rate_hz: 5000\n"));
+        let malformed = dir.file("malformed.yaml", "re_gait: [\n");
+        let typed = dir.file("typed.yaml", &section("      lookahead_points: many\n"));
+        let urdf =
+            fs::read_to_string(Path::new(ROOT).join("urdf/robo_erectus.urdf")).expect("urdf");
+        let no_ankle = dir.file(
+            "no_ankle.urdf",
+            &urdf.replace(
+                r#"<joint name="left_ankle_roll" type="revolute">"#,
+                r#"<joint name="left_ankle_roll" type="fixed">"#,
+            ),
+        );
+        let no_elbow = dir.file(
+            "no_elbow.urdf",
+            &without_leaf(&urdf, "right_elbow_pitch", "right_forearm"),
+        );
+        let truncated = dir.file("truncated.urdf", &urdf[..urdf.len() / 2]);
+        let params = |p: &PathBuf| vec!["node".into(), "--params".into(), p.display().to_string()];
+        let urdf_arg = |p: &str| vec!["node".to_string(), "--urdf".into(), p.to_string()];
+        let path = |p: &PathBuf| p.display().to_string();
+        let ros_args = vec!["--ros-args".into(), "--params-file".into(), path(&range)];
+        let cases = [
+            Case::new(params(&unknown), "servo_rate"),
+            Case::new(params(&range), "servo_rate_hz = 5000 is outside [1, 1000]"),
+            Case::new(params(&malformed), "malformed.yaml"),
+            Case::new(params(&typed), "many"),
+            Case::new(
+                params(&"/nonexistent/p.yaml".into()),
+                "cannot read params file",
+            ),
+            Case::new(ros_args, "servo_rate_hz"),
+            Case::new(urdf_arg("/nonexistent/r.urdf"), "cannot read URDF"),
+            Case::new(urdf_arg(&path(&truncated)), "malformed URDF"),
+            Case::new(urdf_arg(&path(&no_ankle)), "left_ankle_roll"),
+            Case::new(urdf_arg(&path(&no_elbow)), "right_elbow_pitch"),
+            Case {
+                env: vec![("ROS_DOMAIN_ID", "300")],
+                ..Case::new(vec!["node".into()], "ROS_DOMAIN_ID")
+            },
+        ];
+        for c in &cases {
+            let a: Vec<&str> = c.args.iter().map(String::as_str).collect();
+            refused(&a, &c.env, c.expect, &dir);
+        }
+    });
+}
+
+/// The URDF without the joint `joint` and its child link `link` (a leaf).
+fn without_leaf(urdf: &str, joint: &str, link: &str) -> String {
+    let cut = |s: &str, open: &str, close: &str| -> String {
+        let a = s
+            .find(open)
+            .unwrap_or_else(|| panic!("{open} not in the URDF"));
+        let b = a + s[a..].find(close).expect("closing tag") + close.len();
+        format!("{}{}", &s[..a], &s[b..])
+    };
+    let s = cut(urdf, &format!(r#"<joint name="{joint}""#), "</joint>");
+    cut(&s, &format!(r#"<link name="{link}">"#), "</link>")
+}
