@@ -4,7 +4,7 @@
 #
 #   tests/peers/setup_venv.sh            -> venv at <repo root>/.venv
 #   RE_GAIT_VENV=/some/dir tests/peers/setup_venv.sh
-#   RE_GAIT_PYTHON=python3.11 ...        -> interpreter used to create the venv
+#   RE_GAIT_BASE_PYTHON=python3.11 ...        -> interpreter used to create the venv
 #
 # Idempotent: the pinned requirements are installed only when the stamp file
 # in the venv does not hold the sha256 of requirements.txt (and the Python
@@ -16,7 +16,7 @@ here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 repo_root="$(cd "$here/../.." && pwd)"
 req="$here/requirements.txt"
 venv="${RE_GAIT_VENV:-$repo_root/.venv}"
-base_python="${RE_GAIT_PYTHON:-python3}"
+base_python="${RE_GAIT_BASE_PYTHON:-python3}"
 
 log() { printf 'setup_venv: %s\n' "$*" >&2; }
 
