@@ -369,12 +369,10 @@ fn a_foot_without_a_collision_box() {
     assert_mentions(&err.to_string(), &["'shank'", "no box collision geometry"]);
 }
 
-// Non-finite numbers in poses and geometry. These load today (the NaN then spreads through every
-// kinematic and dynamic result); they are refused once urdf.rs checks that joint origins,
-// inertial origins and box sizes are finite (and box sizes positive). Ignored until then.
+// Non-finite numbers in poses and geometry: refused, since a NaN would spread through every
+// kinematic and dynamic result.
 
 #[test]
-#[ignore = "model bug: urdf.rs accepts a non-finite joint origin"]
 fn non_finite_joint_origin() {
     let (_, shown) = refused(&edited(
         r#"<origin xyz="0 0 -0.1"/><axis xyz="0 1 0"/>"#,
@@ -384,7 +382,6 @@ fn non_finite_joint_origin() {
 }
 
 #[test]
-#[ignore = "model bug: urdf.rs accepts a non-finite joint origin"]
 fn infinite_joint_rotation() {
     let (_, shown) = refused(&edited(
         r#"<origin xyz="0 0 -0.1"/><axis xyz="0 1 0"/>"#,
@@ -394,7 +391,6 @@ fn infinite_joint_rotation() {
 }
 
 #[test]
-#[ignore = "model bug: urdf.rs accepts a non-finite centre of mass"]
 fn non_finite_centre_of_mass() {
     let (_, shown) = refused(&edited(
         r#"<inertial><origin xyz="0 0 0.05"/>"#,
@@ -404,7 +400,6 @@ fn non_finite_centre_of_mass() {
 }
 
 #[test]
-#[ignore = "model bug: urdf.rs accepts a negative or NaN box size"]
 fn bad_box_size() {
     let (_, shown) = refused(&edited(
         r#"<box size="0.1 0.05 0.02"/>"#,

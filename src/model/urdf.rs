@@ -50,6 +50,10 @@ fn pose(p: &urdf_rs::Pose) -> Placement {
     ))
 }
 
+fn finite_pose(p: &urdf_rs::Pose) -> bool {
+    p.xyz.0.iter().chain(p.rpy.0.iter()).all(|v| v.is_finite())
+}
+
 fn is_identity(p: &urdf_rs::Pose) -> bool {
     p.rpy.0.iter().all(|a| *a == 0.0)
 }
@@ -188,6 +192,12 @@ fn convert_joint(
         Some(&index) => JointKind::Revolute { index },
         None => JointKind::Fixed,
     };
+    if !finite_pose(&j.origin) {
+        return Err(ModelError::Joint {
+            joint: j.name.clone(),
+            message: "origin has a non-finite value (xyz and rpy must be finite)".into(),
+        });
+    }
     let axis = Vector3::from(j.axis.xyz.0);
     let norm = axis.norm();
     if matches!(kind, JointKind::Revolute { .. }) && !(norm.is_finite() && norm > 1e-9) {
@@ -279,6 +289,12 @@ fn convert_link(
             format!("mass {mass} kg must be finite and > 0"),
         ));
     }
+    if !finite_pose(&inertial.origin) {
+        return Err(inertia_err(
+            &ul.name,
+            "inertial origin has a non-finite value (xyz and rpy must be finite)".into(),
+        ));
+    }
     let origin = pose(&inertial.origin);
     // The tensor is given in the inertial frame; express it in the link frame.
     let inertia_com = origin.rot * tensor * origin.rot.transpose();
@@ -291,17 +307,25 @@ fn convert_link(
         ));
     }
     let com = origin.pos;
-    let boxes = ul
-        .collision
-        .iter()
-        .filter_map(|c| match &c.geometry {
-            urdf_rs::Geometry::Box { size } => Some(CollisionBox {
+    let mut boxes = Vec::new();
+    for c in &ul.collision {
+        if let urdf_rs::Geometry::Box { size } = &c.geometry {
+            let size = Vector3::from(size.0);
+            if !finite_pose(&c.origin) || !size.iter().all(|v| v.is_finite() && *v > 0.0) {
+                return Err(inertia_err(
+                    &ul.name,
+                    format!(
+                        "collision box must have a finite origin and a finite size > 0 m (size {} {} {})",
+                        size.x, size.y, size.z
+                    ),
+                ));
+            }
+            boxes.push(CollisionBox {
                 origin: pose(&c.origin),
-                size: Vector3::from(size.0),
-            }),
-            _ => None,
-        })
-        .collect();
+                size,
+            });
+        }
+    }
     Ok(Link {
         name: ul.name.clone(),
         parent,

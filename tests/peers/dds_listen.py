@@ -211,6 +211,7 @@ def main():
     window = None         # (start, end) of the measurement window
     arrivals = {"trajectory": [], "zmp": [], "diagnostics": []}   # (arrival, stamp) in the window
     last_diag = None
+    diag_history = []     # the servo status values of every /diagnostics in the window
     frame_ids = set()
     phases = set()
     while True:
@@ -241,6 +242,8 @@ def main():
                             checker.problem("zmp: non-finite value")
                 else:
                     last_diag = s
+                    if in_window and s.status:
+                        diag_history.append({kv.key: kv.value for kv in s.status[0].values})
                 if in_window:
                     arrivals[kind].append((t, stamp_ns(s.header)))
 
@@ -280,6 +283,7 @@ def main():
             "message": st.message,
             "values": {kv.key: kv.value for kv in st.values},
         }
+    out["diagnostics_history"] = diag_history
     print(json.dumps(out))
     return 0
 
