@@ -421,6 +421,18 @@ fn stream_at_100_hz_with_cyclone_services_then_sigterm() {
         );
         let report = result(listener, Duration::from_secs(40), &node);
         check_content(&report, 4);
+        // The node logs each /walk on /rosout as well as on the terminal.
+        let logged = report["rosout"]
+            .as_array()
+            .expect("rosout")
+            .iter()
+            .any(|l| l[1] == "re_gait" && l[2].as_str().is_some_and(|m| m.contains("/walk true")));
+        assert!(logged, "no /walk line on /rosout: {}", report["rosout"]);
+        assert!(
+            node.stderr().contains("/walk true: refused"),
+            "{}",
+            node.stderr()
+        );
         let log = stop(node, libc::SIGTERM);
         check_rates(&report, 100.0, &log);
     });

@@ -310,12 +310,39 @@ pub fn write_outputs(
     w("gait.yaml", &file.to_yaml())?;
     let dt = 0.001;
     let count = (2.0 * plan.spec().cycle_s() / dt).round() as usize;
-    let (_, records) = record(plan, settings, count, dt);
-    w(
-        "trajectory.csv",
-        &trajectory_csv(&file.joint_names, &records),
-    )?;
+    let (_, records) = record(plan, settings, 0.0, count, dt);
+    w("trajectory.csv", &trajectory_csv(&file.joint_names, &records))?;
+    let (walk_eval, walk) = walk_records(plan, settings, WALK_STEPS)?;
+    w("walk.csv", &trajectory_csv(&file.joint_names, &walk))?;
+    if !walk_eval.feasible {
+        eprintln!(
+            "warning: the walk from standing through {WALK_STEPS} steps and back is not feasible: {:?}",
+            walk_eval.violations
+        );
+    }
     pictures(dir, file, plan, &records)
+}
+
+/// Steps of the walk written to `walk.csv`.
+pub const WALK_STEPS: i64 = 10;
+
+/// A whole walk at 1 kHz: 0.5 s of standing, the start, `steps` steps with the last one closing
+/// beside the stance foot, the stop, and 0.5 s of standing.
+pub fn walk_records(
+    plan: &GaitPlan,
+    settings: &CostSettings,
+    steps: i64,
+) -> Result<(re_gait::gait::evaluate::Evaluation, Vec<re_gait::gait::evaluate::SampleRecord>)> {
+    let shift = (2.0 * plan.spec().step_period_s).max(1.0);
+    let mut motion = re_gait::gait::motion::Motion::new(Arc::new(plan.clone()), 0.0, shift)
+        .context("building the start of the walk")?;
+    motion
+        .stop_at(steps)
+        .context("building the stop of the walk")?;
+    let end = motion.end_time().unwrap_or(0.0);
+    let dt = 0.001;
+    let count = ((end + 1.0) / dt).round() as usize;
+    Ok(record(&motion, settings, -0.5, count, dt))
 }
 
 fn pictures(

@@ -13,7 +13,36 @@
 //! compare across runs. An infeasible gait costs `PENALTY * (1 + violation)` more, so every
 //! feasible gait ranks above every infeasible one and less violation ranks above more.
 
-use super::plan::{GaitPlan, GaitSample, SampleScratch};
+use super::motion::Motion;
+use super::plan::{GaitContext, GaitPlan, GaitSample, SampleScratch};
+use crate::model::IkError;
+use std::sync::Arc;
+
+/// Anything that gives full kinematic samples of a robot's motion over time.
+pub trait Sampler {
+    /// The robot context.
+    fn context(&self) -> &Arc<GaitContext>;
+    /// The sample at time `t`.
+    fn sample_at(&self, t: f64, out: &mut GaitSample, s: &mut SampleScratch) -> Result<(), IkError>;
+}
+
+impl Sampler for GaitPlan {
+    fn context(&self) -> &Arc<GaitContext> {
+        GaitPlan::context(self)
+    }
+    fn sample_at(&self, t: f64, out: &mut GaitSample, s: &mut SampleScratch) -> Result<(), IkError> {
+        self.sample(t, out, s)
+    }
+}
+
+impl Sampler for Motion {
+    fn context(&self) -> &Arc<GaitContext> {
+        self.plan().context()
+    }
+    fn sample_at(&self, t: f64, out: &mut GaitSample, s: &mut SampleScratch) -> Result<(), IkError> {
+        self.sample(t, out, s)
+    }
+}
 use super::setpoint::Phase;
 use crate::model::{
     ExternalWrench, GRAVITY, Side, Wrench, contact::at_point, split_min_norm, zmp_from_wrench,
@@ -139,6 +168,16 @@ pub struct EvalScratch {
 }
 
 impl EvalScratch {
+    /// Buffers for a robot.
+    pub fn for_context(ctx: &GaitContext) -> Self {
+        let dof = ctx.robot.dof();
+        Self {
+            sample: GaitSample::new(dof),
+            sampling: SampleScratch::new(ctx),
+            tau: vec![0.0; dof],
+        }
+    }
+
     /// Buffers for `plan`'s robot.
     pub fn new(plan: &GaitPlan) -> Self {
         let dof = plan.context().robot.dof();
@@ -182,14 +221,15 @@ pub fn evaluate(
     finish(tot, settings)
 }
 
-/// Evaluate `plan` at `count` samples `dt` apart from time 0, keeping every sample (export).
+/// Evaluate `plan` at `count` samples `dt` apart from time `t0`, keeping every sample (export).
 pub fn record(
-    plan: &GaitPlan,
+    plan: &dyn Sampler,
     settings: &CostSettings,
+    t0: f64,
     count: usize,
     dt: f64,
 ) -> (Evaluation, Vec<SampleRecord>) {
-    let mut scratch = EvalScratch::new(plan);
+    let mut scratch = EvalScratch::for_context(plan.context());
     let mut out = Vec::with_capacity(count);
     let mut tot = Totals {
         min_margin: f64::INFINITY,
@@ -200,7 +240,7 @@ pub fn record(
             plan,
             settings,
             &mut scratch,
-            i as f64 * dt,
+            t0 + i as f64 * dt,
             &mut tot,
             Some(&mut out),
         );
@@ -242,7 +282,7 @@ fn finish(tot: Totals, settings: &CostSettings) -> Evaluation {
 }
 
 fn evaluate_sample(
-    plan: &GaitPlan,
+    plan: &dyn Sampler,
     settings: &CostSettings,
     s: &mut EvalScratch,
     t: f64,
@@ -251,7 +291,7 @@ fn evaluate_sample(
 ) {
     let ctx = plan.context();
     let robot = &*ctx.robot;
-    if plan.sample(t, &mut s.sample, &mut s.sampling).is_err() {
+    if plan.sample_at(t, &mut s.sample, &mut s.sampling).is_err() {
         tot.v.ik_failures += 1;
         tot.v.bad_samples += 1;
         return;
@@ -276,16 +316,7 @@ fn evaluate_sample(
     let poly = feet.support_polygon(ws, contact);
     let stance_c = feet.get(stance).sole_center_world(ws);
     let swing_c = feet.get(swing).sole_center_world(ws);
-    let desired = if double {
-        let ss = plan.spec().single_support_s();
-        let u = (smp.tau - ss) / (plan.spec().step_period_s - ss);
-        Point2::new(
-            stance_c.x + (swing_c.x - stance_c.x) * u,
-            stance_c.y + (swing_c.y - stance_c.y) * u,
-        )
-    } else {
-        Point2::new(stance_c.x, stance_c.y)
-    };
+    let desired = Point2::new(smp.desired_zmp[0], smp.desired_zmp[1]);
     let zmp = zmp_from_wrench(&total);
     let (zmp_pt, margin) = match zmp {
         Some(z) => (z, margin_of(&poly, &z, settings.balance)),

@@ -5,6 +5,7 @@ pub mod evaluate;
 pub mod export;
 pub mod file;
 pub mod mirror;
+pub mod motion;
 pub mod plan;
 pub mod setpoint;
 pub mod spline;

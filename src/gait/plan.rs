@@ -320,6 +320,8 @@ pub struct GaitSample {
     pub step: i64,
     /// Time within the step, s.
     pub tau: f64,
+    /// The desired ZMP (the middle line of the support region), m.
+    pub desired_zmp: [f64; 2],
 }
 
 impl GaitSample {
@@ -335,6 +337,7 @@ impl GaitSample {
             phase: Phase::DoubleStance,
             step: 0,
             tau: 0.0,
+            desired_zmp: [0.0; 2],
         }
     }
 }
@@ -350,6 +353,47 @@ pub struct SampleScratch {
 
 /// Time step of the central differences, s.
 const DIFF_STEP_S: f64 = 5e-4;
+
+impl SampleScratch {
+    /// Buffers for a robot.
+    pub fn new(ctx: &GaitContext) -> Self {
+        let dof = ctx.robot.dof();
+        let pose = PoseSample {
+            q: vec![0.0; dof],
+            base: Placement::identity(),
+        };
+        SampleScratch {
+            minus: pose.clone(),
+            plus: pose,
+            tmp: vec![0.0; dof],
+            ws: ctx.robot.workspace(),
+        }
+    }
+
+    /// The spare joint buffer.
+    pub(crate) fn tmp_mut(&mut self) -> &mut [f64] {
+        &mut self.tmp
+    }
+
+    /// The two neighbouring poses and the spare buffer.
+    pub(crate) fn pair_mut(&mut self) -> (&mut PoseSample, &mut PoseSample, &mut [f64]) {
+        (&mut self.minus, &mut self.plus, &mut self.tmp)
+    }
+
+    /// The workspace.
+    pub(crate) fn workspace_mut(&mut self) -> &mut Workspace {
+        &mut self.ws
+    }
+
+    /// Central differences of the neighbouring poses around `q`.
+    pub(crate) fn differences(&self, q: &[f64], qd: &mut [f64], qdd: &mut [f64], h: f64) {
+        for j in 0..q.len() {
+            let (a, b, c) = (self.minus.q[j], q[j], self.plus.q[j]);
+            qd[j] = (c - a) / (2.0 * h);
+            qdd[j] = (c - 2.0 * b + a) / (h * h);
+        }
+    }
+}
 
 /// A gait: the key poses, their splines, and how to sample them.
 #[derive(Clone, Debug)]
@@ -434,43 +478,73 @@ impl GaitPlan {
         (n, side, tau)
     }
 
+    /// The footprints of the regular step under way at gait time `t`.
+    pub fn frame_at(&self, t: f64) -> StepFrame {
+        let (n, stance, tau) = self.step_at(t);
+        let swing = stance.other();
+        StepFrame {
+            step: n,
+            stance,
+            tau,
+            stance_sole: self.ctx.footprint(stance, n, &self.spec),
+            liftoff: self.ctx.footprint(swing, n - 1, &self.spec),
+            landing: self.ctx.footprint(swing, n + 1, &self.spec),
+            swing: SwingPath::Spline,
+        }
+    }
+
     /// Joint positions and base pose at `t` (s since the gait's start, any real).
     pub fn pose_at(&self, t: f64, out: &mut PoseSample, tmp: &mut [f64]) -> Result<(), IkError> {
+        self.pose_in_frame(t, &self.frame_at(t), out, tmp)
+    }
+
+    /// Joint positions and base pose at gait time `t` for the step described by `f` (footprints
+    /// and swing path may differ from the regular gait's, as in starting and stopping steps).
+    pub fn pose_in_frame(
+        &self,
+        t: f64,
+        f: &StepFrame,
+        out: &mut PoseSample,
+        tmp: &mut [f64],
+    ) -> Result<(), IkError> {
         let ctx = &*self.ctx;
-        let (n, stance, tau) = self.step_at(t);
+        let (stance, tau) = (f.stance, f.tau);
         let swing = stance.other();
         self.spline.eval_all(t, &mut out.q, None, None);
         self.add_arm_swing(t, &mut out.q);
-        let stance_sole = ctx.footprint(stance, n, &self.spec);
-        let landing = ctx.footprint(swing, n + 1, &self.spec);
         let ss = self.spec.single_support_s();
         if tau < ss {
-            out.base = ctx.base_from_sole(stance, &stance_sole, &out.q);
-            let blend = self.spec.blend_ratio * ss;
-            let (w, foot) = if tau < blend {
-                (
-                    1.0 - smoother_step(tau / blend),
-                    ctx.footprint(swing, n - 1, &self.spec),
-                )
-            } else if tau > ss - blend {
-                (smoother_step((tau - (ss - blend)) / blend), landing)
-            } else {
-                (0.0, landing)
-            };
-            if w > 0.0 {
-                tmp.copy_from_slice(&out.q);
-                ctx.solve_leg(swing, &out.base, &foot, tmp)?;
-                for &j in ctx.leg_joints(swing) {
-                    out.q[j] = (1.0 - w) * out.q[j] + w * tmp[j];
+            out.base = ctx.base_from_sole(stance, &f.stance_sole, &out.q);
+            match f.swing {
+                SwingPath::Spline => {
+                    let blend = self.spec.blend_ratio * ss;
+                    let (w, foot) = if tau < blend {
+                        (1.0 - smoother_step(tau / blend), &f.liftoff)
+                    } else if tau > ss - blend {
+                        (smoother_step((tau - (ss - blend)) / blend), &f.landing)
+                    } else {
+                        (0.0, &f.landing)
+                    };
+                    if w > 0.0 {
+                        tmp.copy_from_slice(&out.q);
+                        ctx.solve_leg(swing, &out.base, foot, tmp)?;
+                        for &j in ctx.leg_joints(swing) {
+                            out.q[j] = (1.0 - w) * out.q[j] + w * tmp[j];
+                        }
+                    }
+                }
+                SwingPath::Cartesian => {
+                    let foot = swing_arc(&f.liftoff, &f.landing, tau / ss, self.spec.step_height_m);
+                    ctx.solve_leg(swing, &out.base, &foot, &mut out.q)?;
                 }
             }
         } else {
-            let from = ctx.base_from_sole(stance, &stance_sole, &out.q);
-            let to = ctx.base_from_sole(swing, &landing, &out.q);
+            let from = ctx.base_from_sole(stance, &f.stance_sole, &out.q);
+            let to = ctx.base_from_sole(swing, &f.landing, &out.q);
             let u = smoother_step((tau - ss) / (self.spec.step_period_s - ss));
             out.base = interpolate(&from, &to, u);
-            ctx.solve_leg(stance, &out.base, &stance_sole, &mut out.q)?;
-            ctx.solve_leg(swing, &out.base, &landing, &mut out.q)?;
+            ctx.solve_leg(stance, &out.base, &f.stance_sole, &mut out.q)?;
+            ctx.solve_leg(swing, &out.base, &f.landing, &mut out.q)?;
         }
         Ok(())
     }
@@ -509,8 +583,9 @@ impl GaitPlan {
             out.qd[j] = (c - a) / (2.0 * h);
             out.qdd[j] = (c - 2.0 * b + a) / (h * h);
         }
-        let (n, stance, tau) = self.step_at(t);
-        let sole = self.ctx.footprint(stance, n, &self.spec);
+        let f = self.frame_at(t);
+        let (n, stance, tau) = (f.step, f.stance, f.tau);
+        let sole = f.stance_sole;
         out.base = self.ctx.robot.base_for_fixed_link(
             &mut s.ws,
             self.ctx.feet.get(stance).sole,
@@ -523,16 +598,80 @@ impl GaitPlan {
         out.step = n;
         out.stance = stance;
         out.tau = tau;
-        out.phase = if tau < self.spec.single_support_s() {
-            match stance {
-                Side::Left => Phase::LeftStance,
-                Side::Right => Phase::RightStance,
-            }
-        } else {
-            Phase::DoubleStance
-        };
+        let ss = self.spec.single_support_s();
+        let (phase, desired) = support_phase(&self.ctx, &f, ss, self.spec.step_period_s);
+        out.phase = phase;
+        out.desired_zmp = desired;
         Ok(())
     }
+}
+
+/// How the swing leg moves in single support.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum SwingPath {
+    /// Its joint spline, blended into the footprint locks at both ends (the regular gait).
+    Spline,
+    /// A Cartesian arc from lift-off to landing (starting and stopping steps).
+    Cartesian,
+}
+
+/// One step's footprints: where the stance sole stands, where the swing sole lifts off and lands.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepFrame {
+    /// Global step number.
+    pub step: i64,
+    /// The stance side.
+    pub stance: Side,
+    /// Time within the step, s.
+    pub tau: f64,
+    /// The stance sole in the world.
+    pub stance_sole: Placement,
+    /// Where the swing sole lifts off.
+    pub liftoff: Placement,
+    /// Where it lands.
+    pub landing: Placement,
+    /// How the swing leg moves.
+    pub swing: SwingPath,
+}
+
+/// The swing sole at fraction `s` of single support on a Cartesian arc: horizontal position by
+/// the quintic smoothstep, height `h 64 s^3 (1 - s)^3` (peak `h` at mid-swing); both have zero
+/// velocity and acceleration at lift-off and landing, so the arc joins the fixed footprints C2.
+pub fn swing_arc(from: &Placement, to: &Placement, s: f64, h: f64) -> Placement {
+    let s = s.clamp(0.0, 1.0);
+    let u = smoother_step(s);
+    let b = s * (1.0 - s);
+    Placement {
+        rot: from.rot,
+        pos: from.pos * (1.0 - u) + to.pos * u + Vector3::new(0.0, 0.0, 64.0 * h * b * b * b),
+    }
+}
+
+/// The sole's bottom-face centre of `side` when its sole frame is at `sole`.
+pub fn sole_center(ctx: &GaitContext, side: Side, sole: &Placement) -> nalgebra::Point2<f64> {
+    let c = ctx.feet.get(side).corners_in_sole;
+    let mid = (c[0] + c[1] + c[2] + c[3]) / 4.0;
+    let p = sole.transform_point(&nalgebra::Point3::from(mid));
+    nalgebra::Point2::new(p.x, p.y)
+}
+
+/// Phase and desired ZMP in the step `f`: the stance sole's centre in single support; in double
+/// support moving from it to the landed sole's centre.
+pub fn support_phase(ctx: &GaitContext, f: &StepFrame, ss: f64, period: f64) -> (Phase, [f64; 2]) {
+    let a = sole_center(ctx, f.stance, &f.stance_sole);
+    if f.tau < ss {
+        let phase = match f.stance {
+            Side::Left => Phase::LeftStance,
+            Side::Right => Phase::RightStance,
+        };
+        return (phase, [a.x, a.y]);
+    }
+    let b = sole_center(ctx, f.stance.other(), &f.landing);
+    let u = ((f.tau - ss) / (period - ss)).clamp(0.0, 1.0);
+    (
+        Phase::DoubleStance,
+        [a.x + (b.x - a.x) * u, a.y + (b.y - a.y) * u],
+    )
 }
 
 /// A C-infinity path between two poses: linear in position, geodesic in rotation.

@@ -4,9 +4,11 @@
 //! iterations with a seeded RNG, evaluating each population on worker threads, and reports every
 //! iteration to an [`Observer`].
 
+pub mod eda;
 pub mod pbilc;
 pub mod problem;
 
+pub use eda::{EdaError, GaussianEda, GaussianEdaSettings};
 pub use pbilc::{Pbilc, PbilcSettings};
 pub use problem::GaitProblem;
 

@@ -2,8 +2,8 @@
 """An independent DDS subscriber (Eclipse Cyclone DDS from PyPI) for the node's streams.
 
 Subscribes rt/joint_trajectory (trajectory_msgs/msg/JointTrajectory), rt/zmp
-(re_gait_msgs/msg/ZmpState) and rt/diagnostics (diagnostic_msgs/msg/DiagnosticArray) with the DDS
-type names rmw uses, waits for the first trajectory, lets the stream settle for --warmup s, then
+(re_gait_msgs/msg/ZmpState), rt/diagnostics (diagnostic_msgs/msg/DiagnosticArray) and rt/rosout
+(rcl_interfaces/msg/Log) with the DDS type names rmw uses, waits for the first trajectory, lets the stream settle for --warmup s, then
 records every message arriving in a window of --duration s. Checks every trajectory against the
 URDF given with --urdf (read here with the standard library, independently of the node): joint
 names in URDF order, positions and velocities inside the URDF limits, all values finite,
@@ -99,6 +99,17 @@ class DiagnosticStatus(IdlStruct, typename="diagnostic_msgs::msg::dds_::Diagnost
 class DiagnosticArray(IdlStruct, typename="diagnostic_msgs::msg::dds_::DiagnosticArray_"):
     header: Header
     status: sequence[DiagnosticStatus]
+
+
+@dataclass
+class Log(IdlStruct, typename="rcl_interfaces::msg::dds_::Log_"):
+    stamp: Time
+    level: uint8
+    name: str
+    msg: str
+    file: str
+    function: str
+    line: uint32
 
 
 # --- the URDF, read independently ---------------------------------------------------------------
@@ -201,6 +212,7 @@ def main():
         "trajectory": DataReader(dp, Topic(dp, "rt/joint_trajectory", JointTrajectory), qos=qos),
         "zmp": DataReader(dp, Topic(dp, "rt/zmp", ZmpState), qos=qos),
         "diagnostics": DataReader(dp, Topic(dp, "rt/diagnostics", DiagnosticArray), qos=qos),
+        "rosout": DataReader(dp, Topic(dp, "rt/rosout", Log), qos=qos),
     }
     ws = WaitSet(dp)
     for r in readers.values():
@@ -212,6 +224,7 @@ def main():
     arrivals = {"trajectory": [], "zmp": [], "diagnostics": []}   # (arrival, stamp) in the window
     last_diag = None
     diag_history = []     # the servo status values of every /diagnostics in the window
+    rosout = []           # (level, name, msg) of every log line seen
     frame_ids = set()
     phases = set()
     while True:
@@ -226,6 +239,10 @@ def main():
             samples = r.take(N=1000)
             t = time.monotonic()
             for s in samples:
+                if kind == "rosout":
+                    if hasattr(s, "msg"):
+                        rosout.append([int(s.level), s.name, s.msg])
+                    continue
                 if not hasattr(s, "header"):
                     continue  # an invalid sample: a writer left
                 if kind == "trajectory" and first is None:
@@ -284,6 +301,7 @@ def main():
             "values": {kv.key: kv.value for kv in st.values},
         }
     out["diagnostics_history"] = diag_history
+    out["rosout"] = rosout
     print(json.dumps(out))
     return 0
 

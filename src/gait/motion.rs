@@ -1,0 +1,436 @@
+//! A walk: the stand, a starting transition, the periodic gait, and a stopping transition, as
+//! one C2 function of time that the walker streams and the evaluator checks before it is used.
+//!
+//! - Start (double support, `shift_s`): from the stand at rest, the pelvis moves by quintic
+//!   Hermite interpolation onto the gait's pelvis at its first toe-off, matching its velocity and
+//!   acceleration; both legs follow by inverse kinematics, the other joints by the same quintic.
+//! - First step: the gait's stance motion, with the swing sole on a Cartesian arc from its stand
+//!   footprint (beside the stance foot) to the gait's first landing.
+//! - Stop at step `n`: the gait's stance motion with the swing sole on an arc that lands beside
+//!   the stance foot, then (double support, `shift_s`) a quintic onto the stand at rest over the
+//!   new footprints.
+//!
+//! Joint velocities and accelerations are central differences in time, as in
+//! [`super::plan::GaitPlan::sample`]; the base motion follows from the stance sole being fixed.
+
+use super::plan::{
+    GaitContext, GaitPlan, GaitSample, PoseSample, SampleScratch, StepFrame, SwingPath,
+    sole_center, support_phase,
+};
+use super::setpoint::Phase;
+use super::spline::smoother_step;
+use crate::model::spatial::rotation_log;
+use crate::model::{IkError, Placement, Side};
+use nalgebra::{Rotation3, Vector3};
+use std::sync::Arc;
+
+/// Time step of the central differences, s (as in the gait plan).
+const H: f64 = 5e-4;
+
+/// A quintic Hermite segment: value, velocity and acceleration given at both ends.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Quintic {
+    c: [f64; 6],
+}
+
+impl Quintic {
+    /// From `(p, v, a)` at time 0 to `(p, v, a)` at time `d`.
+    pub fn new(p0: f64, v0: f64, a0: f64, p1: f64, v1: f64, a1: f64, d: f64) -> Quintic {
+        let (d2, d3, d4, d5) = (d * d, d * d * d, d.powi(4), d.powi(5));
+        let c3 = (20.0 * (p1 - p0) - (8.0 * v1 + 12.0 * v0) * d - (3.0 * a0 - a1) * d2) / (2.0 * d3);
+        let c4 = (30.0 * (p0 - p1) + (14.0 * v1 + 16.0 * v0) * d + (3.0 * a0 - 2.0 * a1) * d2)
+            / (2.0 * d4);
+        let c5 = (12.0 * (p1 - p0) - 6.0 * (v1 + v0) * d - (a0 - a1) * d2) / (2.0 * d5);
+        Quintic {
+            c: [p0, v0, a0 / 2.0, c3, c4, c5],
+        }
+    }
+
+    /// Value at `t`.
+    pub fn at(&self, t: f64) -> f64 {
+        let c = &self.c;
+        c[0] + t * (c[1] + t * (c[2] + t * (c[3] + t * (c[4] + t * c[5]))))
+    }
+}
+
+/// A pose and joint state to join, with its time derivatives.
+#[derive(Clone, Debug)]
+struct Boundary {
+    q: [Vec<f64>; 3],
+    base: [[f64; 6]; 3],
+}
+
+/// Pelvis pose as six coordinates relative to `reference`: position, rotation vector.
+fn coords(reference: &Placement, p: &Placement) -> [f64; 6] {
+    let r = rotation_log(&(reference.rot.transpose() * p.rot));
+    [p.pos.x, p.pos.y, p.pos.z, r.x, r.y, r.z]
+}
+
+fn from_coords(reference: &Placement, c: &[f64; 6]) -> Placement {
+    let r = Rotation3::new(Vector3::new(c[3], c[4], c[5]));
+    Placement {
+        rot: reference.rot * r.into_inner(),
+        pos: Vector3::new(c[0], c[1], c[2]),
+    }
+}
+
+/// A quintic transition of every joint and of the pelvis coordinates.
+#[derive(Clone, Debug)]
+struct Transition {
+    joints: Vec<Quintic>,
+    base: [Quintic; 6],
+    reference: Placement,
+    duration: f64,
+}
+
+impl Transition {
+    fn new(from: &Boundary, to: &Boundary, reference: Placement, d: f64) -> Transition {
+        let joints = (0..from.q[0].len())
+            .map(|j| {
+                Quintic::new(
+                    from.q[0][j], from.q[1][j], from.q[2][j], to.q[0][j], to.q[1][j], to.q[2][j], d,
+                )
+            })
+            .collect();
+        let base = std::array::from_fn(|k| {
+            Quintic::new(
+                from.base[0][k], from.base[1][k], from.base[2][k], to.base[0][k], to.base[1][k],
+                to.base[2][k], d,
+            )
+        });
+        Transition {
+            joints,
+            base,
+            reference,
+            duration: d,
+        }
+    }
+
+    fn at(&self, t: f64, q: &mut [f64]) -> Placement {
+        let t = t.clamp(0.0, self.duration);
+        for (v, p) in q.iter_mut().zip(&self.joints) {
+            *v = p.at(t);
+        }
+        let c: [f64; 6] = std::array::from_fn(|k| self.base[k].at(t));
+        from_coords(&self.reference, &c)
+    }
+}
+
+/// Which part of the walk a time falls in.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Stage {
+    /// Before the start: standing at the start footprints.
+    Before,
+    /// The starting double-support shift.
+    Starting,
+    /// Walking (including the first and the stopping steps).
+    Walking,
+    /// The stopping double-support shift.
+    Stopping,
+    /// After the stop: standing at the final footprints.
+    Stopped,
+}
+
+/// A walk with the gait `plan`, starting at the stand whose soles are shifted by `origin_x`.
+#[derive(Clone, Debug)]
+pub struct Motion {
+    plan: Arc<GaitPlan>,
+    origin_x: f64,
+    shift_s: f64,
+    start: Transition,
+    stop: Option<(i64, Transition)>,
+}
+
+impl Motion {
+    /// A walk that starts from the stand (soles shifted forward by `origin_x`, m) and moves its
+    /// weight for `shift_s` seconds before the first step.
+    pub fn new(plan: Arc<GaitPlan>, origin_x: f64, shift_s: f64) -> Result<Motion, IkError> {
+        let ctx = plan.context().clone();
+        let stand = stand_boundary(&ctx, origin_x);
+        let first = gait_boundary(&plan, 0.0, origin_x)?;
+        let reference = shifted(&ctx.stand.base, origin_x);
+        let start = Transition::new(&stand, &first, reference, shift_s);
+        Ok(Motion {
+            plan,
+            origin_x,
+            shift_s,
+            start,
+            stop: None,
+        })
+    }
+
+    /// The gait.
+    pub fn plan(&self) -> &Arc<GaitPlan> {
+        &self.plan
+    }
+
+    /// Duration of each double-support shift, s.
+    pub fn shift_s(&self) -> f64 {
+        self.shift_s
+    }
+
+    /// The first step at or after walk time `u` whose toe-off can begin the stop (never the
+    /// first step).
+    pub fn next_stop_step(&self, u: f64) -> i64 {
+        let g = u - self.shift_s;
+        let t = self.plan.spec().step_period_s;
+        ((g / t).ceil() as i64).max(1)
+    }
+
+    /// Stop with step `n`: it lands beside the stance foot, then the robot settles into the stand.
+    pub fn stop_at(&mut self, n: i64) -> Result<(), IkError> {
+        let ctx = self.plan.context().clone();
+        let spec = *self.plan.spec();
+        let g_end = n as f64 * spec.step_period_s + spec.single_support_s();
+        let from = gait_boundary(&self.plan, g_end, self.origin_x)?;
+        let advance = self.origin_x + n as f64 * spec.step_length_m;
+        let to = stand_boundary(&ctx, advance);
+        let reference = shifted(&ctx.stand.base, self.origin_x);
+        self.stop = Some((n, Transition::new(&from, &to, reference, self.shift_s)));
+        Ok(())
+    }
+
+    /// The stop step, if a stop is planned.
+    pub fn stop_step(&self) -> Option<i64> {
+        self.stop.as_ref().map(|(n, _)| *n)
+    }
+
+    /// Walk time at which the robot stands again, if a stop is planned.
+    pub fn end_time(&self) -> Option<f64> {
+        let spec = self.plan.spec();
+        self.stop.as_ref().map(|(n, _)| {
+            self.shift_s
+                + *n as f64 * spec.step_period_s
+                + spec.single_support_s()
+                + self.shift_s
+        })
+    }
+
+    /// Forward displacement when stopped, m (the stand's soles are shifted by it).
+    pub fn final_origin_x(&self) -> Option<f64> {
+        self.stop
+            .as_ref()
+            .map(|(n, _)| self.origin_x + *n as f64 * self.plan.spec().step_length_m)
+    }
+
+    /// The stage at walk time `u`.
+    pub fn stage(&self, u: f64) -> Stage {
+        if u < 0.0 {
+            return Stage::Before;
+        }
+        if u < self.shift_s {
+            return Stage::Starting;
+        }
+        if let Some(end) = self.end_time() {
+            if u >= end {
+                return Stage::Stopped;
+            }
+            if u >= end - self.shift_s {
+                return Stage::Stopping;
+            }
+        }
+        Stage::Walking
+    }
+
+    /// The step frame of the gait at gait time `g`, with this walk's first and stop steps.
+    fn frame(&self, g: f64) -> StepFrame {
+        let mut f = self.plan.frame_at(g);
+        let ctx = self.plan.context();
+        let spec = self.plan.spec();
+        if f.step == 0 {
+            f.liftoff = ctx.stand.soles[f.stance.other() as usize];
+            f.liftoff.pos.z = 0.0;
+            f.swing = SwingPath::Cartesian;
+        }
+        if let Some((n, _)) = &self.stop
+            && f.step == *n
+        {
+            f.landing = ctx.footprint(f.stance.other(), *n, spec);
+            f.swing = SwingPath::Cartesian;
+        }
+        for p in [&mut f.stance_sole, &mut f.liftoff, &mut f.landing] {
+            p.pos.x += self.origin_x;
+        }
+        f
+    }
+
+    /// Joint positions and base pose at walk time `u`; also the stance side and its sole.
+    pub fn pose_at(
+        &self,
+        u: f64,
+        out: &mut PoseSample,
+        tmp: &mut [f64],
+    ) -> Result<(Side, Placement), IkError> {
+        let ctx = self.plan.context();
+        match self.stage(u) {
+            Stage::Before => {
+                out.base = self.start.at(0.0, &mut out.q);
+                let sole = self.stand_sole(Side::Left, self.origin_x);
+                Ok((Side::Left, sole))
+            }
+            Stage::Starting => {
+                out.base = self.start.at(u, &mut out.q);
+                self.solve_both(ctx, self.origin_x, out)?;
+                Ok((Side::Left, self.stand_sole(Side::Left, self.origin_x)))
+            }
+            Stage::Walking => {
+                let g = u - self.shift_s;
+                let f = self.frame(g);
+                self.plan.pose_in_frame(g, &f, out, tmp)?;
+                Ok((f.stance, f.stance_sole))
+            }
+            Stage::Stopping | Stage::Stopped => {
+                let (n, stop) = self.stop.as_ref().expect("a stage after the stop has a stop");
+                let t0 = self.end_time().unwrap_or(u) - self.shift_s;
+                out.base = stop.at(u - t0, &mut out.q);
+                let advance = self.origin_x + *n as f64 * self.plan.spec().step_length_m;
+                self.solve_both(ctx, advance, out)?;
+                let stance = self.plan.frame_at(*n as f64 * self.plan.spec().step_period_s).stance;
+                Ok((stance, self.stand_sole(stance, advance)))
+            }
+        }
+    }
+
+    fn stand_sole(&self, side: Side, x: f64) -> Placement {
+        let mut p = self.plan.context().stand.soles[side as usize];
+        p.pos.x += x;
+        p.pos.z = 0.0;
+        p
+    }
+
+    fn solve_both(&self, ctx: &GaitContext, x: f64, out: &mut PoseSample) -> Result<(), IkError> {
+        for s in Side::BOTH {
+            let sole = self.stand_sole(s, x);
+            ctx.solve_leg(s, &out.base, &sole, &mut out.q)?;
+        }
+        Ok(())
+    }
+
+    /// The full sample at walk time `u` (joints, derivatives, base motion, phase, desired ZMP).
+    pub fn sample(
+        &self,
+        u: f64,
+        out: &mut GaitSample,
+        s: &mut SampleScratch,
+    ) -> Result<(), IkError> {
+        let ctx = self.plan.context().clone();
+        let mut mid = PoseSample {
+            q: std::mem::take(&mut out.q),
+            base: Placement::identity(),
+        };
+        let r = self.pose_at(u, &mut mid, s.tmp_mut());
+        out.q = mid.q;
+        let (stance, sole) = r?;
+        {
+            let (minus, plus, tmp) = s.pair_mut();
+            self.pose_at(u - H, minus, tmp)?;
+            self.pose_at(u + H, plus, tmp)?;
+        }
+        s.differences(&out.q, &mut out.qd, &mut out.qdd, H);
+        out.base = ctx.robot.base_for_fixed_link(
+            s.workspace_mut(),
+            ctx.feet.get(stance).sole,
+            &sole,
+            &out.q,
+            &out.qd,
+            &out.qdd,
+        );
+        out.t = u;
+        out.stance = stance;
+        let (phase, desired) = self.phase_at(u, stance);
+        out.phase = phase;
+        out.desired_zmp = desired;
+        let g = u - self.shift_s;
+        out.step = self.plan.frame_at(g).step;
+        out.tau = self.plan.frame_at(g).tau;
+        Ok(())
+    }
+
+    fn phase_at(&self, u: f64, stance: Side) -> (Phase, [f64; 2]) {
+        let ctx = self.plan.context();
+        let spec = self.plan.spec();
+        let centre = |x: f64| {
+            let a = sole_center(ctx, Side::Left, &self.stand_sole(Side::Left, x));
+            let b = sole_center(ctx, Side::Right, &self.stand_sole(Side::Right, x));
+            [(a.x + b.x) / 2.0, (a.y + b.y) / 2.0]
+        };
+        let lerp = |a: [f64; 2], b: nalgebra::Point2<f64>, w: f64| {
+            [a[0] + (b.x - a[0]) * w, a[1] + (b.y - a[1]) * w]
+        };
+        match self.stage(u) {
+            Stage::Before => (Phase::DoubleStance, centre(self.origin_x)),
+            Stage::Starting => {
+                let w = smoother_step(u / self.shift_s);
+                let left = sole_center(ctx, Side::Left, &self.stand_sole(Side::Left, self.origin_x));
+                (Phase::DoubleStance, lerp(centre(self.origin_x), left, w))
+            }
+            Stage::Walking => {
+                let f = self.frame(u - self.shift_s);
+                support_phase(ctx, &f, spec.single_support_s(), spec.step_period_s)
+            }
+            Stage::Stopping | Stage::Stopped => {
+                let x = self.final_origin_x().unwrap_or(self.origin_x);
+                let t0 = self.end_time().unwrap_or(u) - self.shift_s;
+                let w = smoother_step((u - t0) / self.shift_s);
+                let c = centre(x);
+                let own = sole_center(ctx, stance, &self.stand_sole(stance, x));
+                let from = [own.x, own.y];
+                (
+                    Phase::DoubleStance,
+                    [from[0] + (c[0] - from[0]) * w, from[1] + (c[1] - from[1]) * w],
+                )
+            }
+        }
+    }
+}
+
+fn shifted(p: &Placement, x: f64) -> Placement {
+    let mut p = *p;
+    p.pos.x += x;
+    p
+}
+
+/// The stand at rest with its soles shifted forward by `x`.
+fn stand_boundary(ctx: &GaitContext, x: f64) -> Boundary {
+    let n = ctx.robot.dof();
+    let reference = shifted(&ctx.stand.base, x);
+    Boundary {
+        q: [ctx.stand.q.clone(), vec![0.0; n], vec![0.0; n]],
+        base: [coords(&reference, &reference), [0.0; 6], [0.0; 6]],
+    }
+}
+
+/// The regular gait's state at gait time `g`, shifted by `x`, with derivatives by central
+/// differences (the gait is C2 there).
+fn gait_boundary(plan: &GaitPlan, g: f64, x: f64) -> Result<Boundary, IkError> {
+    let ctx = plan.context();
+    let n = ctx.robot.dof();
+    let reference = shifted(&ctx.stand.base, x);
+    let mut poses: Vec<PoseSample> = (0..3)
+        .map(|_| PoseSample {
+            q: vec![0.0; n],
+            base: Placement::identity(),
+        })
+        .collect();
+    let mut tmp = vec![0.0; n];
+    for (k, dt) in [-H, 0.0, H].iter().enumerate() {
+        plan.pose_at(g + dt, &mut poses[k], &mut tmp)?;
+        poses[k].base.pos.x += x;
+    }
+    let c: Vec<[f64; 6]> = poses.iter().map(|p| coords(&reference, &p.base)).collect();
+    let d1 = |a: f64, c: f64| (c - a) / (2.0 * H);
+    let d2 = |a: f64, b: f64, c: f64| (c - 2.0 * b + a) / (H * H);
+    let q = [
+        poses[1].q.clone(),
+        (0..n).map(|j| d1(poses[0].q[j], poses[2].q[j])).collect(),
+        (0..n)
+            .map(|j| d2(poses[0].q[j], poses[1].q[j], poses[2].q[j]))
+            .collect(),
+    ];
+    let base = [
+        c[1],
+        std::array::from_fn(|k| d1(c[0][k], c[2][k])),
+        std::array::from_fn(|k| d2(c[0][k], c[1][k], c[2][k])),
+    ];
+    Ok(Boundary { q, base })
+}
