@@ -160,7 +160,10 @@ fn survey() {
 
 // ---- TEMPORARY tuning harness (removed before hand-back) ----
 fn env(name: &str, default: f64) -> f64 {
-    std::env::var(name).ok().and_then(|v| v.parse().ok()).unwrap_or(default)
+    std::env::var(name)
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(default)
 }
 
 fn tuned(dim: usize) -> GaussianEdaSettings {
@@ -175,6 +178,12 @@ fn tuned(dim: usize) -> GaussianEdaSettings {
     s.scale_threshold = env("EDA_T", s.scale_threshold);
     s.patience = env("EDA_PAT", s.patience as f64) as usize;
     s.restart_sigma = env("EDA_RS", 0.0);
+    if env("EDA_PATH", 0.0) > 0.0 {
+        s.step = re_gait::optim::StepControl::Path;
+    }
+    s.about_old_mean = env("EDA_OLD", 0.0) > 0.0;
+    s.path_damping *= env("EDA_DAMP", 1.0);
+    s.path_rate = (s.path_rate * env("EDA_PR", 1.0)).min(1.0);
     s
 }
 
@@ -183,8 +192,16 @@ fn gait_problem(paper: bool) -> re_gait::optim::GaitProblem {
     use re_gait::model::Robot;
     use re_gait::params::Params;
     use std::sync::Arc;
-    let params = if paper { Params::paper() } else { Params::default() };
-    let file = if paper { "urdf/re_sagittal7.urdf" } else { "urdf/robo_erectus.urdf" };
+    let params = if paper {
+        Params::paper()
+    } else {
+        Params::default()
+    };
+    let file = if paper {
+        "urdf/re_sagittal7.urdf"
+    } else {
+        "urdf/robo_erectus.urdf"
+    };
     let text = std::fs::read_to_string(file).unwrap();
     let robot = Arc::new(Robot::from_urdf_str(&text).unwrap());
     let nominal = vec![0.0; robot.dof()];
@@ -192,24 +209,46 @@ fn gait_problem(paper: bool) -> re_gait::optim::GaitProblem {
     let ctx = Arc::new(GaitContext::new(robot, stand).unwrap());
     let spec = params.gait.spec();
     let start = KeyPoses::initial(&ctx, &spec).unwrap();
-    re_gait::optim::GaitProblem::new(ctx, spec, params.cost.settings(), start, params.optimizer.search_radius_rad)
+    re_gait::optim::GaitProblem::new(
+        ctx,
+        spec,
+        params.cost.settings(),
+        start,
+        params.optimizer.search_radius_rad,
+    )
 }
 
 #[test]
 #[ignore]
 fn tune_standard() {
-    for kind in [Kind::Sphere, Kind::Rosenbrock, Kind::Ellipsoid, Kind::RotatedEllipsoid] {
+    for kind in [
+        Kind::Sphere,
+        Kind::Rosenbrock,
+        Kind::Ellipsoid,
+        Kind::RotatedEllipsoid,
+    ] {
         let p = Standard::new(kind);
         let mut v: Vec<f64> = (1..=10)
             .map(|seed| {
                 let s = tuned(DIM);
-                let mut o = GaussianEda::new(s, &p.initial, &[SIGMA0; DIM], &p.lower, &p.upper).unwrap();
-                let settings = RunSettings { iterations: (4000 / s.population) as u32, seed, threads: 1, tracked: 0 };
+                let mut o =
+                    GaussianEda::new(s, &p.initial, &[SIGMA0; DIM], &p.lower, &p.upper).unwrap();
+                let settings = RunSettings {
+                    iterations: (4000 / s.population) as u32,
+                    seed,
+                    threads: 1,
+                    tracked: 0,
+                };
                 run(&p, &mut o, &settings, &mut Silent).best.eval.cost
             })
             .collect();
         v.sort_by(f64::total_cmp);
-        println!("{kind:?}: eda median {:.3e} (min {:.3e} max {:.3e})", 0.5 * (v[4] + v[5]), v[0], v[9]);
+        println!(
+            "{kind:?}: eda median {:.3e} (min {:.3e} max {:.3e})",
+            0.5 * (v[4] + v[5]),
+            v[0],
+            v[9]
+        );
     }
 }
 
@@ -225,11 +264,56 @@ fn tune_gait() {
     for seed in 1..=seeds {
         let s = tuned(p.dim());
         let mut o = GaussianEda::new(s, p.initial(), &vec![0.02; p.dim()], lo, hi).unwrap();
-        let settings = RunSettings { iterations: (budget / s.population) as u32, seed, threads: 2, tracked: 0 };
+        let settings = RunSettings {
+            iterations: (budget / s.population) as u32,
+            seed,
+            threads: 2,
+            tracked: 0,
+        };
         let r = run(&p, &mut o, &settings, &mut Silent);
-        println!("seed {seed}: {:.6} after {} (restarts {}, scale {:.3e})", r.best.eval.cost, r.evaluations, o.restarts(), o.scale());
+        if env("GAIT_VERBOSE", 0.0) > 0.0 {
+            println!(
+                "seed {seed}: {:.6} after {} (restarts {}, scale {:.3e})",
+                r.best.eval.cost,
+                r.evaluations,
+                o.restarts(),
+                o.scale()
+            );
+        }
         v.push(r.best.eval.cost);
     }
     v.sort_by(f64::total_cmp);
-    println!("gait paper={paper} median {:.6}", v[v.len() / 2]);
+    println!(
+        "gait paper={paper} median {:.8} (min {:.8} max {:.8})",
+        v[v.len() / 2],
+        v[0],
+        v[v.len() - 1]
+    );
+}
+
+struct Print;
+impl re_gait::optim::Observer for Print {
+    fn on_iteration(&mut self, r: &re_gait::optim::IterationReport) {
+        if r.iteration % 5 == 0 {
+            println!(
+                "{:>4} {:>6} best {:.3e} so far {:.3e} sigma0 {:.3e}",
+                r.iteration, r.evaluations, r.best, r.best_so_far, r.tracked_sigma
+            );
+        }
+    }
+}
+
+#[test]
+#[ignore]
+fn tune_trace() {
+    let p = Standard::new(Kind::Sphere);
+    let s = tuned(DIM);
+    let mut o = GaussianEda::new(s, &p.initial, &[SIGMA0; DIM], &p.lower, &p.upper).unwrap();
+    let settings = RunSettings {
+        iterations: (4000 / s.population) as u32,
+        seed: 1,
+        threads: 1,
+        tracked: 0,
+    };
+    run(&p, &mut o, &settings, &mut Print);
 }

@@ -311,7 +311,10 @@ pub fn write_outputs(
     let dt = 0.001;
     let count = (2.0 * plan.spec().cycle_s() / dt).round() as usize;
     let (_, records) = record(plan, settings, 0.0, count, dt);
-    w("trajectory.csv", &trajectory_csv(&file.joint_names, &records))?;
+    w(
+        "trajectory.csv",
+        &trajectory_csv(&file.joint_names, &records),
+    )?;
     let (walk_eval, walk) = walk_records(plan, settings, WALK_STEPS)?;
     w("walk.csv", &trajectory_csv(&file.joint_names, &walk))?;
     if !walk_eval.feasible {
@@ -332,7 +335,10 @@ pub fn walk_records(
     plan: &GaitPlan,
     settings: &CostSettings,
     steps: i64,
-) -> Result<(re_gait::gait::evaluate::Evaluation, Vec<re_gait::gait::evaluate::SampleRecord>)> {
+) -> Result<(
+    re_gait::gait::evaluate::Evaluation,
+    Vec<re_gait::gait::evaluate::SampleRecord>,
+)> {
     let shift = (2.0 * plan.spec().step_period_s).max(1.0);
     let mut motion = re_gait::gait::motion::Motion::new(Arc::new(plan.clone()), 0.0, shift)
         .context("building the start of the walk")?;

@@ -23,14 +23,20 @@ pub trait Sampler {
     /// The robot context.
     fn context(&self) -> &Arc<GaitContext>;
     /// The sample at time `t`.
-    fn sample_at(&self, t: f64, out: &mut GaitSample, s: &mut SampleScratch) -> Result<(), IkError>;
+    fn sample_at(&self, t: f64, out: &mut GaitSample, s: &mut SampleScratch)
+    -> Result<(), IkError>;
 }
 
 impl Sampler for GaitPlan {
     fn context(&self) -> &Arc<GaitContext> {
         GaitPlan::context(self)
     }
-    fn sample_at(&self, t: f64, out: &mut GaitSample, s: &mut SampleScratch) -> Result<(), IkError> {
+    fn sample_at(
+        &self,
+        t: f64,
+        out: &mut GaitSample,
+        s: &mut SampleScratch,
+    ) -> Result<(), IkError> {
         self.sample(t, out, s)
     }
 }
@@ -39,7 +45,12 @@ impl Sampler for Motion {
     fn context(&self) -> &Arc<GaitContext> {
         self.plan().context()
     }
-    fn sample_at(&self, t: f64, out: &mut GaitSample, s: &mut SampleScratch) -> Result<(), IkError> {
+    fn sample_at(
+        &self,
+        t: f64,
+        out: &mut GaitSample,
+        s: &mut SampleScratch,
+    ) -> Result<(), IkError> {
         self.sample(t, out, s)
     }
 }

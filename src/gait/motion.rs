@@ -2,20 +2,22 @@
 //! one C2 function of time that the walker streams and the evaluator checks before it is used.
 //!
 //! - Start (double support, `shift_s`): from the stand at rest, the pelvis moves by quintic
-//!   Hermite interpolation onto the gait's pelvis at its first toe-off, matching its velocity and
-//!   acceleration; both legs follow by inverse kinematics, the other joints by the same quintic.
-//! - First step: the gait's stance motion, with the swing sole on a Cartesian arc from its stand
-//!   footprint (beside the stance foot) to the gait's first landing.
-//! - Stop at step `n`: the gait's stance motion with the swing sole on an arc that lands beside
-//!   the stance foot, then (double support, `shift_s`) a quintic onto the stand at rest over the
-//!   new footprints.
+//!   Hermite interpolation to rest over the left foot, in the gait's own mid-swing posture (its
+//!   apex key pose); both legs follow by inverse kinematics.
+//! - First step (single support): every joint but the swing leg's moves by quintic from that rest
+//!   onto the gait's state at its first heel strike (position, velocity and acceleration), the base
+//!   follows from the stance sole, and the swing sole rises from beside the stance foot on a
+//!   Cartesian arc to the gait's first landing. The regular gait continues from there.
+//! - Stop with step `n`: the same in reverse: from the gait's state at that step's toe-off, a
+//!   quintic to rest over the stance foot while the swing sole lands beside it, then a double-support
+//!   quintic onto the stand at rest over the new footprints.
 //!
 //! Joint velocities and accelerations are central differences in time, as in
 //! [`super::plan::GaitPlan::sample`]; the base motion follows from the stance sole being fixed.
 
 use super::plan::{
     GaitContext, GaitPlan, GaitSample, PoseSample, SampleScratch, StepFrame, SwingPath,
-    sole_center, support_phase,
+    sole_center, support_phase, swing_arc,
 };
 use super::setpoint::Phase;
 use super::spline::smoother_step;
@@ -37,7 +39,8 @@ impl Quintic {
     /// From `(p, v, a)` at time 0 to `(p, v, a)` at time `d`.
     pub fn new(p0: f64, v0: f64, a0: f64, p1: f64, v1: f64, a1: f64, d: f64) -> Quintic {
         let (d2, d3, d4, d5) = (d * d, d * d * d, d.powi(4), d.powi(5));
-        let c3 = (20.0 * (p1 - p0) - (8.0 * v1 + 12.0 * v0) * d - (3.0 * a0 - a1) * d2) / (2.0 * d3);
+        let c3 =
+            (20.0 * (p1 - p0) - (8.0 * v1 + 12.0 * v0) * d - (3.0 * a0 - a1) * d2) / (2.0 * d3);
         let c4 = (30.0 * (p0 - p1) + (14.0 * v1 + 16.0 * v0) * d + (3.0 * a0 - 2.0 * a1) * d2)
             / (2.0 * d4);
         let c5 = (12.0 * (p1 - p0) - 6.0 * (v1 + v0) * d - (a0 - a1) * d2) / (2.0 * d5);
@@ -88,14 +91,25 @@ impl Transition {
         let joints = (0..from.q[0].len())
             .map(|j| {
                 Quintic::new(
-                    from.q[0][j], from.q[1][j], from.q[2][j], to.q[0][j], to.q[1][j], to.q[2][j], d,
+                    from.q[0][j],
+                    from.q[1][j],
+                    from.q[2][j],
+                    to.q[0][j],
+                    to.q[1][j],
+                    to.q[2][j],
+                    d,
                 )
             })
             .collect();
         let base = std::array::from_fn(|k| {
             Quintic::new(
-                from.base[0][k], from.base[1][k], from.base[2][k], to.base[0][k], to.base[1][k],
-                to.base[2][k], d,
+                from.base[0][k],
+                from.base[1][k],
+                from.base[2][k],
+                to.base[0][k],
+                to.base[1][k],
+                to.base[2][k],
+                d,
             )
         });
         Transition {
@@ -137,8 +151,16 @@ pub struct Motion {
     plan: Arc<GaitPlan>,
     origin_x: f64,
     shift_s: f64,
-    start: Transition,
-    stop: Option<(i64, Transition)>,
+    start_shift: Transition,
+    first_step: Transition,
+    stop: Option<Stop>,
+}
+
+#[derive(Clone, Debug)]
+struct Stop {
+    step: i64,
+    last_step: Transition,
+    shift: Transition,
 }
 
 impl Motion {
@@ -146,15 +168,17 @@ impl Motion {
     /// weight for `shift_s` seconds before the first step.
     pub fn new(plan: Arc<GaitPlan>, origin_x: f64, shift_s: f64) -> Result<Motion, IkError> {
         let ctx = plan.context().clone();
-        let stand = stand_boundary(&ctx, origin_x);
-        let first = gait_boundary(&plan, 0.0, origin_x)?;
+        let spec = *plan.spec();
         let reference = shifted(&ctx.stand.base, origin_x);
-        let start = Transition::new(&stand, &first, reference, shift_s);
+        let stand = stand_boundary(&ctx, origin_x);
+        let over_left = rest_over(&plan, Side::Left, origin_x, 0)?;
+        let landing = gait_boundary(&plan, spec.single_support_s(), origin_x)?;
         Ok(Motion {
+            start_shift: Transition::new(&stand, &over_left, reference, shift_s),
+            first_step: Transition::new(&over_left, &landing, reference, spec.single_support_s()),
             plan,
             origin_x,
             shift_s,
-            start,
             stop: None,
         })
     }
@@ -177,40 +201,48 @@ impl Motion {
         ((g / t).ceil() as i64).max(1)
     }
 
-    /// Stop with step `n`: it lands beside the stance foot, then the robot settles into the stand.
+    /// Stop with step `n` (n >= 1): it lands beside the stance foot, then the robot settles into
+    /// the stand.
     pub fn stop_at(&mut self, n: i64) -> Result<(), IkError> {
+        let n = n.max(1);
         let ctx = self.plan.context().clone();
         let spec = *self.plan.spec();
-        let g_end = n as f64 * spec.step_period_s + spec.single_support_s();
-        let from = gait_boundary(&self.plan, g_end, self.origin_x)?;
-        let advance = self.origin_x + n as f64 * spec.step_length_m;
-        let to = stand_boundary(&ctx, advance);
         let reference = shifted(&ctx.stand.base, self.origin_x);
-        self.stop = Some((n, Transition::new(&from, &to, reference, self.shift_s)));
+        let toe_off = gait_boundary(&self.plan, n as f64 * spec.step_period_s, self.origin_x)?;
+        let stance = self.plan.frame_at(n as f64 * spec.step_period_s).stance;
+        let rest = rest_over(&self.plan, stance, self.origin_x, n)?;
+        let advance = self.origin_x + n as f64 * spec.step_length_m;
+        let stand = stand_boundary(&ctx, advance);
+        self.stop = Some(Stop {
+            step: n,
+            last_step: Transition::new(&toe_off, &rest, reference, spec.single_support_s()),
+            shift: Transition::new(&rest, &stand, reference, self.shift_s),
+        });
         Ok(())
     }
 
     /// The stop step, if a stop is planned.
     pub fn stop_step(&self) -> Option<i64> {
-        self.stop.as_ref().map(|(n, _)| *n)
+        self.stop.as_ref().map(|s| s.step)
+    }
+
+    /// Walk time of the stop step's toe-off, if a stop is planned.
+    fn stop_start(&self) -> Option<f64> {
+        let t = self.plan.spec().step_period_s;
+        self.stop.as_ref().map(|s| self.shift_s + s.step as f64 * t)
     }
 
     /// Walk time at which the robot stands again, if a stop is planned.
     pub fn end_time(&self) -> Option<f64> {
-        let spec = self.plan.spec();
-        self.stop.as_ref().map(|(n, _)| {
-            self.shift_s
-                + *n as f64 * spec.step_period_s
-                + spec.single_support_s()
-                + self.shift_s
-        })
+        let ss = self.plan.spec().single_support_s();
+        self.stop_start().map(|t| t + ss + self.shift_s)
     }
 
     /// Forward displacement when stopped, m (the stand's soles are shifted by it).
     pub fn final_origin_x(&self) -> Option<f64> {
         self.stop
             .as_ref()
-            .map(|(n, _)| self.origin_x + *n as f64 * self.plan.spec().step_length_m)
+            .map(|s| self.origin_x + s.step as f64 * self.plan.spec().step_length_m)
     }
 
     /// The stage at walk time `u`.
@@ -242,10 +274,10 @@ impl Motion {
             f.liftoff.pos.z = 0.0;
             f.swing = SwingPath::Cartesian;
         }
-        if let Some((n, _)) = &self.stop
-            && f.step == *n
+        if let Some(stop) = &self.stop
+            && f.step == stop.step
         {
-            f.landing = ctx.footprint(f.stance.other(), *n, spec);
+            f.landing = ctx.footprint(f.stance.other(), stop.step, spec);
             f.swing = SwingPath::Cartesian;
         }
         for p in [&mut f.stance_sole, &mut f.liftoff, &mut f.landing] {
@@ -262,33 +294,74 @@ impl Motion {
         tmp: &mut [f64],
     ) -> Result<(Side, Placement), IkError> {
         let ctx = self.plan.context();
+        let ss = self.plan.spec().single_support_s();
         match self.stage(u) {
             Stage::Before => {
-                out.base = self.start.at(0.0, &mut out.q);
-                let sole = self.stand_sole(Side::Left, self.origin_x);
-                Ok((Side::Left, sole))
+                out.base = self.start_shift.at(0.0, &mut out.q);
+                Ok((Side::Left, self.stand_sole(Side::Left, self.origin_x)))
             }
             Stage::Starting => {
-                out.base = self.start.at(u, &mut out.q);
+                out.base = self.start_shift.at(u, &mut out.q);
                 self.solve_both(ctx, self.origin_x, out)?;
                 Ok((Side::Left, self.stand_sole(Side::Left, self.origin_x)))
             }
             Stage::Walking => {
                 let g = u - self.shift_s;
                 let f = self.frame(g);
-                self.plan.pose_in_frame(g, &f, out, tmp)?;
+                let special = if f.step == 0 && f.tau < ss {
+                    Some((&self.first_step, f.tau))
+                } else {
+                    match &self.stop {
+                        Some(stop) if f.step == stop.step && f.tau < ss => {
+                            Some((&stop.last_step, f.tau))
+                        }
+                        _ => None,
+                    }
+                };
+                match special {
+                    Some((tr, tau)) => self.transition_step(tr, tau, &f, out)?,
+                    None => self.plan.pose_in_frame(g, &f, out, tmp)?,
+                }
                 Ok((f.stance, f.stance_sole))
             }
             Stage::Stopping | Stage::Stopped => {
-                let (n, stop) = self.stop.as_ref().expect("a stage after the stop has a stop");
+                let stop = self
+                    .stop
+                    .as_ref()
+                    .expect("a stage after the stop has a stop");
                 let t0 = self.end_time().unwrap_or(u) - self.shift_s;
-                out.base = stop.at(u - t0, &mut out.q);
-                let advance = self.origin_x + *n as f64 * self.plan.spec().step_length_m;
+                out.base = stop.shift.at(u - t0, &mut out.q);
+                let advance = self.final_origin_x().unwrap_or(self.origin_x);
                 self.solve_both(ctx, advance, out)?;
-                let stance = self.plan.frame_at(*n as f64 * self.plan.spec().step_period_s).stance;
+                let stance = self
+                    .plan
+                    .frame_at(stop.step as f64 * self.plan.spec().step_period_s)
+                    .stance;
                 Ok((stance, self.stand_sole(stance, advance)))
             }
         }
+    }
+
+    /// A single-support step driven by a joint quintic: the base from the stance sole, the swing
+    /// sole on its Cartesian arc.
+    fn transition_step(
+        &self,
+        tr: &Transition,
+        tau: f64,
+        f: &StepFrame,
+        out: &mut PoseSample,
+    ) -> Result<(), IkError> {
+        let ctx = self.plan.context();
+        let spec = self.plan.spec();
+        tr.at(tau, &mut out.q);
+        out.base = ctx.base_from_sole(f.stance, &f.stance_sole, &out.q);
+        let foot = swing_arc(
+            &f.liftoff,
+            &f.landing,
+            tau / spec.single_support_s(),
+            spec.step_height_m,
+        );
+        ctx.solve_leg(f.stance.other(), &out.base, &foot, &mut out.q)
     }
 
     fn stand_sole(&self, side: Side, x: f64) -> Placement {
@@ -361,7 +434,8 @@ impl Motion {
             Stage::Before => (Phase::DoubleStance, centre(self.origin_x)),
             Stage::Starting => {
                 let w = smoother_step(u / self.shift_s);
-                let left = sole_center(ctx, Side::Left, &self.stand_sole(Side::Left, self.origin_x));
+                let left =
+                    sole_center(ctx, Side::Left, &self.stand_sole(Side::Left, self.origin_x));
                 (Phase::DoubleStance, lerp(centre(self.origin_x), left, w))
             }
             Stage::Walking => {
@@ -377,7 +451,10 @@ impl Motion {
                 let from = [own.x, own.y];
                 (
                     Phase::DoubleStance,
-                    [from[0] + (c[0] - from[0]) * w, from[1] + (c[1] - from[1]) * w],
+                    [
+                        from[0] + (c[0] - from[0]) * w,
+                        from[1] + (c[1] - from[1]) * w,
+                    ],
                 )
             }
         }
@@ -388,6 +465,39 @@ fn shifted(p: &Placement, x: f64) -> Placement {
     let mut p = *p;
     p.pos.x += x;
     p
+}
+
+/// At rest over the `stance` foot standing on footprint `n` (shifted by `x`), in the gait's apex
+/// posture: the stance leg as in the apex key pose (mirrored for the right foot), the swing sole on
+/// the floor beside the stance foot.
+fn rest_over(plan: &GaitPlan, stance: Side, x: f64, n: i64) -> Result<Boundary, IkError> {
+    let ctx = plan.context();
+    let spec = plan.spec();
+    let dof = ctx.robot.dof();
+    let apex = &plan.key_poses().poses[1];
+    let mut q = if stance == Side::Left {
+        apex.clone()
+    } else {
+        ctx.mirror.mirrored(apex)
+    };
+    let sole = shifted(&ctx.footprint(stance, n, spec), x);
+    let base = ctx.base_from_sole(stance, &sole, &q);
+    let beside = shifted(&ctx.footprint(stance.other(), n, spec), x);
+    ctx.solve_leg(stance.other(), &base, &beside, &mut q)?;
+    // Hold the arms and other joints at the stand's nominal.
+    let legs: Vec<usize> = Side::BOTH
+        .iter()
+        .flat_map(|s| ctx.leg_joints(*s).to_vec())
+        .collect();
+    for j in 0..dof {
+        if !legs.contains(&j) {
+            q[j] = ctx.stand.q[j];
+        }
+    }
+    Ok(Boundary {
+        q: [q, vec![0.0; dof], vec![0.0; dof]],
+        base: [coords(&ctx.stand.base, &base), [0.0; 6], [0.0; 6]],
+    })
 }
 
 /// The stand at rest with its soles shifted forward by `x`.

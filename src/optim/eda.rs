@@ -53,6 +53,24 @@ pub struct GaussianEdaSettings {
     pub max_scale: f64,
     /// Restart when the largest sampling standard deviation falls below this (0: never).
     pub restart_sigma: f64,
+    /// How the multiplier adapts.
+    pub step: StepControl,
+    /// Estimate the covariance around the previous mean (true) or the selected mean (false).
+    pub about_old_mean: bool,
+    /// Cumulation rate of the mean path in (0, 1].
+    pub path_rate: f64,
+    /// Damping of the path rule (> 0).
+    pub path_damping: f64,
+}
+
+/// How the variance multiplier adapts.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StepControl {
+    /// The standard-deviation-ratio rule.
+    Sdr,
+    /// Cumulative path length.
+    Path,
 }
 
 impl GaussianEdaSettings {
@@ -74,6 +92,12 @@ impl GaussianEdaSettings {
             min_scale: 1e-10,
             max_scale: 1e4,
             restart_sigma: 0.0,
+            step: StepControl::Sdr,
+            about_old_mean: false,
+            path_rate: (q + 2.0) / (n + q + 5.0),
+            path_damping: 1.0
+                + 2.0 * (((q - 1.0) / (n + 1.0)).sqrt() - 1.0).max(0.0)
+                + (q + 2.0) / (n + q + 5.0),
         }
     }
 
@@ -161,6 +185,7 @@ pub struct GaussianEda {
     lower: Vec<f64>,
     upper: Vec<f64>,
     restarts: u32,
+    path: DVector<f64>,
 }
 
 impl GaussianEda {
@@ -209,6 +234,7 @@ impl GaussianEda {
             lower: lower.to_vec(),
             upper: upper.to_vec(),
             restarts: 0,
+            path: DVector::zeros(n),
         })
     }
 
@@ -301,9 +327,18 @@ impl GaussianEda {
         let s = self.settings;
         self.shift = &self.shift * (1.0 - s.shift_rate) + (&mean - &self.mean) * s.shift_rate;
         let mut ml = DMatrix::zeros(n, n);
+        let centre = if s.about_old_mean {
+            self.mean.clone()
+        } else {
+            mean.clone()
+        };
+        let norm = match s.step {
+            StepControl::Sdr => 1.0,
+            StepControl::Path => self.scale,
+        };
         for c in selected {
-            let d = DVector::from_column_slice(&c.x) - &mean;
-            ml.ger(1.0 / q, &d, &d, 1.0);
+            let d = DVector::from_column_slice(&c.x) - &centre;
+            ml.ger(1.0 / (q * norm), &d, &d, 1.0);
         }
         self.cov = &self.cov * (1.0 - s.covariance_rate) + ml * s.covariance_rate;
         self.mean = mean;
@@ -342,7 +377,24 @@ impl GaussianEda {
         }
         self.scale = 1.0;
         self.shift.fill(0.0);
+        self.path.fill(0.0);
         self.stall = 0;
+    }
+
+    /// The path rule: lengthen the multiplier when successive mean moves line up.
+    fn follow_path(&mut self, step: &DVector<f64>, chol: &DMatrix<f64>, scale: f64) {
+        let s = self.settings;
+        let n = self.dim() as f64;
+        let Some(w) = chol.solve_lower_triangular(step) else {
+            return;
+        };
+        let w = w / scale.sqrt();
+        let q = s.selected as f64;
+        self.path =
+            &self.path * (1.0 - s.path_rate) + w * ((s.path_rate * (2.0 - s.path_rate) * q).sqrt());
+        let chi = n.sqrt() * (1.0 - 1.0 / (4.0 * n) + 1.0 / (21.0 * n * n));
+        let log = 2.0 * s.path_rate / s.path_damping * (self.path.norm() / chi - 1.0);
+        self.scale = (self.scale * log.min(1.0).exp()).clamp(s.min_scale, s.max_scale);
     }
 
     /// Largest sampling standard deviation, `sqrt(c C_ii)`.
@@ -380,13 +432,20 @@ impl Optimizer for GaussianEda {
         if population.is_empty() {
             return;
         }
-        self.adapt_scale(population);
+        if self.settings.step == StepControl::Sdr {
+            self.adapt_scale(population);
+        }
         let q = self.settings.selected;
         let ranked = self.ranked(population);
         let selected: Vec<Candidate> = ranked.iter().take(q).map(|c| (*c).clone()).collect();
         let best = selected[0].clone();
         let refs: Vec<&Candidate> = selected.iter().collect();
+        let (old_mean, old_chol, old_scale) = (self.mean.clone(), self.chol.clone(), self.scale);
         self.estimate(&refs);
+        if self.settings.step == StepControl::Path {
+            let step = &self.mean - old_mean;
+            self.follow_path(&step, &old_chol, old_scale);
+        }
         self.elite = Some(best);
         if self.settings.restart_sigma > 0.0 && self.largest_sigma() < self.settings.restart_sigma {
             self.restarts += 1;

@@ -8,7 +8,7 @@ pub mod eda;
 pub mod pbilc;
 pub mod problem;
 
-pub use eda::{EdaError, GaussianEda, GaussianEdaSettings};
+pub use eda::{EdaError, GaussianEda, GaussianEdaSettings, StepControl};
 pub use pbilc::{Pbilc, PbilcSettings};
 pub use problem::GaitProblem;
 
