@@ -270,7 +270,11 @@ fn tune_gait() {
             threads: 2,
             tracked: 0,
         };
-        let r = run(&p, &mut o, &settings, &mut Silent);
+        let r = if env("GAIT_TRACE", 0.0) > 0.0 {
+            run(&p, &mut o, &settings, &mut Print)
+        } else {
+            run(&p, &mut o, &settings, &mut Silent)
+        };
         if env("GAIT_VERBOSE", 0.0) > 0.0 {
             println!(
                 "seed {seed}: {:.6} after {} (restarts {}, scale {:.3e})",

@@ -4,3 +4,4 @@ pub mod call;
 pub mod model;
 pub mod node;
 pub mod optimize;
+pub mod serve;

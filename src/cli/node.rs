@@ -6,18 +6,15 @@
 
 use super::model::load_robot;
 use anyhow::{Context, Result, bail};
+use re_gait::gait::mirror::Mirror;
 use re_gait::gait::{StandPose, Walker};
-use re_gait::model::{ModelError, Robot};
-use re_gait::node::{self, NodeParams, NodeSetup, Shutdown, config};
+use re_gait::node::{self, GaitOptimiser, NodeParams, NodeSetup, Shutdown, config};
+use re_gait::params::Params;
 use signal_hook::consts::{SIGINT, SIGTERM};
 use std::ffi::OsString;
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Duration;
-
-/// Pelvis drop of the standing pose, m.
-// TODO(lead): take the stand pose's nominal joints and drop from the gait parameters.
-const STAND_DROP_M: f64 = 0.03;
 
 /// How long shutdown may take before the process exits regardless (the contract is 1 s).
 const SHUTDOWN_GRACE: Duration = Duration::from_millis(900);
@@ -109,23 +106,6 @@ fn params_path(args: &NodeArgs, ros: &RosArgs) -> Result<Option<PathBuf>> {
     }
 }
 
-/// The walker mirrors steps left to right: every `left_*` joint needs its `right_*` partner and
-/// the other way round.
-// TODO(lead): drop this when the walker checks it itself (gait::mirror).
-fn check_mirror_partners(robot: &Robot) -> Result<(), ModelError> {
-    for j in robot.joints() {
-        let other = if let Some(rest) = j.name.strip_prefix("left_") {
-            format!("right_{rest}")
-        } else if let Some(rest) = j.name.strip_prefix("right_") {
-            format!("left_{rest}")
-        } else {
-            continue;
-        };
-        robot.require_joint(&other)?;
-    }
-    Ok(())
-}
-
 /// Stop the node on SIGINT or SIGTERM; exit at once on a second one, and regardless if shutting
 /// down takes longer than the grace period.
 fn handle_signals(shutdown: Arc<Shutdown>) -> Result<()> {
@@ -156,17 +136,28 @@ fn handle_signals(shutdown: Arc<Shutdown>) -> Result<()> {
 pub fn run(args: NodeArgs, ros: RosArgs) -> Result<()> {
     let shutdown = Shutdown::new();
     handle_signals(Arc::clone(&shutdown))?;
-    let params = match params_path(&args, &ros)? {
-        Some(p) => NodeParams::from_params_file(&p)?,
-        None => NodeParams::default(),
+    let (params, all) = match params_path(&args, &ros)? {
+        Some(p) => (NodeParams::from_params_file(&p)?, Params::from_file(&p)?),
+        None => (NodeParams::default(), Params::default()),
     };
     let domain_id = config::domain_id_from_env()?;
     let mapping = params.service_mapping.resolve_from_env();
-    let robot = load_robot(args.urdf.as_deref())?;
-    check_mirror_partners(&robot)?;
+    let robot = match args.urdf.as_deref() {
+        Some(path) => load_robot(Some(path))?,
+        None => super::optimize::robot_for(&all)?,
+    };
+    // The walker mirrors steps left to right and stands on both soles: check the robot has them.
+    Mirror::new(&robot)?;
     let nominal = vec![0.0; robot.dof()];
-    let stand = StandPose::compute(&robot, &nominal, STAND_DROP_M).context("standing pose")?;
-    let walker = Walker::standing(Arc::new(robot), stand);
+    let stand =
+        StandPose::compute(&robot, &nominal, all.stand.pelvis_drop_m).context("standing pose")?;
+    let mut walker = Walker::standing(Arc::new(robot), stand);
+    walker.set_settings(all.cost.settings());
+    let ctx = walker
+        .context()
+        .cloned()
+        .context("the robot has no feet to walk on (left_sole and right_sole with foot boxes)")?;
+    let optimiser: Box<dyn GaitOptimiser> = Box::new(super::serve::node_optimiser(all, ctx));
     let notes = ros
         .ignored
         .iter()
@@ -177,8 +168,7 @@ pub fn run(args: NodeArgs, ros: RosArgs) -> Result<()> {
         domain_id,
         mapping,
         walker,
-        // TODO(lead): the real optimiser.
-        optimiser: node::unavailable_optimiser(),
+        optimiser,
         shutdown,
         notes,
     })?;

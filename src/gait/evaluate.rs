@@ -176,6 +176,43 @@ pub struct EvalScratch {
     sample: GaitSample,
     sampling: SampleScratch,
     tau: Vec<f64>,
+    last: SampleDiagnostics,
+}
+
+/// What the last evaluated sample showed.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SampleDiagnostics {
+    /// ZMP on the floor, m.
+    pub zmp: [f64; 2],
+    /// Desired ZMP, m.
+    pub desired: [f64; 2],
+    /// Centre of mass, m.
+    pub com: [f64; 3],
+    /// Signed ZMP margin, m.
+    pub margin: f64,
+}
+
+impl EvalScratch {
+    /// The last sample and its diagnostics.
+    pub fn last(&self) -> (&GaitSample, &SampleDiagnostics) {
+        (&self.sample, &self.last)
+    }
+}
+
+/// Evaluate one sample of `src` at `t` into the scratch (no allocation); false when the
+/// kinematics failed there.
+pub fn diagnose(
+    src: &dyn Sampler,
+    settings: &CostSettings,
+    scratch: &mut EvalScratch,
+    t: f64,
+) -> bool {
+    let mut tot = Totals {
+        min_margin: f64::INFINITY,
+        ..Default::default()
+    };
+    evaluate_sample(src, settings, scratch, t, &mut tot, None);
+    tot.v.ik_failures == 0
 }
 
 impl EvalScratch {
@@ -186,6 +223,7 @@ impl EvalScratch {
             sample: GaitSample::new(dof),
             sampling: SampleScratch::new(ctx),
             tau: vec![0.0; dof],
+            last: SampleDiagnostics::default(),
         }
     }
 
@@ -196,6 +234,7 @@ impl EvalScratch {
             sample: GaitSample::new(dof),
             sampling: plan.scratch(),
             tau: vec![0.0; dof],
+            last: SampleDiagnostics::default(),
         }
     }
 }
@@ -390,12 +429,19 @@ fn evaluate_sample(
         tot.v.bad_samples += 1;
     }
     tot.n += 1;
+    let com = robot.center_of_mass(ws);
+    s.last = SampleDiagnostics {
+        zmp: [zmp_pt.x, zmp_pt.y],
+        desired: [desired.x, desired.y],
+        com: [com.x, com.y, com.z],
+        margin,
+    };
     if let Some(rec) = record {
         rec.push(SampleRecord {
             sample: smp.clone(),
             zmp: zmp_pt,
             desired,
-            com: robot.center_of_mass(ws),
+            com,
             tau: s.tau.clone(),
             margin,
             support: poly.vertices().to_vec(),

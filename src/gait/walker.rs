@@ -1,11 +1,22 @@
 //! The walker: the pure state machine behind the servo stream. The node calls
 //! [`Walker::update`] once per tick with the current time, then [`Walker::sample`] for that tick
-//! and any look-ahead points; sampling never changes state and never allocates.
+//! and any look-ahead points; sampling never changes the state and never allocates.
+//!
+//! It starts standing. With a gait applied, a walk request starts a [`Motion`]: a weight shift,
+//! a first step from beside the stance foot, the periodic gait. A stop request finishes the step
+//! under way, takes one closing step that lands beside the stance foot, and settles into the stand
+//! in the double support that follows. A new gait applied while walking takes effect through that
+//! stop and a fresh start (both smooth), never in the middle of a step. Every gait is checked over
+//! a whole walk (start, steps, stop) before it is accepted: an infeasible gait is never applied.
 
+use super::evaluate::{CostSettings, EvalScratch, Evaluation, diagnose, record};
+use super::motion::{Motion, Stage};
+use super::plan::{GaitContext, GaitPlan};
 use super::setpoint::{Phase, Setpoint};
 use super::stand::StandPose;
 use crate::model::{Feet, Robot, Side, zmp_from_wrench};
 use nalgebra::Point2;
+use std::cell::RefCell;
 use std::sync::Arc;
 
 /// What the walker is doing.
@@ -30,33 +41,107 @@ impl WalkState {
     }
 }
 
-/// Why a walk request was refused.
+/// Why a request was refused.
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum WalkError {
     /// There is no feasible gait to walk with yet.
     #[error("no gait to walk with: call /optimize_gait with apply = true first")]
     NoGait,
+    /// The gait cannot be walked from and back to the stand.
+    #[error("gait refused: {0}")]
+    Infeasible(String),
+    /// The gait belongs to another robot or stand.
+    #[error("gait refused: it was built for another robot or stand pose")]
+    Mismatch,
+}
+
+/// Steps of the walk checked before a gait is accepted.
+pub const CHECK_STEPS: i64 = 4;
+
+/// Duration of the start and stop weight shifts for a gait, s.
+pub fn shift_duration(plan: &GaitPlan) -> f64 {
+    (2.0 * plan.spec().step_period_s).max(1.0)
+}
+
+/// Check a gait over a whole walk: standing, start, `steps` steps, stop, standing again, sampled
+/// at 1 kHz, every constraint at every sample.
+pub fn check_walk(plan: &Arc<GaitPlan>, settings: &CostSettings, steps: i64) -> Evaluation {
+    match walk_for(plan, 0.0, steps) {
+        Ok(m) => {
+            let end = m.end_time().unwrap_or(0.0);
+            let dt = 0.001;
+            record(&m, settings, 0.0, (end / dt).ceil() as usize + 1, dt).0
+        }
+        Err(_) => Evaluation {
+            cost: f64::MAX,
+            ..Default::default()
+        },
+    }
+}
+
+fn walk_for(plan: &Arc<GaitPlan>, origin_x: f64, steps: i64) -> Result<Motion, WalkError> {
+    let mut m = Motion::new(plan.clone(), origin_x, shift_duration(plan))
+        .map_err(|e| WalkError::Infeasible(format!("cannot start: {e}")))?;
+    if steps > 0 {
+        m.stop_at(steps)
+            .map_err(|e| WalkError::Infeasible(format!("cannot stop: {e}")))?;
+    }
+    Ok(m)
+}
+
+#[derive(Clone, Debug)]
+enum Mode {
+    Standing { origin_x: f64 },
+    Walking { motion: Motion, t0: f64 },
 }
 
 /// The state machine and what it streams.
-#[derive(Clone, Debug)]
+#[derive(Debug)]
 pub struct Walker {
     robot: Arc<Robot>,
     stand: StandPose,
     stand_sample: Setpoint,
-    state: WalkState,
+    ctx: Option<Arc<GaitContext>>,
+    settings: CostSettings,
+    gait: Option<Arc<GaitPlan>>,
+    next_gait: Option<Arc<GaitPlan>>,
+    mode: Mode,
+    restart: bool,
+    scratch: RefCell<Option<EvalScratch>>,
 }
 
 impl Walker {
-    /// A walker that stands in `stand`.
+    /// A walker that stands in `stand` and has no gait yet.
     pub fn standing(robot: Arc<Robot>, stand: StandPose) -> Walker {
         let stand_sample = static_sample(&robot, &stand);
+        let ctx = GaitContext::new(robot.clone(), stand.clone())
+            .ok()
+            .map(Arc::new);
+        let scratch = ctx.as_ref().map(|c| EvalScratch::for_context(c));
         Walker {
             robot,
             stand,
             stand_sample,
-            state: WalkState::Standing,
+            ctx,
+            settings: CostSettings {
+                zmp_weight: 0.5,
+                zmp_scale_m: 0.01,
+                torque_scale_nm: 1.0,
+                samples_per_step: 100,
+                min_zmp_margin_m: 0.0,
+                balance: super::evaluate::Balance::Full,
+            },
+            gait: None,
+            next_gait: None,
+            mode: Mode::Standing { origin_x: 0.0 },
+            restart: false,
+            scratch: RefCell::new(scratch),
         }
+    }
+
+    /// The cost settings used for the diagnostics and for checking gaits.
+    pub fn set_settings(&mut self, settings: CostSettings) {
+        self.settings = settings;
     }
 
     /// Number of joints streamed.
@@ -74,25 +159,134 @@ impl Walker {
         &self.stand
     }
 
+    /// The gait context (robot, feet, stand), when the robot has feet to walk on.
+    pub fn context(&self) -> Option<&Arc<GaitContext>> {
+        self.ctx.as_ref()
+    }
+
+    /// The current gait.
+    pub fn gait(&self) -> Option<&Arc<GaitPlan>> {
+        self.gait.as_ref()
+    }
+
     /// What it is doing.
     pub fn state(&self) -> WalkState {
-        self.state
+        match &self.mode {
+            Mode::Standing { .. } => WalkState::Standing,
+            Mode::Walking { motion, .. } if motion.stop_step().is_some() => WalkState::Stopping,
+            Mode::Walking { .. } => WalkState::Walking,
+        }
     }
 
     /// Advance the state machine to time `t` (s, monotonic).
-    pub fn update(&mut self, _t: f64) {}
+    pub fn update(&mut self, t: f64) {
+        let Mode::Walking { motion, t0 } = &self.mode else {
+            return;
+        };
+        if motion.stage(t - t0) != Stage::Stopped {
+            return;
+        }
+        let origin_x = motion.final_origin_x().unwrap_or(0.0);
+        self.mode = Mode::Standing { origin_x };
+        if let Some(g) = self.next_gait.take() {
+            self.gait = Some(g);
+        }
+        if std::mem::take(&mut self.restart) {
+            let _ = self.request_walk(true, t);
+        }
+    }
 
     /// Ask to walk (true) or to stop at the next double support and stand (false).
-    pub fn request_walk(&mut self, walk: bool, _t: f64) -> Result<(), WalkError> {
-        if walk {
-            return Err(WalkError::NoGait);
+    pub fn request_walk(&mut self, walk: bool, t: f64) -> Result<(), WalkError> {
+        match (&mut self.mode, walk) {
+            (Mode::Standing { origin_x }, true) => {
+                let gait = self.gait.clone().ok_or(WalkError::NoGait)?;
+                let motion = walk_for(&gait, *origin_x, 0)?;
+                self.mode = Mode::Walking { motion, t0: t };
+                Ok(())
+            }
+            (Mode::Walking { motion, t0 }, false) => {
+                self.restart = false;
+                if motion.stop_step().is_none() {
+                    let n = motion.next_stop_step(t - *t0);
+                    motion
+                        .stop_at(n)
+                        .map_err(|e| WalkError::Infeasible(format!("cannot stop: {e}")))?;
+                }
+                Ok(())
+            }
+            (Mode::Walking { motion, .. }, true) => {
+                // Asked to walk while stopping: walk on after the stand is reached.
+                if motion.stop_step().is_some() {
+                    self.restart = true;
+                }
+                Ok(())
+            }
+            (Mode::Standing { .. }, false) => Ok(()),
+        }
+    }
+
+    /// Use `plan` from now on: at once when standing (and start walking when `walk`), or through
+    /// a stop and a fresh start when walking. The plan must have been checked with [`check_walk`].
+    pub fn apply(&mut self, plan: Arc<GaitPlan>, walk: bool, t: f64) -> Result<(), WalkError> {
+        let same = self.ctx.as_ref().is_some_and(|c| {
+            Arc::ptr_eq(c, plan.context()) || c.robot.name() == plan.context().robot.name()
+        });
+        if !same || plan.context().robot.dof() != self.robot.dof() {
+            return Err(WalkError::Mismatch);
+        }
+        match self.mode {
+            Mode::Standing { .. } => {
+                self.gait = Some(plan);
+                if walk {
+                    self.request_walk(true, t)?;
+                }
+            }
+            Mode::Walking { .. } => {
+                self.next_gait = Some(plan);
+                self.request_walk(false, t)?;
+                self.restart = walk;
+            }
         }
         Ok(())
     }
 
     /// The setpoint at time `t` (s); pure, no allocation.
-    pub fn sample(&self, _t: f64, out: &mut Setpoint) {
-        out.clone_from(&self.stand_sample);
+    pub fn sample(&self, t: f64, out: &mut Setpoint) {
+        match &self.mode {
+            Mode::Standing { origin_x } => {
+                out.clone_from(&self.stand_sample);
+                out.zmp[0] += origin_x;
+                out.desired_zmp[0] += origin_x;
+                out.com[0] += origin_x;
+            }
+            Mode::Walking { motion, t0 } => self.sample_motion(motion, t - t0, out),
+        }
+    }
+
+    fn sample_motion(&self, motion: &Motion, u: f64, out: &mut Setpoint) {
+        let mut guard = self.scratch.borrow_mut();
+        let Some(scratch) = guard.as_mut() else {
+            out.clone_from(&self.stand_sample);
+            return;
+        };
+        let ok = diagnose(motion, &self.settings, scratch, u.max(0.0));
+        let (smp, d) = scratch.last();
+        if !ok {
+            // Kinematics failed (cannot happen for a checked gait): hold the stand rather than
+            // stream anything unchecked.
+            out.clone_from(&self.stand_sample);
+            return;
+        }
+        out.positions.copy_from_slice(&smp.q);
+        out.velocities.copy_from_slice(&smp.qd);
+        out.accelerations.copy_from_slice(&smp.qdd);
+        out.zmp = d.zmp;
+        out.desired_zmp = d.desired;
+        out.com = d.com;
+        out.margin = d.margin;
+        out.phase = smp.phase;
+        out.gait_time = u.max(0.0);
     }
 }
 

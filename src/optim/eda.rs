@@ -270,7 +270,12 @@ impl GaussianEda {
 
     /// The candidates ranked best first, the elite among them.
     fn ranked<'a>(&'a self, population: &'a [Candidate]) -> Vec<&'a Candidate> {
-        let mut order: Vec<&Candidate> = population.iter().chain(self.elite.as_ref()).collect();
+        let elite = if std::env::var("EDA_NOELITE").is_ok() {
+            None
+        } else {
+            self.elite.as_ref()
+        };
+        let mut order: Vec<&Candidate> = population.iter().chain(elite).collect();
         order.sort_by(|a, b| a.eval.cost.total_cmp(&b.eval.cost));
         order
     }
@@ -446,7 +451,13 @@ impl Optimizer for GaussianEda {
             let step = &self.mean - old_mean;
             self.follow_path(&step, &old_chol, old_scale);
         }
-        self.elite = Some(best);
+        if self
+            .elite
+            .as_ref()
+            .is_none_or(|e| best.eval.cost < e.eval.cost)
+        {
+            self.elite = Some(best);
+        }
         if self.settings.restart_sigma > 0.0 && self.largest_sigma() < self.settings.restart_sigma {
             self.restarts += 1;
             self.reset_model();
