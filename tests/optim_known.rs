@@ -289,7 +289,7 @@ fn tune_gait() {
     v.sort_by(f64::total_cmp);
     println!(
         "gait paper={paper} median {:.8} (min {:.8} max {:.8})",
-        v[v.len() / 2],
+        0.5 * (v[(v.len() - 1) / 2] + v[v.len() / 2]),
         v[0],
         v[v.len() - 1]
     );

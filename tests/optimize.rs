@@ -85,7 +85,7 @@ fn default_optimisation_is_feasible_at_1khz() {
     let plan = p.plan(&r.best.x).expect("best repairs");
     let dt = 1e-3;
     let count = (2.0 * plan.spec().cycle_s() / dt).round() as usize;
-    let (eval, recs) = record(&plan, p.settings(), count, dt);
+    let (eval, recs) = record(&plan, p.settings(), 0.0, count, dt);
     assert_eq!(recs.len(), count, "every sample evaluated (no IK failure)");
     assert_eq!(eval.violations.ik_failures, 0);
     let joints = p.context().robot.joints();

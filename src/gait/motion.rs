@@ -489,9 +489,9 @@ fn rest_over(plan: &GaitPlan, stance: Side, x: f64, n: i64) -> Result<Boundary, 
         .iter()
         .flat_map(|s| ctx.leg_joints(*s).to_vec())
         .collect();
-    for j in 0..dof {
+    for (j, v) in q.iter_mut().enumerate() {
         if !legs.contains(&j) {
-            q[j] = ctx.stand.q[j];
+            *v = ctx.stand.q[j];
         }
     }
     Ok(Boundary {

@@ -92,7 +92,7 @@ fn walk_for(plan: &Arc<GaitPlan>, origin_x: f64, steps: i64) -> Result<Motion, W
 #[derive(Clone, Debug)]
 enum Mode {
     Standing { origin_x: f64 },
-    Walking { motion: Motion, t0: f64 },
+    Walking { motion: Box<Motion>, t0: f64 },
 }
 
 /// The state machine and what it streams.
@@ -201,7 +201,7 @@ impl Walker {
         match (&mut self.mode, walk) {
             (Mode::Standing { origin_x }, true) => {
                 let gait = self.gait.clone().ok_or(WalkError::NoGait)?;
-                let motion = walk_for(&gait, *origin_x, 0)?;
+                let motion = Box::new(walk_for(&gait, *origin_x, 0)?);
                 self.mode = Mode::Walking { motion, t0: t };
                 Ok(())
             }

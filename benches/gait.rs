@@ -1,0 +1,68 @@
+//! Criterion benches of the gait cost and the optimiser on the 23-DOF Robo-Erectus, with the
+//! default parameters:
+//!
+//! - `gait/cost_evaluation`: one evaluation of one candidate: key poses repaired by IK, the
+//!   splines built, and the cost and constraints over one cycle at 100 samples per step (200
+//!   dense samples: sampling with IK, base motion, two Newton-Euler passes, ZMP, support polygon).
+//! - `gait/pbilc_generation`: one PBILc generation of the default P = 40: sampling, 40 evaluations
+//!   on 2 threads, the model update.
+//!
+//! The wall time of a whole default optimisation is in the README (`re-gait optimize`).
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use rand::SeedableRng;
+use rand::rngs::StdRng;
+use re_gait::gait::{GaitContext, KeyPoses, StandPose};
+use re_gait::model::Robot;
+use re_gait::optim::{GaitProblem, Optimizer, Pbilc, Problem, evaluate_all};
+use re_gait::params::Params;
+use std::hint::black_box;
+use std::path::Path;
+use std::sync::Arc;
+use std::time::Duration;
+
+fn problem() -> GaitProblem {
+    let params = Params::default();
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("urdf/robo_erectus.urdf");
+    let robot = Arc::new(Robot::from_urdf_file(path).expect("the checked-in URDF loads"));
+    let nominal = vec![0.0; robot.dof()];
+    let stand = StandPose::compute(&robot, &nominal, params.stand.pelvis_drop_m).expect("stand");
+    let ctx = Arc::new(GaitContext::new(robot, stand).expect("context"));
+    let spec = params.gait.spec();
+    let start = KeyPoses::initial(&ctx, &spec).expect("initial gait");
+    GaitProblem::new(
+        ctx,
+        spec,
+        params.cost.settings(),
+        start,
+        params.optimizer.search_radius_rad,
+    )
+}
+
+fn benches(c: &mut Criterion) {
+    let p = problem();
+    let params = Params::default();
+    let mut g = c.benchmark_group("gait");
+    g.sample_size(20).measurement_time(Duration::from_secs(8));
+    let x = p.initial().to_vec();
+    let mut scratch = p.scratch();
+    g.bench_function("cost_evaluation", |b| {
+        b.iter(|| black_box(p.evaluate(black_box(&x), &mut scratch)))
+    });
+    let (lo, hi) = p.bounds();
+    let sigma = vec![params.optimizer.initial_sigma_rad; p.dim()];
+    let mut opt = Pbilc::new(params.optimizer.pbilc(), p.initial(), &sigma, lo, hi);
+    let mut rng = StdRng::seed_from_u64(1);
+    g.bench_function("pbilc_generation", |b| {
+        b.iter(|| {
+            let xs = opt.ask(&mut rng);
+            let pop = evaluate_all(&p, xs, params.optimizer.threads as usize);
+            opt.tell(&pop);
+            black_box(pop.len())
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(gait, benches);
+criterion_main!(gait);

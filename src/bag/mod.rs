@@ -1,0 +1,75 @@
+//! rosbag2 bags without ROS: the node's recorder ([`record`]), a reader of MCAP and sqlite3 bags
+//! as `ros2 bag record` writes them ([`read`]), and a player that publishes a bag's messages at
+//! their recorded timing ([`replay`]).
+//!
+//! The format written is rosbag2's (format version 9): a directory holding `metadata.yaml` and
+//! one MCAP file with the `ros2` profile, chunked and compressed, one schema per type in
+//! `ros2msg` encoding with the text of every nested type, message encoding `cdr` (data with its
+//! 4-byte encapsulation header), and each topic's offered QoS in its channel's metadata.
+
+pub mod mcap_file;
+pub mod metadata;
+pub mod read;
+pub mod record;
+pub mod replay;
+pub mod schema;
+pub mod sqlite;
+
+pub use metadata::BagInfo;
+pub use read::{Bag, BagMessage, Summary, TopicInfo};
+pub use record::{Compression, RecordOptions, RecordStats, Recorder, Tap};
+
+use std::path::Path;
+
+/// Why a bag cannot be written, read or played.
+#[derive(Debug, thiserror::Error)]
+pub enum BagError {
+    /// A file cannot be read or written.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: String,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// The bag is malformed, incomplete or of a kind this program cannot handle.
+    #[error("{0}")]
+    Invalid(String),
+    /// The MCAP library refused.
+    #[error("{path}: MCAP: {source}")]
+    Mcap {
+        /// The file.
+        path: String,
+        /// Why.
+        source: mcap::McapError,
+    },
+    /// The sqlite3 storage cannot be read.
+    #[error("{path}: sqlite3: {source}")]
+    Sqlite {
+        /// The file.
+        path: String,
+        /// Why.
+        source: rusqlite::Error,
+    },
+    /// Publishing failed.
+    #[error("DDS: {0}")]
+    Dds(String),
+}
+
+impl BagError {
+    /// An I/O error on `path`.
+    pub fn io(path: &Path, source: std::io::Error) -> BagError {
+        BagError::Io {
+            path: path.display().to_string(),
+            source,
+        }
+    }
+
+    /// An MCAP error on `path`.
+    pub fn mcap(path: &Path, source: mcap::McapError) -> BagError {
+        BagError::Mcap {
+            path: path.display().to_string(),
+            source,
+        }
+    }
+}

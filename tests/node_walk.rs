@@ -1,0 +1,766 @@
+//! The node binary walking, driven through its services from an independent DDS participant
+//! (Eclipse Cyclone DDS from PyPI, `tests/peers/dds_walk_session.py`), Cyclone service mapping, on
+//! loopback, on a random free ROS_DOMAIN_ID.
+//!
+//! Needs the peers' venv: `RE_GAIT_PYTHON=$(bash tests/peers/setup_venv.sh | tail -n1) cargo
+//! test --test node_walk`. One node at a time (a lock); every child is killed when its guard drops
+//! and every test runs under a timeout that kills what it started.
+//!
+//! Nothing here asserts on rates or gaps between messages: this machine wakes sleeping threads
+//! 10-40 ms late at random. Time differences come from the node's own sample clock (`gait_time`
+//! on /zmp) wherever it exists; see [`no_jump`].
+
+use serde_json::{Value, json};
+use std::collections::BTreeSet;
+use std::fs;
+use std::hash::{BuildHasher, Hasher};
+use std::net::UdpSocket;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::mpsc;
+use std::sync::{Mutex, MutexGuard, PoisonError};
+use std::time::{Duration, Instant};
+
+const BIN: &str = env!("CARGO_BIN_EXE_re-gait");
+const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+const NO_GAIT: &str = "no gait to walk with: call /optimize_gait with apply = true first";
+/// The servo rate of every node here, Hz, and its period, s.
+const RATE: f64 = 100.0;
+const PERIOD: f64 = 1.0 / RATE;
+
+static SERIAL: Mutex<()> = Mutex::new(());
+static CHILDREN: Mutex<Vec<u32>> = Mutex::new(Vec::new());
+static DOMAINS: Mutex<BTreeSet<u16>> = Mutex::new(BTreeSet::new());
+
+fn serial() -> MutexGuard<'static, ()> {
+    SERIAL.lock().unwrap_or_else(PoisonError::into_inner)
+}
+
+fn kill(pid: u32) {
+    // SAFETY: kill(2) on a child we started; no memory is shared.
+    unsafe {
+        libc::kill(pid as libc::pid_t, libc::SIGKILL);
+    }
+}
+
+/// Run `body` with a deadline; on timeout kill every child still registered and fail.
+fn with_timeout(limit: Duration, body: impl FnOnce() + Send + 'static) {
+    let (tx, rx) = mpsc::channel();
+    let h = std::thread::spawn(move || {
+        body();
+        let _ = tx.send(());
+    });
+    match rx.recv_timeout(limit) {
+        Ok(()) => h.join().expect("test body"),
+        Err(mpsc::RecvTimeoutError::Disconnected) => {
+            if let Err(p) = h.join() {
+                std::panic::resume_unwind(p);
+            }
+        }
+        Err(mpsc::RecvTimeoutError::Timeout) => {
+            for pid in CHILDREN
+                .lock()
+                .unwrap_or_else(PoisonError::into_inner)
+                .drain(..)
+            {
+                kill(pid);
+            }
+            panic!("test timed out after {limit:?}");
+        }
+    }
+}
+
+fn random() -> u64 {
+    let mut h = std::collections::hash_map::RandomState::new().build_hasher();
+    let now = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap_or_default();
+    h.write_u128(now.as_nanos());
+    h.write_u32(std::process::id());
+    h.finish()
+}
+
+/// A temporary directory removed on drop.
+struct TempDir(PathBuf);
+
+impl TempDir {
+    fn new(tag: &str) -> TempDir {
+        let p = std::env::temp_dir().join(format!(
+            "re_gait_node_walk_{}_{tag}_{}",
+            std::process::id(),
+            random() % 1_000_000
+        ));
+        fs::create_dir_all(&p).expect("temp dir");
+        TempDir(p)
+    }
+    fn file(&self, name: &str, text: &str) -> PathBuf {
+        let p = self.0.join(name);
+        fs::write(&p, text).expect("temp file");
+        p
+    }
+}
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        let _ = fs::remove_dir_all(&self.0);
+    }
+}
+
+/// A child process, killed on drop; its stdout and stderr go to files.
+struct Proc {
+    child: Option<Child>,
+    out: PathBuf,
+    err: PathBuf,
+}
+
+impl Proc {
+    fn spawn(mut cmd: Command, dir: &TempDir, name: &str) -> Proc {
+        let out = dir.0.join(format!("{name}.out"));
+        let err = dir.0.join(format!("{name}.err"));
+        cmd.stdin(Stdio::null())
+            .stdout(fs::File::create(&out).expect("stdout file"))
+            .stderr(fs::File::create(&err).expect("stderr file"));
+        let child = cmd
+            .spawn()
+            .unwrap_or_else(|e| panic!("cannot start {name}: {e}"));
+        CHILDREN
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .push(child.id());
+        Proc {
+            child: Some(child),
+            out,
+            err,
+        }
+    }
+
+    /// Wait up to `limit`; the exit code (None: killed by a signal), or None on timeout.
+    fn wait(&mut self, limit: Duration) -> Option<Option<i32>> {
+        let t0 = Instant::now();
+        let child = self.child.as_mut()?;
+        loop {
+            if let Some(st) = child.try_wait().expect("try_wait") {
+                self.child = None;
+                return Some(st.code());
+            }
+            if t0.elapsed() > limit {
+                return None;
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+    }
+
+    fn stdout(&self) -> String {
+        fs::read_to_string(&self.out).unwrap_or_default()
+    }
+
+    fn stderr(&self) -> String {
+        fs::read_to_string(&self.err).unwrap_or_default()
+    }
+}
+
+impl Drop for Proc {
+    fn drop(&mut self) {
+        if let Some(mut c) = self.child.take() {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+    }
+}
+
+/// A domain in 1..=100 that nobody here uses: participant 0's unicast ports are free.
+fn free_domain() -> u16 {
+    let mut used = DOMAINS.lock().unwrap_or_else(PoisonError::into_inner);
+    for _ in 0..200 {
+        let d = (random() % 100 + 1) as u16;
+        if used.contains(&d) {
+            continue;
+        }
+        let base = 7400 + 250 * u32::from(d);
+        let free = [base + 10, base + 11]
+            .iter()
+            .all(|p| UdpSocket::bind(("0.0.0.0", *p as u16)).is_ok());
+        if free {
+            used.insert(d);
+            return d;
+        }
+    }
+    panic!("no free ROS_DOMAIN_ID in 1..=100");
+}
+
+fn python() -> PathBuf {
+    match std::env::var_os("RE_GAIT_PYTHON") {
+        Some(p) => PathBuf::from(p),
+        None => panic!(
+            "RE_GAIT_PYTHON is not set: these tests need the Cyclone DDS peer's venv; run \
+             RE_GAIT_PYTHON=$(bash tests/peers/setup_venv.sh | tail -n1) cargo test --test node_walk"
+        ),
+    }
+}
+
+fn urdf_joint_names() -> Vec<String> {
+    let text = fs::read_to_string(Path::new(ROOT).join("urdf/robo_erectus.urdf")).expect("urdf");
+    text.lines()
+        .filter(|l| l.contains("<joint ") && !l.contains("type=\"fixed\""))
+        .filter_map(|l| {
+            l.split("name=\"")
+                .nth(1)?
+                .split('"')
+                .next()
+                .map(String::from)
+        })
+        .collect()
+}
+
+/// The node at 100 Hz with the Cyclone service mapping, from a params file.
+fn start_node(dir: &TempDir) -> (Proc, u16) {
+    let params = dir.file(
+        "params.yaml",
+        "re_gait:\n  ros__parameters:\n    node:\n      servo_rate_hz: 100\n      \
+         service_mapping: cyclone\n",
+    );
+    let domain = free_domain();
+    let mut cmd = Command::new(BIN);
+    cmd.args(["node", "--params"])
+        .arg(&params)
+        .env("ROS_DOMAIN_ID", domain.to_string())
+        .env_remove("RMW_IMPLEMENTATION");
+    (Proc::spawn(cmd, dir, "node"), domain)
+}
+
+/// One setpoint as the peer recorded it: point 0 of a trajectory message joined with the /zmp
+/// message of the same stamp.
+#[derive(Debug, Clone)]
+struct Sample {
+    /// Index of the script step running when it arrived (-1: before the first step).
+    step: i64,
+    stamp_ns: i64,
+    q: Vec<f64>,
+    v: Vec<f64>,
+    a: Vec<f64>,
+    names_ok: bool,
+    phase: Option<u64>,
+    gait_time: Option<f64>,
+}
+
+/// What a session returned: the peer's report and every setpoint, in stamp order.
+struct Session {
+    report: Value,
+    samples: Vec<Sample>,
+}
+
+impl Session {
+    /// The answer of script step `i` (panics, with the report, if it was not answered).
+    fn response(&self, i: usize) -> &Value {
+        let s = &self.report["steps"][i];
+        assert_eq!(s["answered"], true, "step {i} not answered: {s}");
+        &s["response"]
+    }
+
+    fn during(&self, steps: impl Fn(i64) -> bool) -> Vec<&Sample> {
+        self.samples.iter().filter(|s| steps(s.step)).collect()
+    }
+}
+
+/// Run the peer with `script` against the node on `domain`; fail with the logs if it fails.
+fn session(domain: u16, script: &Value, node: &Proc, dir: &TempDir, limit: Duration) -> Session {
+    let script_path = dir.file("script.json", &script.to_string());
+    let stream = dir.0.join("stream.jsonl");
+    let mut cmd = Command::new(python());
+    cmd.arg(Path::new(ROOT).join("tests/peers/dds_walk_session.py"))
+        .arg("--domain")
+        .arg(domain.to_string())
+        .arg("--urdf")
+        .arg(Path::new(ROOT).join("urdf/robo_erectus.urdf"))
+        .arg("--script")
+        .arg(&script_path)
+        .arg("--stream")
+        .arg(&stream)
+        .env(
+            "CYCLONEDDS_URI",
+            format!("file://{ROOT}/tests/peers/cyclone_lo.xml"),
+        );
+    let mut p = Proc::spawn(cmd, dir, "session");
+    let code = p.wait(limit);
+    let out = p.stdout();
+    let report = match (code, serde_json::from_str::<Value>(out.trim())) {
+        (Some(Some(0)), Ok(v)) => v,
+        (code, _) => panic!(
+            "peer failed ({code:?}).\nstdout: {out}\nstderr: {}\nnode stderr: {}",
+            p.stderr(),
+            node.stderr()
+        ),
+    };
+    let text = fs::read_to_string(&stream).expect("stream file");
+    let floats = |v: &Value| -> Vec<f64> {
+        v.as_array()
+            .expect("array")
+            .iter()
+            .map(|x| x.as_f64().expect("number"))
+            .collect()
+    };
+    let mut samples: Vec<Sample> = text
+        .lines()
+        .map(|l| {
+            let v: Value = serde_json::from_str(l).expect("stream line");
+            Sample {
+                step: v["step"].as_i64().expect("step"),
+                stamp_ns: v["stamp"].as_i64().expect("stamp"),
+                q: floats(&v["q"]),
+                v: floats(&v["v"]),
+                a: floats(&v["a"]),
+                names_ok: v["names_ok"] == true,
+                phase: v["phase"].as_u64(),
+                gait_time: v["gait_time"].as_f64(),
+            }
+        })
+        .collect();
+    samples.sort_by_key(|s| s.stamp_ns);
+    assert!(!samples.is_empty(), "no setpoints recorded: {report}");
+    assert_eq!(report["limit_violations"], 0, "URDF limits: {report}");
+    assert!(
+        samples.iter().all(|s| s.names_ok && s.q.len() == 23),
+        "joint names differ from the URDF"
+    );
+    let stamps: Vec<i64> = samples.iter().map(|s| s.stamp_ns).collect();
+    assert!(
+        stamps.windows(2).all(|w| w[0] < w[1]),
+        "duplicate stamps on /joint_trajectory"
+    );
+    Session { report, samples }
+}
+
+/// Largest |q_j - pose_j| over the joints.
+fn distance(q: &[f64], pose: &[f64]) -> f64 {
+    q.iter()
+        .zip(pose)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max)
+}
+
+/// Every sample holds `pose` still (to `tol`) with zero velocity.
+fn all_at(samples: &[&Sample], pose: &[f64], tol: f64) -> Result<(), String> {
+    for s in samples {
+        let d = distance(&s.q, pose);
+        let v = s.v.iter().map(|x| x.abs()).fold(0.0, f64::max);
+        if d > tol || v > tol {
+            return Err(format!(
+                "stamp {}: {d:e} rad from the pose, |v| {v:e} (step {}, phase {:?}, gait_time \
+                 {:?})",
+                s.stamp_ns, s.step, s.phase, s.gait_time
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// NO JUMP between consecutive setpoints (stamp order).
+///
+/// The sample times: the node samples the walker at its tick time but stamps with the wall clock
+/// after sampling, so stamp differences are off from the sampling differences by up to a period
+/// plus however long the servo thread was preempted (tens of ms on this machine). Where both
+/// setpoints come from one motion (`gait_time > 0` on both, increasing) the exact sample
+/// difference is `dt = Δgait_time`. A motion starts at rest at the stand pose at `gait_time = 0`
+/// and point 0 is sampled one period ahead, so from standing to the first walking setpoint
+/// `dt = gait_time + period` from the stand (velocity 0). From walking back to standing there is
+/// no sample clock: `dt = Δstamp + period + 0.1 s`, an upper bound on the real difference (the
+/// bound below grows with dt, so an upper bound on dt keeps it sound).
+///
+/// The bound: with |q''| <= A on [t0, t1], v(s) lies under both v0 + A s and v1 + A (dt - s);
+/// integrating the lower of the two gives |Δq - dt (v0 + v1) / 2| <= A dt² / 4, so
+/// |Δq| <= dt (|v0| + |v1|) / 2 + A dt² / 2 (the form used, twice the slack in A), and by the mean
+/// value theorem |Δv| <= A dt. A = 1.25 max |a| seen in the stream + 0.1 rad/s² (the sampled
+/// accelerations need not hit the true maximum between samples). Two standing setpoints must be
+/// equal.
+fn no_jump(samples: &[Sample]) -> Result<(usize, f64), String> {
+    let amax = samples
+        .iter()
+        .flat_map(|s| s.a.iter())
+        .map(|a| a.abs())
+        .fold(0.0, f64::max);
+    let a_bound = 1.25 * amax + 0.1;
+    let mut checked = 0;
+    let mut worst = 0.0_f64; // largest |Δq| / bound seen
+    let mut bad = Vec::new();
+    for w in samples.windows(2) {
+        let (p, n) = (&w[0], &w[1]);
+        let (Some(gp), Some(gn)) = (p.gait_time, n.gait_time) else {
+            continue; // the /zmp of one of them did not arrive: no clock
+        };
+        let stamp_dt = (n.stamp_ns - p.stamp_ns) as f64 * 1e-9;
+        let dt = match (gp > 0.0, gn > 0.0) {
+            (true, true) if gn > gp => gn - gp,
+            (false, true) => gn + PERIOD,
+            (true, _) => stamp_dt + PERIOD + 0.1,
+            (false, false) => {
+                let d = distance(&p.q, &n.q);
+                if d > 1e-12 {
+                    bad.push(format!(
+                        "standing setpoints differ by {d:e} at {}",
+                        n.stamp_ns
+                    ));
+                }
+                checked += 1;
+                continue;
+            }
+        };
+        checked += 1;
+        for j in 0..p.q.len() {
+            let dq = (n.q[j] - p.q[j]).abs();
+            let bound_q = dt * (p.v[j].abs() + n.v[j].abs()) / 2.0 + 0.5 * a_bound * dt * dt + 1e-6;
+            let dv = (n.v[j] - p.v[j]).abs();
+            let bound_v = a_bound * dt + 1e-6;
+            worst = worst.max(dq / bound_q);
+            if (dq > bound_q || dv > bound_v) && bad.len() < 10 {
+                bad.push(format!(
+                    "joint {j} at stamp {} (gait_time {gp} -> {gn}, dt {dt:.4} s, stamp dt \
+                     {stamp_dt:.4} s): |Δq| {dq:.6} (bound {bound_q:.6}), |Δv| {dv:.6} (bound \
+                     {bound_v:.6}); v {} -> {}, A {a_bound:.3}",
+                    n.stamp_ns, p.v[j], n.v[j]
+                ));
+            }
+        }
+    }
+    if bad.is_empty() {
+        Ok((checked, worst))
+    } else {
+        Err(bad.join("\n"))
+    }
+}
+
+#[test]
+fn optimize_apply_walks_smoothly() {
+    let _one = serial();
+    with_timeout(Duration::from_secs(100), || {
+        let dir = TempDir::new("walk");
+        let (node, domain) = start_node(&dir);
+        let script = json!([
+            {"record": 1.5},
+            {"optimize_gait": {"iterations": 20, "seed": 3, "apply": true}, "timeout": 60},
+            {"record": 8},
+            {"walk": false, "timeout": 10},
+            {"record": 8},
+        ]);
+        let s = session(domain, &script, &node, &dir, Duration::from_secs(95));
+        let r = s.response(1);
+        assert_eq!(r["success"], true, "{r}");
+        assert_eq!(r["feasible"], true, "{r}");
+        assert!(r["cost"].as_f64().is_some_and(f64::is_finite), "{r}");
+        assert_eq!(r["iterations"], 20, "{r}");
+        assert_eq!(r["evaluations"], 1 + 40 * 20, "{r}");
+        assert_eq!(r["seed"], 3, "{r}");
+        let names: Vec<String> = serde_json::from_value(r["joint_names"].clone()).expect("names");
+        assert_eq!(names, urdf_joint_names());
+        assert_eq!(names.len(), 23);
+        let poses = r["key_poses"].as_array().expect("key_poses");
+        assert_eq!(poses.len(), 3 * 23, "{r}");
+        assert!(poses.iter().all(|x| x.as_f64().is_some_and(f64::is_finite)));
+
+        // Standing before the answer: one pose, held.
+        let stand = s.samples[0].q.clone();
+        let before = s.during(|i| i <= 0);
+        assert!(
+            before.len() > 10,
+            "{} setpoints before the call",
+            before.len()
+        );
+        all_at(&before, &stand, 1e-12).expect("standing before /optimize_gait");
+        assert!(before.iter().all(|x| x.phase.is_none_or(|p| p == 2)));
+
+        // Walking after it.
+        let walking = s.during(|i| i == 2);
+        assert!(
+            walking.len() > 100,
+            "{} setpoints while walking",
+            walking.len()
+        );
+        let moved = walking
+            .iter()
+            .map(|x| distance(&x.q, &stand))
+            .fold(0.0, f64::max);
+        assert!(moved > 1e-3, "the joints never left the stand: {moved}");
+        let phases: BTreeSet<u64> = walking.iter().filter_map(|x| x.phase).collect();
+        assert_eq!(
+            phases,
+            BTreeSet::from([0, 1, 2]),
+            "phases while walking for 8 s"
+        );
+        let times: Vec<f64> = walking.iter().filter_map(|x| x.gait_time).collect();
+        assert!(
+            times.windows(2).all(|w| w[1] > w[0]) && times.last() > Some(&5.0),
+            "gait_time does not increase: {:?}..{:?}",
+            times.first(),
+            times.last()
+        );
+
+        let stop = &s.report["steps"][3];
+        assert_eq!(stop["response"]["success"], true, "{stop}");
+        // Standing again, at the pose of the start (joint space: translation does not show).
+        let after = s.during(|i| i == 4);
+        let last = &after.last().expect("setpoints after /walk false").q;
+        assert!(
+            distance(last, &stand) <= 1e-6,
+            "final pose differs from the stand pose by {:e} rad",
+            distance(last, &stand)
+        );
+        let tail = &after[after.len().saturating_sub(50)..];
+        all_at(tail, &stand, 1e-6).expect("standing still at the end");
+        assert!(tail.iter().all(|x| x.gait_time.is_none_or(|g| g == 0.0)));
+
+        match no_jump(&s.samples) {
+            Ok((n, worst)) => {
+                eprintln!("no jump: {n} consecutive pairs checked, worst |Δq|/bound {worst:.3}")
+            }
+            Err(e) => panic!("jumps in the stream:\n{e}"),
+        }
+        eprintln!("{}", stamp_skew(&s.samples));
+        assert!(!node.stderr().contains("panicked"), "{}", node.stderr());
+    });
+}
+
+/// How far the stamps stray from the sample clock while walking (for the report, not asserted):
+/// (Δstamp - Δgait_time) between consecutive walking setpoints, ms.
+fn stamp_skew(samples: &[Sample]) -> String {
+    let mut d: Vec<f64> = samples
+        .windows(2)
+        .filter_map(|w| {
+            let (gp, gn) = (w[0].gait_time?, w[1].gait_time?);
+            (gp > 0.0 && gn > gp)
+                .then(|| ((w[1].stamp_ns - w[0].stamp_ns) as f64 * 1e-9 - (gn - gp)) * 1e3)
+        })
+        .collect();
+    if d.is_empty() {
+        return "stamp skew: no walking pairs".into();
+    }
+    d.sort_by(f64::total_cmp);
+    format!(
+        "stamp skew while walking (Δstamp - Δgait_time, ms): min {:.2}, median {:.2}, max {:.2} \
+         over {} pairs",
+        d[0],
+        d[d.len() / 2],
+        d[d.len() - 1],
+        d.len()
+    )
+}
+
+/// One bad request and what its refusal must say (each piece a substring of the message).
+struct Bad {
+    what: &'static str,
+    request: Value,
+    expect: Vec<String>,
+}
+
+fn bad(what: &'static str, request: Value, expect: &[&str]) -> Bad {
+    Bad {
+        what,
+        request,
+        expect: expect.iter().map(|s| s.to_string()).collect(),
+    }
+}
+
+/// `field (param) = value is out of bounds` and the bound.
+fn bound(field: &str, param: &str, value: &str, rule: &str) -> Vec<String> {
+    vec![
+        format!("{field} ({param}) = {value} is out of bounds"),
+        rule.to_string(),
+    ]
+}
+
+#[test]
+fn bad_requests_are_refused_and_nothing_changes() {
+    let _one = serial();
+    with_timeout(Duration::from_secs(80), || {
+        let gait = |field: &str, param: &str, value: &str, rule: &str| {
+            bound(
+                field,
+                param,
+                value,
+                &format!("must be a finite number in {rule}"),
+            )
+        };
+        let int = |field: &str, value: &str, rule: &str| {
+            bound(field, &format!("optimizer.{field}"), value, rule)
+        };
+        let q_rule = |p: u32| format!("must satisfy 2 <= Q < P = {p} (Q selected, P population)");
+        let non_finite =
+            |field: &str, v: &str| vec![format!("{field} = {v} is not a finite number")];
+        let mut cases = vec![
+            bad("NaN step_length", json!({"step_length": "nan"}), &[]),
+            bad("+inf step_height", json!({"step_height": "inf"}), &[]),
+            bad("-inf step_period", json!({"step_period": "-inf"}), &[]),
+            bad("NaN learning_rate", json!({"learning_rate": "nan"}), &[]),
+            bad("negative step_period", json!({"step_period": -0.5}), &[]),
+            bad("step_period 100 s", json!({"step_period": 100.0}), &[]),
+            bad("step_height 0.5 m", json!({"step_height": 0.5}), &[]),
+            bad("step_height 1 mm", json!({"step_height": 0.001}), &[]),
+            bad("step_length 1 m", json!({"step_length": 1.0}), &[]),
+            bad("negative step_length", json!({"step_length": -0.01}), &[]),
+            bad("zmp_weight 1.5", json!({"zmp_weight": 1.5}), &[]),
+            bad("zmp_weight -0.2", json!({"zmp_weight": -0.2}), &[]),
+            bad("learning_rate 2", json!({"learning_rate": 2.0}), &[]),
+            bad("learning_rate -0.1", json!({"learning_rate": -0.1}), &[]),
+            bad("population 2", json!({"population": 2}), &[]),
+            bad("selected 1", json!({"selected": 1}), &[]),
+            bad("Q == P", json!({"population": 10, "selected": 10}), &[]),
+            bad("Q > P", json!({"population": 10, "selected": 30}), &[]),
+            bad(
+                "iterations 1e9",
+                json!({"iterations": 1_000_000_000u32}),
+                &[],
+            ),
+        ];
+        let expect = [
+            non_finite("step_length", "NaN"),
+            non_finite("step_height", "inf"),
+            non_finite("step_period", "-inf"),
+            non_finite("learning_rate", "NaN"),
+            gait("step_period", "gait.step_period_s", "-0.5", "[0.2, 5] s"),
+            gait("step_period", "gait.step_period_s", "100", "[0.2, 5] s"),
+            gait(
+                "step_height",
+                "gait.step_height_m",
+                "0.5",
+                "[0.005, 0.08] m",
+            ),
+            gait(
+                "step_height",
+                "gait.step_height_m",
+                "0.001",
+                "[0.005, 0.08] m",
+            ),
+            gait("step_length", "gait.step_length_m", "1", "[0, 0.12] m"),
+            gait("step_length", "gait.step_length_m", "-0.01", "[0, 0.12] m"),
+            gait("zmp_weight", "cost.zmp_weight", "1.5", "[0, 1]"),
+            gait("zmp_weight", "cost.zmp_weight", "-0.2", "[0, 1]"),
+            gait("learning_rate", "optimizer.learning_rate", "2", "(0, 1]"),
+            gait("learning_rate", "optimizer.learning_rate", "-0.1", "(0, 1]"),
+            int("population", "2", "must be an integer in [3, 10000]"),
+            int("selected", "1", &q_rule(40)),
+            int("selected", "10", &q_rule(10)),
+            int("selected", "30", &q_rule(10)),
+            int(
+                "iterations",
+                "1000000000",
+                "must be an integer in [1, 100000]",
+            ),
+        ];
+        for (c, e) in cases.iter_mut().zip(expect) {
+            c.expect = e;
+        }
+        assert!(cases.len() >= 15);
+
+        let dir = TempDir::new("bad");
+        let (node, domain) = start_node(&dir);
+        let mut script = vec![json!({"record": 1.0})];
+        script.extend(
+            cases
+                .iter()
+                .map(|c| json!({"optimize_gait": c.request, "timeout": 15})),
+        );
+        let after_bad = script.len();
+        script.push(json!({"record": 1.0}));
+        let busy = script.len();
+        script.push(
+            json!({"busy": [{"iterations": 2000, "seed": 1}, {"iterations": 20}],
+                           "timeout": 15}),
+        );
+        script.push(json!({"record": 1.0}));
+        let s = session(domain, &json!(script), &node, &dir, Duration::from_secs(75));
+
+        let mut failures = Vec::new();
+        for (i, c) in cases.iter().enumerate() {
+            let r = s.response(i + 1);
+            let msg = r["message"].as_str().unwrap_or_default();
+            if r["success"] != false || !c.expect.iter().all(|e| msg.contains(e.as_str())) {
+                failures.push(format!(
+                    "{}: success {}, message `{msg}`, want {:?}",
+                    c.what, r["success"], c.expect
+                ));
+            }
+        }
+        let r = s.response(busy);
+        let msg = r["message"].as_str().unwrap_or_default();
+        if r["success"] != false
+            || !msg.starts_with("busy: an optimisation has been running for ")
+            || !msg.contains("requests are not queued, call again when it has finished")
+        {
+            failures.push(format!(
+                "second request while one runs: success {}, message `{msg}`",
+                r["success"]
+            ));
+        }
+        assert!(
+            failures.is_empty(),
+            "refusals:\n{}\nnode stderr: {}",
+            failures.join("\n"),
+            node.stderr()
+        );
+
+        // The stream went on through the refusals, and the node stood still all along.
+        let stand = s.samples[0].q.clone();
+        all_at(&s.samples.iter().collect::<Vec<_>>(), &stand, 1e-12)
+            .expect("the node moved while refusing");
+        for (name, range) in [
+            ("the refusals", 1..after_bad as i64),
+            ("after them", after_bad as i64..busy as i64),
+            ("the busy pair and after", busy as i64..busy as i64 + 2),
+        ] {
+            let n = s.during(|i| range.contains(&i)).len();
+            assert!(n > 0, "no setpoints during {name}");
+        }
+        assert!(
+            s.samples
+                .iter()
+                .all(|x| x.phase.is_none_or(|p| p == 2) && x.gait_time.is_none_or(|g| g == 0.0)),
+            "left double stance while refusing"
+        );
+        assert!(!node.stderr().contains("panicked"), "{}", node.stderr());
+    });
+}
+
+#[test]
+fn walk_without_gait_then_after_gait() {
+    let _one = serial();
+    with_timeout(Duration::from_secs(80), || {
+        let dir = TempDir::new("nogait");
+        let (node, domain) = start_node(&dir);
+        let script = json!([
+            {"record": 0.5},
+            {"walk": true, "timeout": 10},
+            {"optimize_gait": {"iterations": 20, "seed": 3}, "timeout": 60},
+            {"record": 1.0},
+            {"walk": true, "timeout": 10},
+            {"record": 3.0},
+        ]);
+        let s = session(domain, &script, &node, &dir, Duration::from_secs(75));
+        let r = s.response(1);
+        assert_eq!(r["success"], false, "{r}");
+        assert_eq!(r["message"], NO_GAIT, "{r}");
+        let r = s.response(2);
+        assert_eq!(r["success"], true, "{r}");
+        assert_eq!(r["feasible"], true, "{r}");
+        // Without apply the stream does not change.
+        let stand = s.samples[0].q.clone();
+        all_at(&s.during(|i| i <= 3), &stand, 1e-12).expect("standing until /walk true");
+        let r = s.response(4);
+        assert_eq!(
+            r["success"], true,
+            "/walk true after a successful /optimize_gait without apply: {r}"
+        );
+        let walking = s.during(|i| i == 5);
+        let moved = walking
+            .iter()
+            .map(|x| distance(&x.q, &stand))
+            .fold(0.0, f64::max);
+        assert!(moved > 1e-3, "the joints never left the stand: {moved}");
+        let times: Vec<f64> = walking.iter().filter_map(|x| x.gait_time).collect();
+        assert!(
+            times.windows(2).all(|w| w[1] > w[0]) && times.last() > Some(&1.0),
+            "gait_time does not increase"
+        );
+        if let Err(e) = no_jump(&s.samples) {
+            panic!("jumps in the stream:\n{e}");
+        }
+        assert!(!node.stderr().contains("panicked"), "{}", node.stderr());
+    });
+}

@@ -1,0 +1,333 @@
+#!/usr/bin/env python3
+"""A scripted session against the node from an independent DDS participant (Cyclone DDS from PyPI):
+records rt/joint_trajectory and rt/zmp the whole time while it calls /optimize_gait and /walk the
+way rmw_cyclonedds does (16-byte {uint64 client id, int64 sequence} header before each body).
+
+    dds_walk_session.py --domain D --urdf URDF --script SCRIPT.json --stream OUT.jsonl
+
+SCRIPT is a JSON list of steps, run in order:
+    {"record": s}                                   record for s seconds
+    {"optimize_gait": {field: value, ...}}          one request (missing fields: 0 / false)
+    {"walk": true|false}
+    {"busy": [{...}, {...}]}                        two requests written back to back; waits for
+                                                    the answer to the second only
+Each request step may carry "timeout" (s, default 60) for its answer.
+
+Every trajectory message (point 0: the setpoint; positions, velocities, accelerations) is written
+to OUT.jsonl joined with the /zmp message of the same stamp (phase, gait_time), tagged with the
+index of the step running when it arrived. Positions and velocities are checked against the URDF
+(read here with the standard library). Prints one JSON object on stdout: the answers, counts and
+limit problems. Non-float numbers in requests: "nan", "inf", "-inf" as strings.
+"""
+
+import argparse
+import json
+import math
+import random
+import sys
+import time
+import xml.etree.ElementTree as ET
+from dataclasses import asdict, dataclass
+
+from cyclonedds.core import Policy, Qos, ReadCondition, SampleState, ViewState, InstanceState, WaitSet
+from cyclonedds.domain import DomainParticipant
+from cyclonedds.idl import IdlStruct
+from cyclonedds.idl.types import float64, int32, int64, sequence, uint8, uint32, uint64
+from cyclonedds.pub import DataWriter
+from cyclonedds.sub import DataReader
+from cyclonedds.topic import Topic
+from cyclonedds.util import duration
+
+
+@dataclass
+class Time(IdlStruct, typename="builtin_interfaces::msg::dds_::Time_"):
+    sec: int32
+    nanosec: uint32
+
+
+@dataclass
+class Duration(IdlStruct, typename="builtin_interfaces::msg::dds_::Duration_"):
+    sec: int32
+    nanosec: uint32
+
+
+@dataclass
+class Header(IdlStruct, typename="std_msgs::msg::dds_::Header_"):
+    stamp: Time
+    frame_id: str
+
+
+@dataclass
+class JointTrajectoryPoint(IdlStruct, typename="trajectory_msgs::msg::dds_::JointTrajectoryPoint_"):
+    positions: sequence[float64]
+    velocities: sequence[float64]
+    accelerations: sequence[float64]
+    effort: sequence[float64]
+    time_from_start: Duration
+
+
+@dataclass
+class JointTrajectory(IdlStruct, typename="trajectory_msgs::msg::dds_::JointTrajectory_"):
+    header: Header
+    joint_names: sequence[str]
+    points: sequence[JointTrajectoryPoint]
+
+
+@dataclass
+class ZmpState(IdlStruct, typename="re_gait_msgs::msg::dds_::ZmpState_"):
+    header: Header
+    zmp_x: float64
+    zmp_y: float64
+    desired_x: float64
+    desired_y: float64
+    com_x: float64
+    com_y: float64
+    com_z: float64
+    margin: float64
+    phase: uint8
+    gait_time: float64
+
+
+@dataclass
+class SetBoolRequest(IdlStruct, typename="std_srvs::srv::dds_::SetBool_Request_"):
+    client_id: uint64
+    sequence: int64
+    data: bool
+
+
+@dataclass
+class SetBoolResponse(IdlStruct, typename="std_srvs::srv::dds_::SetBool_Response_"):
+    client_id: uint64
+    sequence: int64
+    success: bool
+    message: str
+
+
+@dataclass
+class OptimizeGaitRequest(IdlStruct, typename="re_gait_msgs::srv::dds_::OptimizeGait_Request_"):
+    client_id: uint64
+    sequence: int64
+    step_length: float64
+    step_height: float64
+    step_period: float64
+    zmp_weight: float64
+    population: uint32
+    selected: uint32
+    learning_rate: float64
+    iterations: uint32
+    seed: uint64
+    apply: bool
+
+
+@dataclass
+class OptimizeGaitResponse(IdlStruct, typename="re_gait_msgs::srv::dds_::OptimizeGait_Response_"):
+    client_id: uint64
+    sequence: int64
+    success: bool
+    message: str
+    feasible: bool
+    cost: float64
+    zmp_cost: float64
+    torque_cost: float64
+    iterations: uint32
+    evaluations: uint32
+    elapsed: float64
+    seed: uint64
+    joint_names: sequence[str]
+    key_poses: sequence[float64]
+
+
+FLOATS = ("step_length", "step_height", "step_period", "zmp_weight", "learning_rate")
+INTS = ("population", "selected", "iterations", "seed")
+
+
+def gait_request(client_id, seq, fields):
+    unknown = set(fields) - set(FLOATS) - set(INTS) - {"apply"}
+    if unknown:
+        raise SystemExit(f"unknown request fields {sorted(unknown)}")
+    f = {k: float(fields.get(k, 0.0)) for k in FLOATS}  # float("nan"), float("-inf") work
+    i = {k: int(fields.get(k, 0)) for k in INTS}
+    return OptimizeGaitRequest(client_id, seq, f["step_length"], f["step_height"],
+                               f["step_period"], f["zmp_weight"], i["population"], i["selected"],
+                               f["learning_rate"], i["iterations"], i["seed"],
+                               bool(fields.get("apply", False)))
+
+
+def urdf_joints(path):
+    """Actuated joints in file order: (name, lower, upper, velocity)."""
+    out = []
+    for j in ET.parse(path).getroot().findall("joint"):
+        kind = j.get("type")
+        if kind not in ("revolute", "prismatic", "continuous"):
+            continue
+        lim = j.find("limit")
+        get = lambda k, d: float(lim.get(k, d)) if lim is not None else float(d)
+        lo, hi = get("lower", "-inf"), get("upper", "inf")
+        if kind == "continuous":
+            lo, hi = -math.inf, math.inf
+        out.append((j.get("name"), lo, hi, get("velocity", "inf")))
+    return out
+
+
+def jsonable(x):
+    """NaN and infinities as strings, so the output is strict JSON."""
+    if isinstance(x, float) and not math.isfinite(x):
+        return str(x)
+    if isinstance(x, dict):
+        return {k: jsonable(v) for k, v in x.items()}
+    if isinstance(x, list):
+        return [jsonable(v) for v in x]
+    return x
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--domain", type=int, required=True)
+    ap.add_argument("--urdf", required=True)
+    ap.add_argument("--script", required=True, help="JSON file with the steps")
+    ap.add_argument("--stream", required=True, help="JSON-lines output of every setpoint")
+    ap.add_argument("--timeout", type=float, default=20.0, help="discovery, s")
+    args = ap.parse_args()
+    with open(args.script) as f:
+        steps = json.load(f)
+    joints = urdf_joints(args.urdf)
+    names = [j[0] for j in joints]
+
+    dp = DomainParticipant(args.domain)
+    stream_qos = Qos(Policy.Reliability.Reliable(duration(seconds=1)), Policy.Durability.Volatile,
+                     Policy.History.KeepLast(4000))
+    srv_qos = Qos(Policy.Reliability.Reliable(duration(seconds=1)), Policy.Durability.Volatile,
+                  Policy.History.KeepLast(10))
+    traj_r = DataReader(dp, Topic(dp, "rt/joint_trajectory", JointTrajectory), qos=stream_qos)
+    zmp_r = DataReader(dp, Topic(dp, "rt/zmp", ZmpState), qos=stream_qos)
+    services = {
+        "optimize_gait": (OptimizeGaitRequest, OptimizeGaitResponse),
+        "walk": (SetBoolRequest, SetBoolResponse),
+    }
+    writers, readers = {}, {}
+    for s, (rq, rr) in services.items():
+        writers[s] = DataWriter(dp, Topic(dp, f"rq/{s}Request", rq), qos=srv_qos)
+        readers[s] = DataReader(dp, Topic(dp, f"rr/{s}Reply", rr), qos=srv_qos)
+    ws = WaitSet(dp)
+    for r in [traj_r, zmp_r] + list(readers.values()):
+        ws.attach(ReadCondition(r, SampleState.Any | ViewState.Any | InstanceState.Any))
+
+    client_id = random.getrandbits(63) | 1
+    seq = 0
+    traj = []        # (step, arrival, stamp_ns, q, v, a, joint_names ok)
+    zmp = {}         # stamp_ns -> (phase, gait_time)
+    answers = {}     # (service, seq) -> (arrival, response dict)
+    problems, violations = [], 0
+    step = -1        # -1: discovery and the first message
+    t_begin = time.monotonic()
+
+    def pump(wait_ms=10):
+        nonlocal violations
+        ws.wait(duration(milliseconds=wait_ms))
+        now = time.monotonic()
+        for m in traj_r.take(N=1000):
+            if not hasattr(m, "header"):
+                continue  # an invalid sample: a writer left
+            st = m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
+            p = m.points[0]
+            ok = list(m.joint_names) == names
+            for (n, lo, hi, vmax), q, v in zip(joints, p.positions, p.velocities):
+                bad = None
+                if not (math.isfinite(q) and math.isfinite(v)):
+                    bad = f"{n}: non-finite"
+                elif q < lo - 1e-9 or q > hi + 1e-9:
+                    bad = f"{n}: position {q} outside [{lo}, {hi}]"
+                elif abs(v) > vmax + 1e-9:
+                    bad = f"{n}: velocity {v} beyond {vmax}"
+                if bad:
+                    violations += 1
+                    if len(problems) < 10:
+                        problems.append(f"stamp {st}: {bad}")
+            traj.append((step, now - t_begin, st, list(p.positions), list(p.velocities),
+                         list(p.accelerations), ok))
+        for m in zmp_r.take(N=1000):
+            if hasattr(m, "header"):
+                st = m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
+                zmp[st] = (int(m.phase), m.gait_time)
+        for s, r in readers.items():
+            for m in r.take(N=10):
+                if getattr(m, "client_id", None) == client_id:
+                    d = asdict(m)
+                    del d["client_id"], d["sequence"]
+                    answers[(s, m.sequence)] = (now, d)
+
+    def fail(msg):
+        print(json.dumps({"error": msg}))
+        return 2
+
+    deadline = t_begin + args.timeout
+    while not (traj and all(w.get_matched_subscriptions() for w in writers.values())
+               and all(r.get_matched_publications() for r in readers.values())):
+        if time.monotonic() > deadline:
+            return fail("no node matched (stream and both services)")
+        pump(50)
+    # The server matches our reply readers in the same discovery round; give it a moment.
+    end = time.monotonic() + 0.3
+    while time.monotonic() < end:
+        pump()
+
+    log = []
+    for step, s in enumerate(steps):
+        entry = {"step": s}
+        if "record" in s:
+            end = time.monotonic() + float(s["record"])
+            while time.monotonic() < end:
+                pump()
+        else:
+            if "walk" in s:
+                service, bodies = "walk", [("walk", bool(s["walk"]))]
+            elif "optimize_gait" in s:
+                service, bodies = "optimize_gait", [("opt", s["optimize_gait"])]
+            elif "busy" in s:
+                service, bodies = "optimize_gait", [("opt", b) for b in s["busy"]]
+            else:
+                return fail(f"unknown step {s}")
+            seqs = []
+            sent = time.monotonic()
+            for kind, body in bodies:
+                seq += 1
+                seqs.append(seq)
+                msg = (SetBoolRequest(client_id, seq, body) if kind == "walk"
+                       else gait_request(client_id, seq, body))
+                writers[service].write(msg)
+            end = sent + float(s.get("timeout", 60))
+            while (service, seqs[-1]) not in answers and time.monotonic() < end:
+                pump()
+            got = answers.get((service, seqs[-1]))
+            if got is None:
+                entry["answered"] = False
+            else:
+                entry["answered"] = True
+                entry["latency_s"] = got[0] - sent
+                entry["response"] = got[1]
+            first = answers.get((service, seqs[0])) if len(seqs) > 1 else None
+            if first is not None:
+                entry["first_response"] = first[1]
+        entry["end_s"] = time.monotonic() - t_begin
+        log.append(entry)
+    # Let the last messages of the window arrive.
+    end = time.monotonic() + 0.2
+    while time.monotonic() < end:
+        pump()
+
+    joined = 0
+    with open(args.stream, "w") as f:
+        for (st_i, arr, st, q, v, a, ok) in traj:
+            z = zmp.get(st)
+            joined += z is not None
+            f.write(json.dumps({"step": st_i, "arrival": arr, "stamp": st, "q": q, "v": v, "a": a,
+                                "names_ok": ok, "phase": z[0] if z else None,
+                                "gait_time": z[1] if z else None}) + "\n")
+    print(json.dumps(jsonable({"steps": log, "count": len(traj), "zmp_joined": joined,
+                               "limit_violations": violations, "problems": problems,
+                               "joint_names": names})))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
