@@ -12,7 +12,7 @@
 use criterion::{Criterion, criterion_group, criterion_main};
 use rand::SeedableRng;
 use rand::rngs::StdRng;
-use re_gait::gait::{GaitContext, KeyPoses, StandPose};
+use re_gait::gait::GaitContext;
 use re_gait::model::Robot;
 use re_gait::optim::{GaitProblem, Optimizer, Pbilc, Problem, evaluate_all};
 use re_gait::params::Params;
@@ -25,18 +25,8 @@ fn problem() -> GaitProblem {
     let params = Params::default();
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("urdf/robo_erectus.urdf");
     let robot = Arc::new(Robot::from_urdf_file(path).expect("the checked-in URDF loads"));
-    let nominal = vec![0.0; robot.dof()];
-    let stand = StandPose::compute(&robot, &nominal, params.stand.pelvis_drop_m).expect("stand");
-    let ctx = Arc::new(GaitContext::new(robot, stand).expect("context"));
-    let spec = params.gait.spec();
-    let start = KeyPoses::initial(&ctx, &spec).expect("initial gait");
-    GaitProblem::new(
-        ctx,
-        spec,
-        params.cost.settings(),
-        start,
-        params.optimizer.search_radius_rad,
-    )
+    let ctx = GaitContext::from_params(robot, &params).expect("context");
+    GaitProblem::from_params(ctx, &params, None).expect("problem")
 }
 
 fn benches(c: &mut Criterion) {

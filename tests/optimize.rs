@@ -1,11 +1,11 @@
 //! The optimiser on the real problem: feasibility of the default run, determinism, the paper
 //! preset's convergence, and the binary's optimize / export / evaluate workflow.
 
+use re_gait::gait::GaitContext;
 use re_gait::gait::evaluate::record;
 use re_gait::gait::file::GaitFile;
-use re_gait::gait::{GaitContext, KeyPoses, StandPose};
 use re_gait::model::Robot;
-use re_gait::optim::{GaitProblem, Pbilc, Problem, RunResult, RunSettings, Silent, run};
+use re_gait::optim::{GaitProblem, Problem, RunResult, Silent, run_pbilc};
 use re_gait::params::Params;
 use std::path::PathBuf;
 use std::process::{Command, Stdio};
@@ -21,33 +21,17 @@ fn problem(params: &Params) -> GaitProblem {
     };
     let path = format!("{}/{}", env!("CARGO_MANIFEST_DIR"), rel);
     let robot = Arc::new(Robot::from_urdf_file(path).expect("urdf"));
-    let zeros = vec![0.0; robot.dof()];
-    let stand = StandPose::compute(&robot, &zeros, params.stand.pelvis_drop_m).expect("stand");
-    let ctx = Arc::new(GaitContext::new(robot, stand).expect("context"));
-    let spec = params.gait.spec();
-    let start = KeyPoses::initial(&ctx, &spec).expect("initial");
-    GaitProblem::new(
-        ctx,
-        spec,
-        params.cost.settings(),
-        start,
-        params.optimizer.search_radius_rad,
-    )
+    let ctx = GaitContext::from_params(robot, params).expect("context");
+    GaitProblem::from_params(ctx, params, None).expect("problem")
 }
 
-/// The same construction as `re-gait optimize` (src/cli/optimize.rs `optimize`).
+/// The same call as `re-gait optimize` makes (`optim::run_pbilc`), with the iteration count and
+/// thread count overridden.
 fn optimise(params: &Params, problem: &GaitProblem, iterations: u32, threads: usize) -> RunResult {
-    let o = &params.optimizer;
-    let (lo, hi) = problem.bounds();
-    let sigma = vec![o.initial_sigma_rad; problem.dim()];
-    let mut opt = Pbilc::new(o.pbilc(), problem.initial(), &sigma, lo, hi);
-    let settings = RunSettings {
-        iterations,
-        seed: o.seed,
-        threads,
-        tracked: 0,
-    };
-    run(problem, &mut opt, &settings, &mut Silent)
+    let mut o = params.optimizer;
+    o.iterations = iterations;
+    o.threads = threads as u32;
+    run_pbilc(&o, problem, o.seed, &mut Silent)
 }
 
 fn temp_dir(tag: &str) -> PathBuf {

@@ -5,11 +5,9 @@ use clap::Args;
 use re_gait::gait::evaluate::{CostSettings, record};
 use re_gait::gait::export::trajectory_csv;
 use re_gait::gait::file::{FORMAT, GaitFile, OptimizerRecord};
-use re_gait::gait::{GaitContext, GaitPlan, KeyPoses, StandPose};
+use re_gait::gait::{GaitContext, GaitPlan};
 use re_gait::model::Robot;
-use re_gait::optim::{
-    GaitProblem, IterationReport, Observer, Optimizer, Pbilc, Problem, RunSettings, run,
-};
+use re_gait::optim::{GaitProblem, IterationReport, Observer, Problem, run_pbilc};
 use re_gait::params::Params;
 use re_gait::report;
 use std::io::{BufRead, Write};
@@ -123,27 +121,20 @@ pub fn robot_for(params: &Params) -> Result<Robot> {
 
 /// The robot context for `params`.
 pub fn context_for(params: &Params) -> Result<Arc<GaitContext>> {
-    let robot = Arc::new(robot_for(params)?);
-    let nominal = vec![0.0; robot.dof()];
-    let stand = StandPose::compute(&robot, &nominal, params.stand.pelvis_drop_m)?;
-    Ok(Arc::new(GaitContext::new(robot, stand)?))
+    Ok(GaitContext::from_params(
+        Arc::new(robot_for(params)?),
+        params,
+    )?)
 }
 
 /// The problem for `params`, warm-started from `warm` when given.
 pub fn problem_for(params: &Params, warm: Option<&GaitFile>) -> Result<GaitProblem> {
     let ctx = context_for(params)?;
-    let spec = params.gait.spec();
     let start = match warm {
-        Some(f) => f.key_poses(&ctx)?,
-        None => KeyPoses::initial(&ctx, &spec)?,
+        Some(f) => Some(f.key_poses(&ctx)?),
+        None => None,
     };
-    Ok(GaitProblem::new(
-        ctx,
-        spec,
-        params.cost.settings(),
-        start,
-        params.optimizer.search_radius_rad,
-    ))
+    Ok(GaitProblem::from_params(ctx, params, start)?)
 }
 
 /// `re-gait optimize`.
@@ -216,17 +207,8 @@ pub fn optimize(
 ) -> Result<Optimized> {
     let o = &params.optimizer;
     let seed = effective_seed(o.seed);
-    let (lo, hi) = problem.bounds();
-    let sigma = vec![o.initial_sigma_rad; problem.dim()];
-    let mut opt = Pbilc::new(o.pbilc(), problem.initial(), &sigma, lo, hi);
     let started = std::time::Instant::now();
-    let settings = RunSettings {
-        iterations: o.iterations,
-        seed,
-        threads: o.threads as usize,
-        tracked: 0,
-    };
-    let result = run(problem, &mut opt, &settings, observer);
+    let result = run_pbilc(o, problem, seed, observer);
     let elapsed = started.elapsed().as_secs_f64();
     let plan = problem
         .plan(&result.best.x)
@@ -241,7 +223,7 @@ pub fn optimize(
         key_poses: GaitFile::entries(ctx, problem.spec(), plan.key_poses()),
         evaluation: result.best.eval,
         optimizer: OptimizerRecord {
-            algorithm: opt.name().into(),
+            algorithm: "pbilc".into(),
             population: o.population,
             selected: o.selected,
             learning_rate: o.learning_rate,

@@ -114,6 +114,27 @@ pub struct GaitContext {
 }
 
 impl GaitContext {
+    /// The robot standing as `params.stand` says (bent knees, nominal arms at zero).
+    pub fn from_params(
+        robot: Arc<Robot>,
+        params: &crate::params::Params,
+    ) -> Result<Arc<GaitContext>, GaitError> {
+        let nominal = vec![0.0; robot.dof()];
+        let stand = StandPose::compute(&robot, &nominal, params.stand.pelvis_drop_m).map_err(
+            |e| match e {
+                super::stand::StandError::Model(m) => GaitError::Model(m),
+                super::stand::StandError::Unreachable { source, .. } => GaitError::Ik {
+                    what: format!(
+                        "stand pose with pelvis drop {} m",
+                        params.stand.pelvis_drop_m
+                    ),
+                    source,
+                },
+            },
+        )?;
+        Ok(Arc::new(GaitContext::new(robot, stand)?))
+    }
+
     /// Build for a robot standing in `stand`.
     pub fn new(robot: Arc<Robot>, stand: StandPose) -> Result<GaitContext, GaitError> {
         let feet = Feet::find(&robot)?;

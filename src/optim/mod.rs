@@ -151,6 +151,26 @@ pub fn evaluate_all<P: Problem>(problem: &P, xs: Vec<Vec<f64>>, threads: usize) 
     out
 }
 
+/// PBILc as `params` configure it (initial spread `initial_sigma_rad` around the problem's start),
+/// run with `seed` (not 0). The paper's optimiser and the default.
+pub fn run_pbilc<P: Problem>(
+    params: &crate::params::OptimizerParams,
+    problem: &P,
+    seed: u64,
+    observer: &mut dyn Observer,
+) -> RunResult {
+    let (lo, hi) = problem.bounds();
+    let sigma = vec![params.initial_sigma_rad; problem.dim()];
+    let mut opt = Pbilc::new(params.pbilc(), problem.initial(), &sigma, lo, hi);
+    let settings = RunSettings {
+        iterations: params.iterations,
+        seed,
+        threads: params.threads as usize,
+        tracked: 0,
+    };
+    run(problem, &mut opt, &settings, observer)
+}
+
 /// Run `optimizer` on `problem`. Deterministic for a given seed, whatever the thread count.
 pub fn run<P: Problem, O: Optimizer + ?Sized>(
     problem: &P,

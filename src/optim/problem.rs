@@ -58,6 +58,26 @@ impl GaitProblem {
         }
     }
 
+    /// The problem `params` describe, from `start` (default: the physically reasoned first guess).
+    pub fn from_params(
+        ctx: Arc<GaitContext>,
+        params: &crate::params::Params,
+        start: Option<KeyPoses>,
+    ) -> Result<GaitProblem, crate::gait::GaitError> {
+        let spec = params.gait.spec();
+        let start = match start {
+            Some(k) => k,
+            None => KeyPoses::initial(&ctx, &spec)?,
+        };
+        Ok(GaitProblem::new(
+            ctx,
+            spec,
+            params.cost.settings(),
+            start,
+            params.optimizer.search_radius_rad,
+        ))
+    }
+
     /// Variable names, `<key pose>.<joint>`.
     pub fn names(&self) -> &[String] {
         &self.names
