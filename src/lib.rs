@@ -10,6 +10,7 @@
 //! - [`model`]: the robot from its URDF: kinematics, dynamics, contact wrenches, ZMP.
 //! - [`gait`]: the standing pose, key poses and splines, the walker that streams setpoints.
 
+pub mod bag;
 pub mod gait;
 pub mod model;
 pub mod msgs;

@@ -31,6 +31,10 @@ enum Command {
     Export(cli::optimize::ExportArgs),
     /// Serve the cost function on stdin/stdout for external optimisers.
     Evaluate(cli::optimize::EvaluateArgs),
+    /// Inspect or recover a rosbag2 bag: `bag info DIR`, `bag recover DIR`.
+    Bag(cli::bag::BagArgs),
+    /// Publish a rosbag2 bag's messages at their recorded timing, like `ros2 bag play`.
+    Replay(cli::bag::ReplayArgs),
 }
 
 fn main() {
@@ -44,6 +48,8 @@ fn main() {
         Some(Command::Optimize(a)) => cli::optimize::run_optimize(a),
         Some(Command::Export(a)) => cli::optimize::run_export(a),
         Some(Command::Evaluate(a)) => cli::optimize::run_evaluate(a),
+        Some(Command::Bag(a)) => cli::bag::run_bag(a),
+        Some(Command::Replay(a)) => cli::bag::run_replay(a),
         None => cli::node::run(Default::default(), ros_args),
     };
     if let Err(e) = result {

@@ -2,11 +2,10 @@
 //! complete record of a file that was cut off (a recorder killed mid-chunk).
 
 use super::BagError;
-use super::metadata::{
-    BagInfo, FileInfo, Nanoseconds, SinceEpoch, TopicCount, TopicMetadata,
-};
+use super::metadata::{BagInfo, FileInfo, Nanoseconds, SinceEpoch, TopicCount, TopicMetadata};
 use mcap::records::MessageHeader;
 use mcap::sans_io::linear_reader::{LinearReadEvent, LinearReader, LinearReaderOptions};
+use mcap::write::NoSeek;
 use std::borrow::Cow;
 use std::collections::{BTreeMap, HashMap};
 use std::fs::File;
@@ -31,7 +30,7 @@ pub struct BagWriter {
     dir: PathBuf,
     file_name: String,
     path: PathBuf,
-    mcap: mcap::Writer<File>,
+    mcap: mcap::Writer<NoSeek<File>>,
     topics: Vec<WriterTopic>,
     counts: Vec<u64>,
     sequence: u32,
@@ -41,9 +40,9 @@ pub struct BagWriter {
 
 impl BagWriter {
     /// Create `dir` (which must not exist or be empty) and the MCAP file in it, with one channel
-    /// per topic (channel ids 1, 2, ... in the order given). The file is written unbuffered:
-    /// each finished chunk goes to the kernel at once, so a killed process leaves every chunk
-    /// before the current one on disk.
+    /// per topic (channel ids 1, 2, ... in the order given). The file is written unbuffered and
+    /// append-only: each finished chunk goes to the kernel whole, at once, so a killed process
+    /// leaves every chunk before the current one on disk.
     pub fn create(
         dir: &Path,
         topics: Vec<WriterTopic>,
@@ -73,7 +72,10 @@ impl BagWriter {
             .compression(compression)
             .compression_threads(0)
             .chunk_size(Some(chunk_size))
-            .create(file)
+            // Without seeking, each chunk is built in memory and appended whole once finished
+            // (with seeking, the open chunk would sit in the file behind a placeholder header).
+            .disable_seeking(true)
+            .create(NoSeek::new(file))
             .map_err(|e| BagError::mcap(&path, e))?;
         for t in &topics {
             let schema = mcap
@@ -241,6 +243,7 @@ pub struct McapMessages {
     /// chunk.
     pub truncated: bool,
     done: bool,
+    eof: bool,
 }
 
 impl McapMessages {
@@ -269,10 +272,14 @@ impl McapMessages {
             channels: HashMap::new(),
             truncated: false,
             done: false,
+            eof: false,
         })
     }
 
-    fn handle(&mut self, record: mcap::records::Record<'_>) -> Result<Option<McapRecord>, BagError> {
+    fn handle(
+        &mut self,
+        record: mcap::records::Record<'_>,
+    ) -> Result<Option<McapRecord>, BagError> {
         use mcap::records::Record;
         match record {
             Record::Schema { header, data } => {
@@ -334,6 +341,7 @@ impl Iterator for McapMessages {
                             return Some(Err(BagError::io(&self.path, e)));
                         }
                     };
+                    self.eof |= n == 0;
                     self.reader.notify_read(n);
                     continue;
                 }
@@ -356,6 +364,13 @@ impl Iterator for McapMessages {
                         return Some(Err(e));
                     }
                 },
+                // Whatever the reader makes of a record that the end of the file cut short
+                // (which error depends on where the cut is), it is the truncation.
+                Err(_) if self.eof => {
+                    self.truncated = true;
+                    self.done = true;
+                    return None;
+                }
                 Err(e) => {
                     self.done = true;
                     return Some(Err(BagError::mcap(&self.path, e)));

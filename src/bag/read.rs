@@ -115,7 +115,10 @@ impl Bag {
         let mut files = Vec::new();
         for f in &info.relative_file_paths {
             // rosbag2 has written paths with and without the directory's name in front.
-            let name = Path::new(f).file_name().map(PathBuf::from).unwrap_or_default();
+            let name = Path::new(f)
+                .file_name()
+                .map(PathBuf::from)
+                .unwrap_or_default();
             let path = dir.join(name);
             if !path.is_file() {
                 return Err(BagError::Invalid(format!(
@@ -257,7 +260,11 @@ impl Bag {
             .map(|m| m.len())
             .sum();
         let (start, end) = (s.first.unwrap_or(0), s.last);
-        let _ = writeln!(o, "Files:             {}", self.info.relative_file_paths.join(", "));
+        let _ = writeln!(
+            o,
+            "Files:             {}",
+            self.info.relative_file_paths.join(", ")
+        );
         let _ = writeln!(o, "Bag size:          {}", human_bytes(files));
         let _ = writeln!(o, "Storage id:        {}", self.storage());
         let _ = writeln!(o, "ROS distro:        {}", self.info.ros_distro);
@@ -266,12 +273,22 @@ impl Bag {
             "Duration:          {:.9}s",
             end.saturating_sub(start) as f64 * 1e-9
         );
-        let _ = writeln!(o, "Start:             {} ({:.9})", start, start as f64 * 1e-9);
+        let _ = writeln!(
+            o,
+            "Start:             {} ({:.9})",
+            start,
+            start as f64 * 1e-9
+        );
         let _ = writeln!(o, "End:               {} ({:.9})", end, end as f64 * 1e-9);
         let _ = writeln!(o, "Messages:          {total}");
         let _ = write!(o, "Topic information: ");
         let width = self.topics.iter().map(|t| t.name.len()).max().unwrap_or(0);
-        let twidth = self.topics.iter().map(|t| t.type_name.len()).max().unwrap_or(0);
+        let twidth = self
+            .topics
+            .iter()
+            .map(|t| t.type_name.len())
+            .max()
+            .unwrap_or(0);
         for (i, (t, n)) in self.topics.iter().zip(&s.counts).enumerate() {
             if i > 0 {
                 o.push_str("                   ");

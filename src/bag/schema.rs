@@ -96,7 +96,10 @@ pub fn definition(type_name: &str) -> Option<String> {
             &[
                 header[0],
                 header[1],
-                ("trajectory_msgs/JointTrajectoryPoint", JOINT_TRAJECTORY_POINT),
+                (
+                    "trajectory_msgs/JointTrajectoryPoint",
+                    JOINT_TRAJECTORY_POINT,
+                ),
                 ("builtin_interfaces/Duration", DURATION),
             ],
         )),

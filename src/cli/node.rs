@@ -28,6 +28,10 @@ pub struct NodeArgs {
     /// The robot's URDF (default: the embedded Robo-Erectus).
     #[arg(long, value_name = "FILE")]
     pub urdf: Option<PathBuf>,
+    /// Record /joint_trajectory, /zmp and /diagnostics into this new rosbag2 bag directory
+    /// (MCAP); overrides the parameter `node.record_dir`.
+    #[arg(long, value_name = "DIR")]
+    pub record: Option<PathBuf>,
 }
 
 /// What was found between `--ros-args` and `--` (or the end).
@@ -136,10 +140,13 @@ fn handle_signals(shutdown: Arc<Shutdown>) -> Result<()> {
 pub fn run(args: NodeArgs, ros: RosArgs) -> Result<()> {
     let shutdown = Shutdown::new();
     handle_signals(Arc::clone(&shutdown))?;
-    let (params, all) = match params_path(&args, &ros)? {
+    let (mut params, all) = match params_path(&args, &ros)? {
         Some(p) => (NodeParams::from_params_file(&p)?, Params::from_file(&p)?),
         None => (NodeParams::default(), Params::default()),
     };
+    if let Some(dir) = &args.record {
+        params.record_dir = dir.to_string_lossy().into_owned();
+    }
     let domain_id = config::domain_id_from_env()?;
     let mapping = params.service_mapping.resolve_from_env();
     let robot = match args.urdf.as_deref() {
@@ -229,6 +236,7 @@ mod tests {
         let a = NodeArgs {
             params: Some("b".into()),
             urdf: None,
+            record: None,
         };
         assert!(params_path(&a, &ros).is_err());
     }

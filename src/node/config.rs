@@ -81,6 +81,14 @@ pub struct NodeParams {
     /// CAP_SYS_NICE or an rtprio limit (`ulimit -r`); without either the node warns and runs at
     /// normal priority.
     pub servo_priority: u32,
+    /// Record `/joint_trajectory`, `/zmp` and `/diagnostics` as published into this new rosbag2
+    /// bag directory (MCAP storage); empty: do not record. `re-gait node --record DIR` sets it.
+    pub record_dir: String,
+    /// Chunk compression of the recording: `zstd` (default), `lz4` or `none`.
+    pub record_compression: crate::bag::Compression,
+    /// Target uncompressed size of a recording's chunks, KiB. Default 1024, bounds [16, 65536].
+    /// A chunk is also written out at least once a second.
+    pub record_chunk_kib: u32,
 }
 
 impl Default for NodeParams {
@@ -91,6 +99,9 @@ impl Default for NodeParams {
             service_mapping: ServiceMappingParam::Auto,
             diagnostics_period_s: 1.0,
             servo_priority: 50,
+            record_dir: String::new(),
+            record_compression: crate::bag::Compression::Zstd,
+            record_chunk_kib: 1024,
         }
     }
 }
@@ -158,6 +169,13 @@ impl NodeParams {
                 field: "servo_priority",
                 value: self.servo_priority.to_string(),
                 bound: "[0, 99] (SCHED_FIFO priority; 0: normal scheduling)",
+            });
+        }
+        if !(16..=65536).contains(&self.record_chunk_kib) {
+            return Err(ConfigError::OutOfRange {
+                field: "record_chunk_kib",
+                value: self.record_chunk_kib.to_string(),
+                bound: "[16, 65536] KiB",
             });
         }
         check_f64(

@@ -52,6 +52,9 @@ pub enum NodeError {
     /// A parameter or environment variable is bad.
     #[error(transparent)]
     Config(#[from] ConfigError),
+    /// The recording cannot be started.
+    #[error("--record: {0}")]
+    Record(String),
     /// The DDS side could not be set up.
     #[error("DDS setup ({what}): {message}")]
     Dds {
@@ -172,8 +175,13 @@ pub fn stream_qos() -> QosProfile {
     QosProfile::publisher_default()
         .reliability_reliable(WhenFull::Fail)
         .durability(Durability::Volatile)
-        .history(History::KeepLast { depth: 10 })
+        .history(History::KeepLast {
+            depth: STREAM_DEPTH,
+        })
 }
+
+/// Keep-last depth of the streams' writers.
+pub const STREAM_DEPTH: usize = 10;
 
 /// QoS of the services (the rmw default: reliable, volatile, keep-last 10).
 pub fn service_qos() -> QosProfile {
@@ -264,6 +272,7 @@ pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
         services::Worker::spawn(setup.optimiser, waker).map_err(dds("the optimiser thread"))?;
 
     let robot = Arc::clone(setup.walker.robot());
+    let (recorder, servo_tap, diag_tap) = start_recorder(&setup.params)?;
     let (commands, command_rx) = mpsc::channel();
     let stats = Arc::new(ServoStats::default());
     let servo = servo::Servo {
@@ -277,6 +286,7 @@ pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
         zmp,
         stats: Arc::clone(&stats),
         commands: command_rx,
+        record: servo_tap,
     }
     .spawn()
     .map_err(dds("the servo thread"))?;
@@ -293,6 +303,14 @@ pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
     ));
     for n in &setup.notes {
         log.warn(n);
+    }
+    if let Some(r) = &recorder {
+        log.info(&format!(
+            "recording /joint_trajectory, /zmp and /diagnostics to {} ({} chunks of {} KiB)",
+            r.dir.display(),
+            setup.params.record_compression.name(),
+            setup.params.record_chunk_kib
+        ));
     }
     if let Err(e) = &realtime {
         log.warn(&format!(
@@ -315,6 +333,7 @@ pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
         },
         prev: diagnostics::Snapshot::take(&stats),
         stats,
+        record: diag_tap,
     };
     let period = Duration::from_secs_f64(setup.params.diagnostics_period_s);
     let mut next_diag = Instant::now() + period;
@@ -342,11 +361,61 @@ pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
         }
     }
     shell.log.info("shutting down");
-    let Shell { commands, .. } = shell;
+    let Shell {
+        commands,
+        log,
+        record,
+        ..
+    } = shell;
     drop(commands);
+    drop(record);
     // The loop sees the closed channel at once; it ends within one tick.
     let _ = servo.join();
+    // Every tap is gone now (the servo's with its thread, the shell's with the shell): the
+    // recorder writes its last chunk, the summary and metadata.yaml.
+    if let Some(r) = recorder {
+        let dropped = r.stats.dropped.load(Ordering::Relaxed);
+        let dir = r.dir.clone();
+        match r.finish() {
+            Ok(info) => log.info(&format!(
+                "bag {} closed: {} messages recorded, {dropped} dropped",
+                dir.display(),
+                info.message_count
+            )),
+            Err(e) => log.warn(&format!("bag {}: {e}", dir.display())),
+        }
+    }
     Ok(())
+}
+
+/// The recorder and its two taps (servo, diagnostics) when `record_dir` is set.
+type Recording = (
+    Option<crate::bag::Recorder>,
+    Option<crate::bag::Tap>,
+    Option<crate::bag::Tap>,
+);
+
+fn start_recorder(params: &NodeParams) -> Result<Recording, NodeError> {
+    if params.record_dir.is_empty() {
+        return Ok((None, None, None));
+    }
+    let opts = crate::bag::RecordOptions {
+        dir: params.record_dir.clone().into(),
+        compression: params.record_compression,
+        chunk_size: u64::from(params.record_chunk_kib) * 1024,
+        // Half a second of ticks at 1 kHz (two messages each) may wait for the writer.
+        pool: 1024,
+        buffer_bytes: 4096,
+    };
+    let (rec, mut taps) = crate::bag::Recorder::start(
+        &opts,
+        crate::bag::record::node_topics(STREAM_DEPTH as u32),
+        2,
+    )
+    .map_err(|e| NodeError::Record(e.to_string()))?;
+    let diag = taps.pop();
+    let servo = taps.pop();
+    Ok((Some(rec), servo, diag))
 }
 
 /// The node-thread side: servers, diagnostics, and the line to the servo loop.
@@ -359,6 +428,7 @@ struct Shell {
     diag_ctx: diagnostics::Context,
     prev: diagnostics::Snapshot,
     stats: Arc<ServoStats>,
+    record: Option<crate::bag::Tap>,
 }
 
 impl Shell {
@@ -420,7 +490,12 @@ impl Shell {
         self.diag_ctx.optimising = optimising;
         let status = diagnostics::status(&self.prev, &now, &self.diag_ctx);
         self.prev = now;
+        let msg = diagnostics::array(Time::now(), status);
+        if let Some(tap) = self.record.as_mut() {
+            let ns = msg.header.stamp.to_nanos().max(0) as u64;
+            tap.record(crate::bag::record::DIAGNOSTICS, ns, &msg);
+        }
         // Refused only when a reader stopped acknowledging; the next period tries again.
-        let _ = self.diag.publish(diagnostics::array(Time::now(), status));
+        let _ = self.diag.publish(msg);
     }
 }

@@ -129,6 +129,9 @@ pub struct Servo {
     pub stats: Arc<ServoStats>,
     /// Requests; the loop ends when every sender is gone.
     pub commands: Receiver<ServoCommand>,
+    /// The recorder's line, when recording: each tick's two messages are serialised into its
+    /// preallocated buffers and handed over without waiting (a full pool drops and counts).
+    pub record: Option<crate::bag::Tap>,
 }
 
 impl Servo {
@@ -306,6 +309,11 @@ impl Loop {
                 .publish(Shared(Arc::clone(&self.trajectory)))
                 .is_err(),
         ) + u64::from(self.s.zmp.publish(Shared(Arc::clone(&self.zmp))).is_err());
+        if let Some(tap) = self.s.record.as_mut() {
+            let ns = stamp.to_nanos().max(0) as u64;
+            tap.record(crate::bag::record::TRAJECTORY, ns, &*self.trajectory);
+            tap.record(crate::bag::record::ZMP, ns, &*self.zmp);
+        }
         let st = &self.s.stats;
         st.publish_failures.fetch_add(failures, Ordering::Relaxed);
         st.clamped.fetch_add(clamped, Ordering::Relaxed);

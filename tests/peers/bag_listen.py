@@ -1,0 +1,69 @@
+#!/usr/bin/env python3
+"""An independent Cyclone DDS subscriber for the bag tests: subscribes rt/joint_trajectory,
+rt/zmp and rt/diagnostics (reliable, keep-last 10000) and, for every valid sample, records its
+header.stamp, the time it was taken here (time.time_ns()) and its source timestamp (the
+writer's publish time). Ends --idle s after the last sample (or after --timeout s with none).
+Prints one JSON object: per topic, a list of [stamp_ns, taken_ns, source_ns].
+
+Run with CYCLONEDDS_URI pointing at tests/peers/cyclone_lo.xml on loopback.
+"""
+
+import argparse
+import json
+import sys
+import time
+
+from cyclonedds.core import InstanceState, Policy, Qos, ReadCondition, SampleState, ViewState, WaitSet
+from cyclonedds.domain import DomainParticipant
+from cyclonedds.sub import DataReader
+from cyclonedds.topic import Topic
+from cyclonedds.util import duration
+
+from dds_listen import DiagnosticArray, JointTrajectory, ZmpState
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--domain", type=int, required=True)
+    ap.add_argument("--idle", type=float, default=2.0)
+    ap.add_argument("--timeout", type=float, default=30.0)
+    ap.add_argument("--ready-file", help="written once the readers exist")
+    args = ap.parse_args()
+    dp = DomainParticipant(args.domain)
+    qos = Qos(Policy.Reliability.Reliable(duration(seconds=1)), Policy.Durability.Volatile,
+              Policy.History.KeepLast(10000))
+    readers = {
+        "/joint_trajectory": DataReader(dp, Topic(dp, "rt/joint_trajectory", JointTrajectory), qos=qos),
+        "/zmp": DataReader(dp, Topic(dp, "rt/zmp", ZmpState), qos=qos),
+        "/diagnostics": DataReader(dp, Topic(dp, "rt/diagnostics", DiagnosticArray), qos=qos),
+    }
+    ws = WaitSet(dp)
+    for r in readers.values():
+        ws.attach(ReadCondition(r, SampleState.Any | ViewState.Any | InstanceState.Any))
+    if args.ready_file:
+        open(args.ready_file, "w").write("ready\n")
+    got = {k: [] for k in readers}
+    t0 = time.monotonic()
+    last = None
+    while True:
+        now = time.monotonic()
+        if last is None and now - t0 > args.timeout:
+            break
+        if last is not None and now - last > args.idle:
+            break
+        ws.wait(duration(milliseconds=5))
+        for topic, r in readers.items():
+            for s in r.take(N=1000):
+                taken = time.time_ns()
+                if not hasattr(s, "header"):
+                    continue
+                st = s.header.stamp.sec * 1_000_000_000 + s.header.stamp.nanosec
+                src = getattr(getattr(s, "sample_info", None), "source_timestamp", 0) or 0
+                got[topic].append([st, taken, int(src)])
+                last = time.monotonic()
+    print(json.dumps(got))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
