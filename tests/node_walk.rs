@@ -372,7 +372,7 @@ fn all_at(samples: &[&Sample], pose: &[f64], tol: f64) -> Result<(), String> {
 /// value theorem |Δv| <= A dt. A = 1.25 max |a| seen in the stream + 0.1 rad/s² (the sampled
 /// accelerations need not hit the true maximum between samples). Two standing setpoints must be
 /// equal.
-fn no_jump(samples: &[Sample]) -> Result<(usize, f64), String> {
+fn no_jump(samples: &[Sample]) -> Result<(usize, f64, String), String> {
     let amax = samples
         .iter()
         .flat_map(|s| s.a.iter())
@@ -381,6 +381,7 @@ fn no_jump(samples: &[Sample]) -> Result<(usize, f64), String> {
     let a_bound = 1.25 * amax + 0.1;
     let mut checked = 0;
     let mut worst = 0.0_f64; // largest |Δq| / bound seen
+    let mut worst_at = String::new();
     let mut bad = Vec::new();
     for w in samples.windows(2) {
         let (p, n) = (&w[0], &w[1]);
@@ -410,7 +411,10 @@ fn no_jump(samples: &[Sample]) -> Result<(usize, f64), String> {
             let bound_q = dt * (p.v[j].abs() + n.v[j].abs()) / 2.0 + 0.5 * a_bound * dt * dt + 1e-6;
             let dv = (n.v[j] - p.v[j]).abs();
             let bound_v = a_bound * dt + 1e-6;
-            worst = worst.max(dq / bound_q);
+            if dq / bound_q > worst {
+                worst = dq / bound_q;
+                worst_at = format!("joint {j}, gait_time {gp} -> {gn}, dt {dt:.4} s");
+            }
             if (dq > bound_q || dv > bound_v) && bad.len() < 10 {
                 bad.push(format!(
                     "joint {j} at stamp {} (gait_time {gp} -> {gn}, dt {dt:.4} s, stamp dt \
@@ -422,7 +426,7 @@ fn no_jump(samples: &[Sample]) -> Result<(usize, f64), String> {
         }
     }
     if bad.is_empty() {
-        Ok((checked, worst))
+        Ok((checked, worst, worst_at))
     } else {
         Err(bad.join("\n"))
     }
@@ -508,9 +512,9 @@ fn optimize_apply_walks_smoothly() {
         assert!(tail.iter().all(|x| x.gait_time.is_none_or(|g| g == 0.0)));
 
         match no_jump(&s.samples) {
-            Ok((n, worst)) => {
-                eprintln!("no jump: {n} consecutive pairs checked, worst |Δq|/bound {worst:.3}")
-            }
+            Ok((n, worst, at)) => eprintln!(
+                "no jump: {n} consecutive pairs checked, worst |Δq|/bound {worst:.3} ({at})"
+            ),
             Err(e) => panic!("jumps in the stream:\n{e}"),
         }
         eprintln!("{}", stamp_skew(&s.samples));
@@ -696,17 +700,28 @@ fn bad_requests_are_refused_and_nothing_changes() {
             node.stderr()
         );
 
-        // The stream went on through the refusals, and the node stood still all along.
+        // The stream went on through the refusals, and the node stood still all along. (The
+        // refusals come back within milliseconds, so whether a setpoint arrives while one is
+        // pending is down to the scheduler: what is checked is that the stream is there after
+        // them and after the busy refusal.)
         let stand = s.samples[0].q.clone();
         all_at(&s.samples.iter().collect::<Vec<_>>(), &stand, 1e-12)
             .expect("the node moved while refusing");
         for (name, range) in [
-            ("the refusals", 1..after_bad as i64),
             ("after them", after_bad as i64..busy as i64),
             ("the busy pair and after", busy as i64..busy as i64 + 2),
         ] {
             let n = s.during(|i| range.contains(&i)).len();
-            assert!(n > 0, "no setpoints during {name}");
+            let per_step: Vec<(i64, usize, String)> = (-1..script.len() as i64)
+                .map(|i| {
+                    let end = s.report["steps"][i.max(0) as usize]["end_s"].to_string();
+                    (i, s.during(|k| k == i).len(), end)
+                })
+                .collect();
+            assert!(
+                n > 0,
+                "no setpoints during {name}; (step, setpoints, end_s): {per_step:?}"
+            );
         }
         assert!(
             s.samples
@@ -718,10 +733,13 @@ fn bad_requests_are_refused_and_nothing_changes() {
     });
 }
 
+/// `/walk true` walks with the current gait, and only `/optimize_gait` with `apply` makes a gait
+/// current (DESIGN.md section 3): before that, and after an optimisation without `apply`, it is
+/// refused with the NoGait message; after `/walk false` and a stand, `/walk true` walks again.
 #[test]
 fn walk_without_gait_then_after_gait() {
     let _one = serial();
-    with_timeout(Duration::from_secs(80), || {
+    with_timeout(Duration::from_secs(110), || {
         let dir = TempDir::new("nogait");
         let (node, domain) = start_node(&dir);
         let script = json!([
@@ -730,24 +748,30 @@ fn walk_without_gait_then_after_gait() {
             {"optimize_gait": {"iterations": 20, "seed": 3}, "timeout": 60},
             {"record": 1.0},
             {"walk": true, "timeout": 10},
+            {"optimize_gait": {"iterations": 20, "seed": 3, "apply": true}, "timeout": 60},
+            {"record": 3.0},
+            {"walk": false, "timeout": 10},
+            {"record": 7.0},
+            {"walk": true, "timeout": 10},
             {"record": 3.0},
         ]);
-        let s = session(domain, &script, &node, &dir, Duration::from_secs(75));
+        let s = session(domain, &script, &node, &dir, Duration::from_secs(105));
         let r = s.response(1);
         assert_eq!(r["success"], false, "{r}");
         assert_eq!(r["message"], NO_GAIT, "{r}");
         let r = s.response(2);
         assert_eq!(r["success"], true, "{r}");
         assert_eq!(r["feasible"], true, "{r}");
-        // Without apply the stream does not change.
         let stand = s.samples[0].q.clone();
-        all_at(&s.during(|i| i <= 3), &stand, 1e-12).expect("standing until /walk true");
         let r = s.response(4);
-        assert_eq!(
-            r["success"], true,
-            "/walk true after a successful /optimize_gait without apply: {r}"
-        );
-        let walking = s.during(|i| i == 5);
+        assert_eq!(r["success"], false, "without apply no gait is current: {r}");
+        assert_eq!(r["message"], NO_GAIT, "{r}");
+        all_at(&s.during(|i| i <= 4), &stand, 1e-12).expect("standing until the apply");
+        let r = s.response(5);
+        assert_eq!(r["success"], true, "{r}");
+        let r = s.response(9);
+        assert_eq!(r["success"], true, "/walk true with a current gait: {r}");
+        let walking = s.during(|i| i == 10);
         let moved = walking
             .iter()
             .map(|x| distance(&x.q, &stand))
@@ -763,4 +787,33 @@ fn walk_without_gait_then_after_gait() {
         }
         assert!(!node.stderr().contains("panicked"), "{}", node.stderr());
     });
+}
+
+/// The jump check itself catches a jump: a stream that walks smoothly (q = sin t, exact v and a)
+/// passes, and the same stream with one setpoint moved by 0.01 rad fails.
+#[test]
+fn no_jump_catches_a_jump() {
+    let stream = |bump: f64| -> Vec<Sample> {
+        (0..200)
+            .map(|k| {
+                let t = 0.01 * (k + 1) as f64;
+                let off = if k == 100 { bump } else { 0.0 };
+                Sample {
+                    step: 0,
+                    stamp_ns: 1_000_000_000 + k * 10_000_000,
+                    q: vec![t.sin() + off; 23],
+                    v: vec![t.cos(); 23],
+                    a: vec![-t.sin(); 23],
+                    names_ok: true,
+                    phase: Some(2),
+                    gait_time: Some(t - PERIOD),
+                }
+            })
+            .collect()
+    };
+    no_jump(&stream(0.0)).expect("a smooth stream");
+    assert!(
+        no_jump(&stream(0.01)).is_err(),
+        "a 0.01 rad jump went unseen"
+    );
 }

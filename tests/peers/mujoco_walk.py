@@ -1,0 +1,597 @@
+#!/usr/bin/env python3
+"""Replay a re-gait walk (walk.csv from `re-gait optimize`) on the URDF in MuJoCo.
+
+    mujoco_walk.py WALK.csv URDF [--json OUT] [--trace TRACE.csv] [--velocity-ff]
+
+The robot floats free on a floor and is driven only by position servos limited to the URDF's
+effort; nothing holds it up. Prints one JSON summary on stdout (and writes it to --json OUT);
+exit status 0 whether or not it passes: the caller (tests/simulate.rs) judges the figures, and the
+summary carries its own `pass` verdict and reasons.
+
+The model, and why each value (all derived from the URDF or from a hobby servo, none tuned to
+make a walk pass):
+
+* URDF loaded as a string with `<compiler fusestatic="false">` (else the massless sole links on
+  fixed joints vanish) and `discardvisual` (visuals duplicate the collision boxes).
+* A free joint on the root link `pelvis` (MuJoCo's URDF import welds the root otherwise).
+* Floor: a plane at z = 0, sliding friction 1.0 (rubber-ish sole on a carpet/board, the
+  "realistic ~1"), MuJoCo's default torsional 0.005 and rolling 1e-4. Contact softness
+  solref = (0.01 s, 1): a critically damped contact with a 10 ms time constant, at least 2 time
+  steps as MuJoCo requires for stability, stiff enough that the 4.6 kg robot sinks < 1 mm;
+  solimp MuJoCo's default. Elliptic friction cones (the pyramid approximation leaks tangential
+  force into the normal estimate, which would bias the centre of pressure).
+* Time step 1 ms (the servo rate), integrator implicitfast (implicit in the actuator damping).
+* Servos: one position actuator per revolute joint,
+    tau = clamp(kp (q_ref - q) - kv qdot, -effort, +effort)
+  - kp = effort / 3 deg = 2.94 / 0.05236 = 56.1 N m/rad: a digital hobby servo's proportional
+    band, full stall torque at about 3 degrees of error (an analogue servo is softer).
+  - kv = effort / no-load speed = 2.94 / 5.24 = 0.561 N m s/rad: the DC motor's back-EMF
+    torque-speed line (the servo's torque falls to zero at its no-load speed), the only damping a
+    hobby servo has.
+  - forcerange +-effort (2.94 N m) from the URDF, on the total (nothing exceeds stall torque).
+  - armature 0.01 kg m^2 per joint: the reflected rotor inertia of a 30 kg cm hobby servo
+    (rotor ~1e-7 kg m^2 times a ~300:1 gear ratio squared = ~0.01); it also keeps the light arm
+    links stable at 1 ms.
+  - joint ranges from the URDF (limits active).
+  - --velocity-ff adds the csv's joint velocity as a feed-forward: ctrl = q_ref + (kv/kp) qd_ref
+    turns the damping term into kv (qd_ref - qdot). Off by default (hobby servos take positions).
+* Self-collision: on between all links except parent/child pairs (MuJoCo's default) and pairs
+  that already overlap in the first pose of the csv (artefacts of the box geometry, listed in the
+  summary); contacts between the robot's own links during the walk are counted and reported.
+
+The run: the robot is placed at the csv's first row (base pose and joint angles), held by its
+servos for a 0.5 s settle, then fed the csv's joint positions row by row at 1 kHz. It stops early
+at a fall (torso tilt > 30 deg or pelvis below 70 % of its standing height).
+
+Measured: torso tilt (pelvis z axis vs world z), pelvis height vs standing (its height after the
+settle), forward progress of the pelvis (x after minus x before the replay), speed (progress
+over the time from the first planned lift-off to the last planned touchdown), the centre of
+pressure from the foot-floor contact forces (normal and friction forces of every contact on a
+foot, their moment about the floor point taken at z = 0), its signed margin to the support polygon
+the csv's phase column names (the stance foot's sole rectangle in single support, the hull of both
+soles in double support; > 0 inside), the planned ZMP (csv) vs the simulated CoP, servo tracking
+error and torque saturation, slip of the stance foot, steps made (touchdowns after >= 50 ms in the
+air), and where the soles end up against the plan.
+"""
+
+import argparse
+import json
+import math
+import re
+import sys
+
+import mujoco
+import numpy as np
+
+DT = 1e-3
+SETTLE_S = 0.5
+FRICTION = 1.0
+SOLREF = (0.01, 1.0)
+SERVO_ERROR_AT_STALL_RAD = math.radians(3.0)
+ARMATURE = 0.01
+TILT_FALL_DEG = 30.0
+HEIGHT_FALL_RATIO = 0.7
+COP_TOLERANCE_M = 0.002
+MIN_AIR_S = 0.05
+SOLES = ("left", "right")  # phase 0 = left stance, 1 = right stance, 2 = double
+
+
+def read_csv(path):
+    with open(path) as f:
+        header = f.readline().strip().split(",")
+    data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    if data.shape[1] != len(header):
+        sys.exit(f"{path}: {data.shape[1]} columns but {len(header)} names in the header")
+    return header, data
+
+
+def build_model(urdf_text, joint_names, kp_scale=1.0, effort_scale=1.0):
+    """The MJCF: URDF + free base + floor + light + servos. Returns (model, spec info)."""
+    text = re.sub(
+        r"(<robot\b[^>]*>)",
+        r'\1<mujoco><compiler fusestatic="false" discardvisual="true"/></mujoco>',
+        urdf_text,
+        count=1,
+    )
+    spec = mujoco.MjSpec.from_string(text)
+    spec.option.timestep = DT
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+    pelvis = spec.body("pelvis")
+    if pelvis is None:
+        sys.exit("no link `pelvis` in the URDF")
+    pelvis.add_freejoint(name="base")
+    floor = spec.worldbody.add_geom(
+        name="floor",
+        type=mujoco.mjtGeom.mjGEOM_PLANE,
+        size=[5, 5, 0.1],
+        friction=[FRICTION, 0.005, 1e-4],
+    )
+    floor.solref = SOLREF
+    spec.worldbody.add_light(pos=[0, 0, 3], dir=[0, 0, -1])
+    for g in spec.geoms:
+        g.solref = SOLREF
+    servo = {}
+    for j in spec.joints:
+        if j.type != mujoco.mjtJoint.mjJNT_HINGE:
+            continue
+        # The URDF effort arrives as the joint's actuator force range.
+        effort = float(j.actfrcrange[1]) if j.actfrclimited else None
+        if not effort:
+            sys.exit(f"joint {j.name}: no effort limit in the URDF")
+        kp = effort / SERVO_ERROR_AT_STALL_RAD * kp_scale
+        vel = _urdf_velocity(urdf_text, j.name)
+        kv = effort / vel * kp_scale
+        effort *= effort_scale
+        j.armature = ARMATURE
+        a = spec.add_actuator(name=j.name, target=j.name)
+        a.trntype = mujoco.mjtTrn.mjTRN_JOINT
+        a.set_to_position(kp=kp, kv=kv)
+        a.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
+        a.forcerange = [-effort, effort]
+        servo[j.name] = {"kp": kp, "kv": kv, "effort": effort, "no_load_speed": vel}
+    model = spec.compile()
+    names = [model.actuator(i).name for i in range(model.nu)]
+    if names != joint_names:
+        sys.exit(f"csv joints {joint_names} differ from the URDF's {names}")
+    return spec, model, servo
+
+
+def _urdf_velocity(urdf_text, joint):
+    m = re.search(
+        r'<joint\s+name="%s".*?<limit[^>]*velocity="([^"]+)"' % re.escape(joint), urdf_text, re.S
+    )
+    if not m:
+        sys.exit(f"joint {joint}: no velocity limit in the URDF")
+    return float(m.group(1))
+
+
+def foot_geom(model, side):
+    """The collision box of the `<side>_foot` link."""
+    body = model.body(f"{side}_foot").id
+    ids = [g for g in range(model.ngeom) if model.geom_bodyid[g] == body]
+    if len(ids) != 1 or model.geom_type[ids[0]] != mujoco.mjtGeom.mjGEOM_BOX:
+        sys.exit(f"{side}_foot: expected one box collision geom, found {ids}")
+    return ids[0]
+
+
+def sole_corners(data, model, g):
+    """The four bottom corners of a foot box in world, projected on the floor (2 x 4)."""
+    hx, hy, hz = model.geom_size[g]
+    R = data.geom_xmat[g].reshape(3, 3)
+    c = data.geom_xpos[g]
+    pts = [c + R @ np.array([sx * hx, sy * hy, -hz]) for sx, sy in ((1, 1), (-1, 1), (-1, -1), (1, -1))]
+    return np.array(pts)[:, :2]
+
+
+def hull(points):
+    """Convex hull, counter-clockwise (monotone chain)."""
+    pts = sorted(map(tuple, points))
+    if len(pts) < 3:
+        return np.array(pts)
+
+    def cross(o, a, b):
+        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+    lower, upper = [], []
+    for p in pts:
+        while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 0:
+            lower.pop()
+        lower.append(p)
+    for p in reversed(pts):
+        while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 0:
+            upper.pop()
+        upper.append(p)
+    return np.array(lower[:-1] + upper[:-1])
+
+
+def margin(poly, p):
+    """Signed distance from p to the edge of a CCW convex polygon, > 0 inside."""
+    best = math.inf
+    n = len(poly)
+    for i in range(n):
+        a, b = poly[i], poly[(i + 1) % n]
+        e = b - a
+        normal_in = np.array([-e[1], e[0]]) / np.linalg.norm(e)
+        best = min(best, float(normal_in @ (p - a)))
+    return best
+
+
+def tilt_deg(data, body):
+    return math.degrees(math.acos(max(-1.0, min(1.0, data.xmat[body][8]))))
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("walk_csv")
+    ap.add_argument("urdf")
+    ap.add_argument("--json", help="write the summary here too")
+    ap.add_argument("--trace", help="write a per-ms trace (CSV) here")
+    ap.add_argument("--velocity-ff", action="store_true", help="feed the csv's joint velocities forward")
+    ap.add_argument("--step-length", type=float, help="commanded step length, m (for the pass rule)")
+    ap.add_argument("--steps", type=int, default=10, help="commanded steps (for the pass rule; default 10)")
+    ap.add_argument("--self-collision-hops", type=int, default=3,
+                    help="exclude self-collision between links up to this many joints apart (default 3: "
+                    "across the hip and ankle compound joints; 1 = MuJoCo's parent/child rule only)")
+    diag = ap.add_argument_group("diagnostics only (NOT a hobby servo: never for the pass rule)")
+    diag.add_argument("--kp-scale", type=float, default=1.0, help="multiply the servo kp and kv")
+    diag.add_argument("--compliance-ff", action="store_true",
+                      help="prototype of a gait-side fix: command q + tau_<joint>/kp (the csv's planned torque "
+                      "over the servo stiffness) so the servo's deflection under load is pre-compensated")
+    diag.add_argument("--effort-scale", type=float, default=1.0, help="multiply the servo force range")
+    args = ap.parse_args()
+
+    header, rows = read_csv(args.walk_csv)
+    col = {n: i for i, n in enumerate(header)}
+    for n in ("t", "phase", "base_x", "base_z", "base_qw", "zmp_x", "zmp_y"):
+        if n not in col:
+            sys.exit(f"{args.walk_csv}: no column {n}")
+    j0, j1 = col["base_qz"] + 1, col["zmp_x"]
+    joint_names = header[j0:j1]
+    t_csv = rows[:, col["t"]]
+    if len(rows) > 1 and not np.allclose(np.diff(t_csv), DT, atol=1e-6):
+        sys.exit(f"{args.walk_csv}: samples are not at 1 kHz")
+    q_ref = rows[:, j0:j1]
+    qd_ref = np.gradient(q_ref, DT, axis=0)
+    tau_cols = [col.get("tau_" + j) for j in joint_names]
+    if args.compliance_ff and None in tau_cols:
+        sys.exit(f"{args.walk_csv}: --compliance-ff needs the tau_<joint> columns")
+    tau_ref = rows[:, tau_cols] if None not in tau_cols else None
+    phase = rows[:, col["phase"]].astype(int)
+
+    urdf_text = open(args.urdf).read()
+    spec, model, servo = build_model(urdf_text, joint_names, args.kp_scale, args.effort_scale)
+    data = mujoco.MjData(model)
+    pelvis = model.body("pelvis").id
+    qadr = np.array([model.jnt_qposadr[model.actuator_trnid[i, 0]] for i in range(model.nu)])
+    dadr = np.array([model.jnt_dofadr[model.actuator_trnid[i, 0]] for i in range(model.nu)])
+    feet = {s: foot_geom(model, s) for s in SOLES}
+    foot_of_geom = {g: s for s, g in feet.items()}
+    floor = model.geom("floor").id
+    kp = np.array([servo[n]["kp"] for n in joint_names])
+    kv = np.array([servo[n]["kv"] for n in joint_names])
+    effort = np.array([servo[n]["effort"] for n in joint_names])
+
+    # Initial state: the csv's first row.
+    r0 = rows[0]
+    data.qpos[0:3] = r0[col["base_x"] : col["base_x"] + 3]
+    data.qpos[3:7] = r0[col["base_qw"] : col["base_qw"] + 4]
+    data.qpos[qadr] = q_ref[0]
+    mujoco.mj_forward(model, data)
+    # Self-collision filter: MuJoCo skips parent/child pairs only; the hip (yaw, roll, pitch) and
+    # the ankle (pitch, roll) are compound joints whose small middle links leave the boxes on either
+    # side (pelvis/thigh, shank/foot) overlapping or touching within the joint range, so pairs up to
+    # `--self-collision-hops` joints apart are excluded too (listed in the summary). Any other
+    # self-contact during the walk is counted.
+    excluded = []
+    if args.self_collision_hops > 1:
+        parent = model.body_parentid
+        def chain(b):
+            out = [b]
+            while b != 0:
+                b = parent[b]
+                out.append(b)
+            return out
+        chains = {b: chain(b) for b in range(1, model.nbody)}
+        bodies_with_geoms = sorted(set(int(model.geom_bodyid[g]) for g in range(model.ngeom)) - {0})
+        for i, a in enumerate(bodies_with_geoms):
+            for b in bodies_with_geoms[i + 1 :]:
+                ca, cb = chains[a], chains[b]
+                common = next(x for x in ca if x in cb)
+                hops = ca.index(common) + cb.index(common)
+                if 1 < hops <= args.self_collision_hops:
+                    excluded.append((model.body(a).name, model.body(b).name))
+    if excluded:
+        for b1, b2 in excluded:
+            spec.add_exclude(bodyname1=b1, bodyname2=b2)
+        model = spec.compile()
+        data = mujoco.MjData(model)
+    data.qpos[0:3] = r0[col["base_x"] : col["base_x"] + 3]
+    data.qpos[3:7] = r0[col["base_qw"] : col["base_qw"] + 4]
+    data.qpos[qadr] = q_ref[0]
+    mujoco.mj_forward(model, data)
+    initial_self = sorted(
+        {
+            tuple(sorted((model.body(model.geom_bodyid[c.geom1]).name, model.body(model.geom_bodyid[c.geom2]).name)))
+            for c in (data.contact[i] for i in range(data.ncon))
+            if floor not in (c.geom1, c.geom2)
+        }
+    )
+    sole_z0 = {s: float(data.xpos[model.body(f"{s}_sole").id][2]) for s in SOLES}
+    mass = float(model.body_subtreemass[0])
+    weight = mass * 9.81
+
+    def set_ctrl(k):
+        c = q_ref[k].copy()
+        if args.velocity_ff:
+            c += kv / kp * qd_ref[k]
+        if args.compliance_ff:
+            c += tau_ref[k] / kp
+        data.ctrl[:] = c
+
+    def foot_wrenches():
+        """Per foot: total force and moment about the world origin, and contact count."""
+        out = {s: [np.zeros(3), np.zeros(3), 0] for s in SOLES}
+        self_contacts = 0
+        f6 = np.zeros(6)
+        pairs = set()
+        for i in range(data.ncon):
+            c = data.contact[i]
+            g1, g2 = c.geom1, c.geom2
+            if floor not in (g1, g2):
+                self_contacts += 1
+                pairs.add(tuple(sorted((model.body(model.geom_bodyid[g1]).name, model.body(model.geom_bodyid[g2]).name))))
+                continue
+            other = g2 if g1 == floor else g1
+            side = foot_of_geom.get(other)
+            mujoco.mj_contactForce(model, data, i, f6)
+            frame = c.frame.reshape(3, 3)  # rows: normal, tangent1, tangent2 (world)
+            f = frame.T @ f6[:3]  # force on geom2 by geom1, in world
+            if g1 != floor:
+                f = -f  # make it the force on the robot
+            if side is None:
+                side = "other:" + model.body(model.geom_bodyid[other]).name
+                out.setdefault(side, [np.zeros(3), np.zeros(3), 0])
+            p = c.pos.copy()
+            out[side][0] += f
+            out[side][1] += np.cross(p, f)
+            out[side][2] += 1
+        return out, pairs
+
+    # Settle: hold the first row.
+    settle_steps = int(round(SETTLE_S / DT))
+    for _ in range(settle_steps):
+        set_ctrl(0)
+        mujoco.mj_step(model, data)
+    stand_z = float(data.xpos[pelvis][2])
+    start_x = float(data.xpos[pelvis][0])
+    start_y = float(data.xpos[pelvis][1])
+    tilt_after_settle = tilt_deg(data, pelvis)
+
+    n = len(rows)
+    worst_tilt, worst_tilt_t = tilt_after_settle, t_csv[0]
+    min_height_ratio, min_height_t = 1.0, t_csv[0]
+    worst_margin, worst_margin_t, worst_margin_phase = math.inf, None, None
+    cop_zmp_err = []
+    fell, fall_t, fall_reason = False, None, None
+    max_err = np.zeros(model.nu)
+    sat_ms = np.zeros(model.nu, dtype=int)
+    other_contact_ms = 0
+    self_contact_ms = 0
+    self_pairs = {}
+    airborne_ms = 0
+    in_air = {s: 0 for s in SOLES}
+    touchdowns = {s: 0 for s in SOLES}
+    touch_x = {s: [] for s in SOLES}
+    stance_anchor = {}
+    max_slip, max_slip_t = 0.0, None
+    # Per planned single support: the swing foot's load and how early it touched down.
+    episodes = []
+    trace = [] if args.trace else None
+    contact_threshold = 0.02 * weight
+    for k in range(n):
+        set_ctrl(k)
+        mujoco.mj_step(model, data)
+        t = t_csv[k]
+        tilt = tilt_deg(data, pelvis)
+        z = float(data.xpos[pelvis][2])
+        if tilt > worst_tilt:
+            worst_tilt, worst_tilt_t = tilt, t
+        if z / stand_z < min_height_ratio:
+            min_height_ratio, min_height_t = z / stand_z, t
+        q = data.qpos[qadr]
+        err = np.abs(q - q_ref[k])
+        max_err = np.maximum(max_err, err)
+        force = data.actuator_force.copy()
+        sat = np.abs(force) >= effort * 0.999
+        sat_ms += sat
+        w, pairs = foot_wrenches()
+        if pairs:
+            self_contact_ms += 1
+            for pr in pairs:
+                self_pairs[pr] = self_pairs.get(pr, 0) + 1
+        others = [s for s in w if s not in SOLES]
+        if others:
+            other_contact_ms += 1
+        F = sum((v[0] for v in w.values()), np.zeros(3))
+        M = sum((v[1] for v in w.values()), np.zeros(3))
+        cop = None
+        m_k = None
+        if F[2] > contact_threshold:
+            cop = np.array([-M[1] / F[2], M[0] / F[2]])  # on the plane z = 0
+            ph = phase[k]
+            if ph in (0, 1):
+                poly = hull(sole_corners(data, model, feet[SOLES[ph]]))
+            else:
+                poly = hull(np.vstack([sole_corners(data, model, feet[s]) for s in SOLES]))
+            m_k = margin(poly, cop)
+            if m_k < worst_margin:
+                worst_margin, worst_margin_t, worst_margin_phase = m_k, t, int(ph)
+            zmp = rows[k, [col["zmp_x"], col["zmp_y"]]]
+            cop_zmp_err.append(float(np.linalg.norm(cop - zmp)))
+        else:
+            airborne_ms += 1
+        # Steps: a foot loaded less than 2 % of the weight is in the air.
+        for s in SOLES:
+            loaded = w[s][0][2] > contact_threshold
+            if not loaded:
+                in_air[s] += 1
+            else:
+                if in_air[s] * DT >= MIN_AIR_S:
+                    touchdowns[s] += 1
+                    touch_x[s].append(float(data.xpos[model.body(f"{s}_sole").id][0]))
+                in_air[s] = 0
+        ph_k = phase[k]
+        if ph_k in (0, 1):
+            if not episodes or episodes[-1]["end_k"] != k - 1 or episodes[-1]["phase"] != ph_k:
+                end = k
+                while end + 1 < n and phase[end + 1] == ph_k:
+                    end += 1
+                episodes.append({"phase": int(ph_k), "t0": float(t), "t1": float(t_csv[end]), "end_k": k,
+                                 "max_swing_load_N": 0.0, "first_swing_load_t": None, "air_ms": 0, "worst_margin_m": math.inf})
+            e = episodes[-1]
+            e["end_k"] = k
+            sw = float(w[SOLES[1 - ph_k]][0][2])
+            e["max_swing_load_N"] = max(e["max_swing_load_N"], sw)
+            # A touchdown: the swing foot loaded after it has been in the air.
+            if sw <= contact_threshold:
+                e["air_ms"] += 1
+            elif e["first_swing_load_t"] is None and e["air_ms"] * DT >= MIN_AIR_S:
+                e["first_swing_load_t"] = float(t)
+            if m_k is not None:
+                e["worst_margin_m"] = min(e["worst_margin_m"], m_k)
+        # Slip: horizontal drift of the planned stance foot while it carries load.
+        ph = phase[k]
+        for i, s in enumerate(SOLES):
+            stance = ph == i or ph == 2
+            loaded = w[s][0][2] > contact_threshold
+            pos = data.xpos[model.body(f"{s}_sole").id][:2].copy()
+            if stance and loaded:
+                if s not in stance_anchor:
+                    stance_anchor[s] = pos
+                slip = float(np.linalg.norm(pos - stance_anchor[s]))
+                if slip > max_slip:
+                    max_slip, max_slip_t = slip, t
+            else:
+                stance_anchor.pop(s, None)
+        if trace is not None:
+            trace.append(
+                [t, ph, *data.xpos[pelvis], tilt]
+                + list(rows[k, [col["zmp_x"], col["zmp_y"]]])
+                + (list(cop) if cop is not None else [math.nan, math.nan])
+                + [m_k if m_k is not None else math.nan]
+                + [w["left"][0][2], w["right"][0][2]]
+                + [float(err.max()), joint_names[int(err.argmax())], int(sat.sum())]
+                + list(q - q_ref[k])
+                + list(force)
+            )
+        if tilt > TILT_FALL_DEG or z < HEIGHT_FALL_RATIO * stand_z:
+            fell, fall_t = True, t
+            fall_reason = f"tilt {tilt:.1f} deg" if tilt > TILT_FALL_DEG else f"height {z / stand_z:.2f} of standing"
+            break
+
+    end_x = float(data.xpos[pelvis][0])
+    end_y = float(data.xpos[pelvis][1])
+    walking = np.nonzero(phase != 2)[0]
+    if len(walking):
+        walk_s = (walking[-1] - walking[0] + 1) * DT
+    else:
+        walk_s = 0.0
+    # Count single-support phases (a left/right alternation is one step each).
+    singles = 0
+    prev = None
+    for ph in phase:
+        if ph in (0, 1) and ph != prev:
+            singles += 1
+        prev = ph if ph in (0, 1) else prev
+    planned_base_dx = float(rows[-1, col["base_x"]] - rows[0, col["base_x"]])
+    progress = end_x - start_x
+    sole_final = {s: data.xpos[model.body(f"{s}_sole").id].tolist() for s in SOLES}
+    order = np.argsort(-max_err)
+    summary = {
+        "csv": args.walk_csv,
+        "urdf": args.urdf,
+        "model": {
+            "mass_kg": mass,
+            "timestep_s": DT,
+            "integrator": "implicitfast",
+            "cone": "elliptic",
+            "friction": FRICTION,
+            "solref": list(SOLREF),
+            "armature_kg_m2": ARMATURE,
+            "servo_kp_Nm_per_rad": float(kp[0]),
+            "servo_kv_Nms_per_rad": float(kv[0]),
+            "servo_effort_Nm": float(effort[0]),
+            "velocity_feedforward": bool(args.velocity_ff),
+            "diagnostic_kp_scale": args.kp_scale,
+            "diagnostic_effort_scale": args.effort_scale,
+            "diagnostic_compliance_ff": bool(args.compliance_ff),
+            "self_collision_hops": args.self_collision_hops,
+            "excluded_self_collisions": ["/".join(p) for p in excluded],
+            "self_contacts_in_first_pose": ["/".join(p) for p in initial_self],
+            "initial_sole_z_m": sole_z0,
+        },
+        "fell": fell,
+        "fall_time_s": fall_t,
+        "fall_reason": fall_reason,
+        "simulated_s": (k + 1) * DT,
+        "csv_s": n * DT,
+        "standing_height_m": stand_z,
+        "min_height_ratio": min_height_ratio,
+        "min_height_time_s": min_height_t,
+        "worst_tilt_deg": worst_tilt,
+        "worst_tilt_time_s": worst_tilt_t,
+        "tilt_after_settle_deg": tilt_after_settle,
+        "progress_m": progress,
+        "lateral_drift_m": end_y - start_y,
+        "planned_progress_m": planned_base_dx,
+        "walking_time_s": walk_s,
+        "speed_m_per_s": progress / walk_s if walk_s > 0 else 0.0,
+        "planned_single_supports": singles,
+        "steps": int(sum(touchdowns.values())),
+        "touchdowns": touchdowns,
+        "touchdown_sole_x_m": touch_x,
+        "final_sole_pos_m": sole_final,
+        "worst_cop_margin_m": worst_margin if worst_margin != math.inf else None,
+        "worst_cop_margin_time_s": worst_margin_t,
+        "worst_cop_margin_phase": worst_margin_phase,
+        "cop_tolerance_m": COP_TOLERANCE_M,
+        "cop_vs_planned_zmp_m": {
+            "mean": float(np.mean(cop_zmp_err)) if cop_zmp_err else None,
+            "max": float(np.max(cop_zmp_err)) if cop_zmp_err else None,
+        },
+        "unloaded_ms": airborne_ms,
+        "non_foot_floor_contact_ms": other_contact_ms,
+        "self_contact_ms": self_contact_ms,
+        "self_contact_pairs_ms": {"/".join(p): c for p, c in sorted(self_pairs.items(), key=lambda x: -x[1])},
+        "max_stance_slip_m": max_slip,
+        "max_stance_slip_time_s": max_slip_t,
+        "max_tracking_error_rad": {joint_names[i]: float(max_err[i]) for i in order[:6]},
+        "saturated_ms": {joint_names[i]: int(sat_ms[i]) for i in np.argsort(-sat_ms)[:6] if sat_ms[i]},
+    }
+    for e in episodes:
+        e.pop("end_k")
+        e["early_touchdown_ms"] = (
+            round((e["t1"] + DT - e["first_swing_load_t"]) * 1000) if e["first_swing_load_t"] is not None else 0
+        )
+    summary["single_supports"] = episodes
+    summary["worst_early_touchdown_ms"] = max((e["early_touchdown_ms"] for e in episodes), default=0)
+    summary["max_swing_foot_load_N"] = max((e["max_swing_load_N"] for e in episodes), default=0.0)
+    reasons = []
+    if fell:
+        reasons.append(f"fell at t = {fall_t:.3f} s ({fall_reason})")
+    if summary["worst_cop_margin_m"] is not None and worst_margin < -COP_TOLERANCE_M:
+        reasons.append(
+            f"CoP {-worst_margin * 1000:.1f} mm outside the support polygon at t = {worst_margin_t:.3f} s"
+        )
+    if args.step_length is not None:
+        need = 0.7 * args.step_length * args.steps
+        summary["required_progress_m"] = need
+        if progress < need:
+            reasons.append(f"progress {progress:.3f} m < 0.7 x {args.step_length} m x {args.steps} steps = {need:.3f} m")
+    if args.kp_scale != 1.0 or args.effort_scale != 1.0:
+        reasons.append("diagnostic servo model (kp/effort scaled): not a pass")
+    if args.compliance_ff:
+        reasons.append("diagnostic --compliance-ff (a proposed gait-side fix, not the csv as written): not a pass")
+    summary["pass"] = not reasons
+    summary["reasons"] = reasons
+    if trace is not None:
+        names = (
+            ["t", "phase", "pelvis_x", "pelvis_y", "pelvis_z", "tilt_deg", "zmp_x", "zmp_y", "cop_x", "cop_y",
+             "cop_margin", "fz_left", "fz_right", "max_err", "max_err_joint", "n_saturated"]
+            + [f"err_{j}" for j in joint_names]
+            + [f"tau_{j}" for j in joint_names]
+        )
+        with open(args.trace, "w") as f:
+            f.write(",".join(names) + "\n")
+            for r in trace:
+                f.write(",".join(x if isinstance(x, str) else f"{x:.6g}" for x in r) + "\n")
+    text = json.dumps(summary, indent=1)
+    if args.json:
+        with open(args.json, "w") as f:
+            f.write(text + "\n")
+    print(text)
+
+
+if __name__ == "__main__":
+    main()
