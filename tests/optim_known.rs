@@ -298,7 +298,7 @@ fn tune_gait() {
 struct Print;
 impl re_gait::optim::Observer for Print {
     fn on_iteration(&mut self, r: &re_gait::optim::IterationReport) {
-        if r.iteration % 5 == 0 {
+        if r.iteration.is_multiple_of(5) {
             println!(
                 "{:>4} {:>6} best {:.3e} so far {:.3e} sigma0 {:.3e}",
                 r.iteration, r.evaluations, r.best, r.best_so_far, r.tracked_sigma
