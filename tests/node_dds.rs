@@ -413,12 +413,6 @@ fn stream_at_100_hz_with_cyclone_services_then_sigterm() {
         assert_eq!(walk["response"]["message"], NO_GAIT);
         let stand = call(&["walk", "false"], "walk_false");
         assert_eq!(stand["response"]["success"], true, "{stand}");
-        let opt = call(&["optimize_gait", "--apply"], "optimize");
-        assert_eq!(opt["response"]["success"], false, "{opt}");
-        assert_eq!(
-            opt["response"]["message"],
-            "optimiser not available in this build"
-        );
         let report = result(listener, Duration::from_secs(40), &node);
         check_content(&report, 4);
         // The node logs each /walk on /rosout as well as on the terminal.

@@ -17,7 +17,7 @@ pub mod services;
 pub mod servo;
 
 pub use config::{ConfigError, Mapping, NodeParams, ServiceMappingParam};
-pub use services::{GaitOptimiser, Optimised, unavailable_optimiser};
+pub use services::{GaitOptimiser, Optimised};
 pub use servo::WalkerChange;
 
 use crate::gait::Walker;

@@ -57,18 +57,6 @@ where
     }
 }
 
-/// The answer while this build has no optimiser behind the service.
-pub const UNAVAILABLE: &str = "optimiser not available in this build";
-
-/// A stand-in that refuses every request.
-// TODO(lead): replace with the real optimiser (gait + optim modules) where the node is started
-// (`cli::node`), returning the result and, for `apply`, the walker change.
-pub fn unavailable_optimiser() -> Box<dyn GaitOptimiser> {
-    Box::new(|_: &OptimizeGaitRequest| {
-        Optimised::answer(OptimizeGaitResponse::refused(UNAVAILABLE))
-    })
-}
-
 /// Reject non-finite numbers, naming the field.
 pub fn check_finite(r: &OptimizeGaitRequest) -> Result<(), String> {
     for (name, v) in [
@@ -273,15 +261,6 @@ mod tests {
         };
         assert!(check_finite(&r).expect_err("NaN").contains("step_height"));
         check_finite(&OptimizeGaitRequest::default()).expect("zeros are fine");
-    }
-
-    #[test]
-    fn stand_in_refuses() {
-        let mut o = unavailable_optimiser();
-        let out = o.optimise(&OptimizeGaitRequest::default());
-        assert!(!out.response.success);
-        assert_eq!(out.response.message, UNAVAILABLE);
-        assert!(out.apply.is_none());
     }
 
     #[test]
