@@ -138,7 +138,16 @@ mod tests {
     fn nested_types_follow_separators() {
         let d = definition("trajectory_msgs/msg/JointTrajectory").expect("known");
         assert_eq!(d.matches(SEPARATOR).count(), 4);
-        assert!(d.contains("\nMSG: trajectory_msgs/JointTrajectoryPoint\nfloat64[] positions"));
+        let point = d
+            .find("\nMSG: trajectory_msgs/JointTrajectoryPoint\n")
+            .expect("the nested point type has its own section");
+        let next = d[point + 1..]
+            .find("\nMSG: ")
+            .map_or(d.len(), |i| point + 1 + i);
+        assert!(
+            d[point..next].contains("\nfloat64[] positions"),
+            "the point's section holds its fields"
+        );
         let z = definition("re_gait_msgs/msg/ZmpState").expect("known");
         assert!(z.contains("uint8 phase") && z.contains("MSG: builtin_interfaces/Time"));
         assert!(definition("std_msgs/msg/String").is_none());
