@@ -1,6 +1,6 @@
-//! A full-covariance Gaussian EDA with adaptive variance scaling: our default optimiser, stronger
-//! than the paper's univariate PBILc where the variables interact (they do: the three key poses
-//! of one leg).
+//! A full-covariance Gaussian EDA with adaptive variance scaling, meant as the default optimiser
+//! (not yet selectable in the params: issue 5), stronger than the paper's univariate PBILc where
+//! the variables interact (they do: the three key poses of one leg).
 //!
 //! The model is `N(mu, c C)`: a mean, a full covariance `C` and a scalar multiplier `c`. Each
 //! iteration samples `P` candidates (clamped into the bounds), ranks them together with the best
