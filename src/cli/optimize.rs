@@ -299,6 +299,7 @@ pub fn write_outputs(
     )?;
     let (walk_eval, walk) = walk_records(plan, settings, WALK_STEPS)?;
     w("walk.csv", &trajectory_csv(&file.joint_names, &walk))?;
+    w("animation.svg", &report::animation::walk_svg(plan, &walk))?;
     if !walk_eval.feasible {
         eprintln!(
             "warning: the walk from standing through {WALK_STEPS} steps and back is not feasible: {:?}",

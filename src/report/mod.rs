@@ -23,8 +23,9 @@
 //! significant digits, all text XML-escaped. Non-finite values (NaN, ±inf) are skipped — the
 //! lines join the neighbouring finite points — and never written; a constant series gets a
 //! padded range; empty input still gives a valid document with a "no data" note. The drawing
-//! engine is in [`svg`].
+//! engine is in [`svg`]; the stick-figure animation of a walk is in [`animation`].
 
+pub mod animation;
 pub mod svg;
 
 use svg::{
