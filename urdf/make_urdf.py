@@ -133,8 +133,9 @@ SOLE_FORWARD = 0.01
 SERVO = 0.06  # [A] one hobby servo, 55-65 g class
 
 # Each link: list of solid mass boxes (mass, size xyz, centre xyz in the link
-# frame) and one collision/visual box (size, centre).  For links made of one
-# box the collision box is that box.  Left-side values; the right side is the
+# frame) and one visual box (size, centre).  For links made of one box the
+# visual box is that box.  The collision box is the visual box, cut back for
+# the links in COLLISION_TRIM below.  Left-side values; the right side is the
 # mirror image in y.  Masses [A]; they total 4.6 kg [P].
 #
 # Which servo body each link carries (23 in all [P]):
@@ -190,6 +191,55 @@ BIG_LINKS = {
     # camera, its bracket and the head shell
     "head": {"parts": [(0.16, (0.07, 0.07, 0.08), (0.0, 0.0, 0.04))]},
 }
+def trim(box, x=(0.0, 0.0), y=(0.0, 0.0), z=(0.0, 0.0)):
+    """The box (size, centre) with (from the - face, from the + face) cut off
+    along each axis, m."""
+    size, centre = box
+    cuts = (x, y, z)
+    return (tuple(round(size[k] - cuts[k][0] - cuts[k][1], 12) for k in range(3)),
+            tuple(round(centre[k] + (cuts[k][0] - cuts[k][1]) / 2, 12) + 0.0 for k in range(3)))
+
+
+# Collision boxes.  A link's visual box is its mass box (or its "box" above);
+# its collision box is that box with some faces cut back, so that no two
+# collision boxes of links more than one joint apart touch anywhere in the
+# joint ranges the gait uses.  Simulators (MuJoCo, and most others) skip only
+# parent/child pairs; without the cuts the boxes at the compound hip (yaw, roll,
+# pitch) and ankle (pitch, roll) overlap at the stand and throughout a walk.
+# There the solid boxes stand for brackets that nest around each other (a U
+# bracket straddles the cross block, the next U bracket straddles that) and
+# whose ends are rounded about the joint axes; a box cannot be rounded, so it
+# stops where the rounding starts.  The inertias are still those of the full
+# mass boxes (mass_properties reads "parts" only), and the foot boxes, which
+# define the soles, are not cut.
+# [A] cuts in m, (from the - face, from the + face) per axis, left side:
+COLLISION_TRIM = {
+    # 15 mm off the bottom: the box now ends 20 mm above the hip points, not
+    # 5 mm (the lower part holds the hip yaw servo horns, cut out around the
+    # hip yaw brackets).  Clears the rolled hip cross block and the thigh.
+    "pelvis": {"z": (0.015, 0.0)},
+    # 5 mm off the bottom: the hip yaw bracket ends at the hip point, where its
+    # arms hold the roll shaft.  Clears the thigh's upper end at hip flexion.
+    "hip_yaw_link": {"z": (0.005, 0.0)},
+    # the cross block's core, 0.045 x 0.03 x 0.02 (10 mm off each side in y,
+    # 12.5 mm off top and bottom): its shafts run into the brackets around it.
+    # Its corners stay below the pelvis box through hip roll.
+    "hip_roll_link": {"y": (0.01, 0.01), "z": (0.0125, 0.0125)},
+    # 35 mm off the top: the box runs from the knee to 35 mm below the hip
+    # point.  Clears the pelvis and hip yaw boxes at hip flexion with roll.
+    "thigh": {"z": (0.0, 0.035)},
+    # 20 mm off the bottom: the box runs from the knee to 20 mm above the
+    # ankle axis, 35 mm above the foot box (was 15 mm, touching it at about
+    # 31 deg of ankle dorsiflexion, while the stand is at 32 deg).
+    "shank": {"z": (0.02, 0.0)},
+}
+# Checked by python3 urdf/make_urdf.py --check (zero pose, no rotation) and in
+# MuJoCo over a walk and the gait's joint ranges by tests/peers/collision_scan.py.
+for _name, _cuts in COLLISION_TRIM.items():
+    _spec = BIG_LINKS[_name]
+    _box = _spec.get("box", (_spec["parts"][0][1], _spec["parts"][0][2]))
+    _spec["collision"] = trim(_box, **_cuts)
+
 BIG_TOTAL_MASS = 4.6   # [P]
 BIG_HEIGHT = 0.60      # [P]
 
@@ -248,15 +298,19 @@ def mirror_y(v):
 
 
 def side_link(spec, side):
-    """Link spec for one side (right = mirror image of left in y)."""
+    """Link spec for one side (right = mirror image of left in y): the mass
+    boxes, the visual box ("box") and the collision box (the visual box unless
+    trimmed, see COLLISION_TRIM)."""
     parts = spec["parts"]
     box = spec.get("box", (parts[0][1], parts[0][2]) if len(parts) == 1 else None)
     if box is None:
-        raise ValueError("multi-box link needs an explicit collision box")
+        raise ValueError("multi-box link needs an explicit visual/collision box")
+    collision = spec.get("collision", box)
     if side == "right":
         parts = [(pm, size, mirror_y(c)) for pm, size, c in parts]
         box = (box[0], mirror_y(box[1]))
-    return {"parts": parts, "box": box}
+        collision = (collision[0], mirror_y(collision[1]))
+    return {"parts": parts, "box": box, "collision": collision}
 
 
 # ---------------------------------------------------------------------------
@@ -388,7 +442,6 @@ def link_xml(name, spec, out):
         out.append('  <link name="%s"/>' % name)
         return
     m, com, inertia = mass_properties(spec["parts"])
-    size, centre = spec["box"]
     out.append('  <link name="%s">' % name)
     out.append('    <inertial>')
     out.append('      <origin xyz="%s" rpy="0 0 0"/>' % vec(com))
@@ -398,6 +451,7 @@ def link_xml(name, spec, out):
                   fmt(inertia[1][1]), fmt(inertia[1][2]), fmt(inertia[2][2])))
     out.append('    </inertial>')
     for tag in ("visual", "collision"):
+        size, centre = spec["box" if tag == "visual" else "collision"]
         out.append('    <%s>' % tag)
         out.append('      <origin xyz="%s" rpy="0 0 0"/>' % vec(centre))
         out.append('      <geometry>')
@@ -521,6 +575,9 @@ def parse_urdf(path):
     return robot.get("name"), links, joints
 
 
+ZERO_POSE_CLEARANCE = 0.005  # m
+
+
 def check_common(c, path, expected_names, root_name, total_mass, height,
                  sole_gap_min, pitch_only):
     name, links, joints = parse_urdf(path)
@@ -608,8 +665,18 @@ def check_common(c, path, expected_names, root_name, total_mass, height,
              for l in massive), "every other link has an inertial with positive mass")
     c.ok(all(len(links[l]["collision"]) == 1 and len(links[l]["visual"]) == 1
              and links[l]["collision"][0]["size"] is not None
-             and links[l]["collision"][0] == links[l]["visual"][0] for l in massive),
-         "one collision box and a matching visual box per massive link")
+             and links[l]["visual"][0]["size"] is not None for l in massive),
+         "one collision box and one visual box per massive link")
+
+    def within(l):
+        b, v = links[l]["collision"][0], links[l]["visual"][0]
+        return all(v["xyz"][k] - v["size"][k] / 2 - 1e-12 <= b["xyz"][k] - b["size"][k] / 2
+                   and b["xyz"][k] + b["size"][k] / 2 <= v["xyz"][k] + v["size"][k] / 2 + 1e-12
+                   for k in range(3))
+    trimmed = [l for l in massive if links[l]["collision"][0] != links[l]["visual"][0]]
+    c.ok(all(within(l) for l in massive),
+         "each collision box lies within its visual box (trimmed: %s)"
+         % (", ".join(trimmed) or "none"))
     c.ok(all(links[l]["inertial"]["rpy"] == (0.0, 0.0, 0.0)
              and links[l]["collision"][0]["rpy"] == (0.0, 0.0, 0.0) for l in massive),
          "inertial and collision origins have rpy = 0 0 0")
@@ -669,6 +736,19 @@ def check_common(c, path, expected_names, root_name, total_mass, height,
     lf, rf = boxes["left_foot"], boxes["right_foot"]
     gap = lf[1][0] - rf[1][1]
     c.ok(gap >= sole_gap_min, "foot boxes do not overlap, gap in y %.4f m" % gap)
+
+    # Simulators skip only parent/child pairs, so every other pair of collision
+    # boxes must be apart (at the zero pose here; tests/peers/collision_scan.py
+    # scans the walk's joint ranges in MuJoCo).
+    def box_gap(a, b):
+        return max(max(a[k][0] - b[k][1], b[k][0] - a[k][1]) for k in range(3))
+    near = [(box_gap(boxes[a], boxes[b]), a, b)
+            for i, a in enumerate(massive) for b in massive[i + 1:]
+            if not (parent_of.get(a, {}).get("parent") == b
+                    or parent_of.get(b, {}).get("parent") == a)]
+    g, a, b = min(near)
+    c.ok(g >= ZERO_POSE_CLEARANCE, "zero pose: collision boxes of links more than one joint "
+         "apart are >= %g m apart (closest %s/%s, %.4f m)" % (ZERO_POSE_CLEARANCE, a, b, g))
 
     com = [sum(links[l]["inertial"]["mass"] * (pos[l][k] + links[l]["inertial"]["com"][k])
                for l in massive) / m_total for k in range(3)]
@@ -766,7 +846,7 @@ def check_all():
          % (sfb["size"], sfb["xyz"][0]))
 
     # big-robot table
-    print("robo_erectus links (mass kg, box size m, box centre m, COM m in the link frame):")
+    print("robo_erectus links (mass kg, collision box size m, its centre m, COM m in the link frame):")
     for l, info in big["links"].items():
         if info["inertial"] is None:
             continue

@@ -18,9 +18,9 @@
       </geometry>
     </visual>
     <collision>
-      <origin xyz="0.0 0.0 0.0" rpy="0 0 0"/>
+      <origin xyz="0.0 0.0 0.0075" rpy="0 0 0"/>
       <geometry>
-        <box size="0.1 0.14 0.05"/>
+        <box size="0.1 0.14 0.035"/>
       </geometry>
     </collision>
   </link>
@@ -44,9 +44,9 @@
       </geometry>
     </visual>
     <collision>
-      <origin xyz="0.0 0.0 0.01" rpy="0 0 0"/>
+      <origin xyz="0.0 0.0 0.0125" rpy="0 0 0"/>
       <geometry>
-        <box size="0.05 0.04 0.03"/>
+        <box size="0.05 0.04 0.025"/>
       </geometry>
     </collision>
   </link>
@@ -72,7 +72,7 @@
     <collision>
       <origin xyz="0.0 0.0 0.0" rpy="0 0 0"/>
       <geometry>
-        <box size="0.045 0.05 0.045"/>
+        <box size="0.045 0.03 0.02"/>
       </geometry>
     </collision>
   </link>
@@ -96,9 +96,9 @@
       </geometry>
     </visual>
     <collision>
-      <origin xyz="0.0 0.0 -0.06" rpy="0 0 0"/>
+      <origin xyz="0.0 0.0 -0.0775" rpy="0 0 0"/>
       <geometry>
-        <box size="0.05 0.055 0.12"/>
+        <box size="0.05 0.055 0.085"/>
       </geometry>
     </collision>
   </link>
@@ -122,9 +122,9 @@
       </geometry>
     </visual>
     <collision>
-      <origin xyz="0.0 0.0 -0.06" rpy="0 0 0"/>
+      <origin xyz="0.0 0.0 -0.05" rpy="0 0 0"/>
       <geometry>
-        <box size="0.05 0.055 0.12"/>
+        <box size="0.05 0.055 0.1"/>
       </geometry>
     </collision>
   </link>
@@ -206,9 +206,9 @@
       </geometry>
     </visual>
     <collision>
-      <origin xyz="0.0 0.0 0.01" rpy="0 0 0"/>
+      <origin xyz="0.0 0.0 0.0125" rpy="0 0 0"/>
       <geometry>
-        <box size="0.05 0.04 0.03"/>
+        <box size="0.05 0.04 0.025"/>
       </geometry>
     </collision>
   </link>
@@ -234,7 +234,7 @@
     <collision>
       <origin xyz="0.0 0.0 0.0" rpy="0 0 0"/>
       <geometry>
-        <box size="0.045 0.05 0.045"/>
+        <box size="0.045 0.03 0.02"/>
       </geometry>
     </collision>
   </link>
@@ -258,9 +258,9 @@
       </geometry>
     </visual>
     <collision>
-      <origin xyz="0.0 0.0 -0.06" rpy="0 0 0"/>
+      <origin xyz="0.0 0.0 -0.0775" rpy="0 0 0"/>
       <geometry>
-        <box size="0.05 0.055 0.12"/>
+        <box size="0.05 0.055 0.085"/>
       </geometry>
     </collision>
   </link>
@@ -284,9 +284,9 @@
       </geometry>
     </visual>
     <collision>
-      <origin xyz="0.0 0.0 -0.06" rpy="0 0 0"/>
+      <origin xyz="0.0 0.0 -0.05" rpy="0 0 0"/>
       <geometry>
-        <box size="0.05 0.055 0.12"/>
+        <box size="0.05 0.055 0.1"/>
       </geometry>
     </collision>
   </link>
