@@ -35,9 +35,12 @@ make a walk pass):
   - joint ranges from the URDF (limits active).
   - --velocity-ff adds the csv's joint velocity as a feed-forward: ctrl = q_ref + (kv/kp) qd_ref
     turns the damping term into kv (qd_ref - qdot). Off by default (hobby servos take positions).
-* Self-collision: on between all links except parent/child pairs (MuJoCo's default) and pairs
-  that already overlap in the first pose of the csv (artefacts of the box geometry, listed in the
-  summary); contacts between the robot's own links during the walk are counted and reported.
+* Self-collision: on between all links except parent/child pairs, MuJoCo's own rule and nothing
+  more: the URDF's collision boxes are trimmed where they meet at the compound hip and ankle
+  joints so that no other pair touches in the gait's joint ranges (urdf/make_urdf.py, checked by
+  tests/peers/collision_scan.py). `--self-collision-hops N` (N > 1) also excludes pairs of links
+  up to N joints apart, for a model whose boxes overlap there (listed in the summary). Contacts
+  between the robot's own links are counted and reported, those in the first pose listed.
 
 The run: the robot is placed at the csv's first row (base pose and joint angles), held by its
 servos for a 0.5 s settle, then fed the csv's joint positions row by row at 1 kHz. It stops early
@@ -210,9 +213,9 @@ def main():
     ap.add_argument("--velocity-ff", action="store_true", help="feed the csv's joint velocities forward")
     ap.add_argument("--step-length", type=float, help="commanded step length, m (for the pass rule)")
     ap.add_argument("--steps", type=int, default=10, help="commanded steps (for the pass rule; default 10)")
-    ap.add_argument("--self-collision-hops", type=int, default=3,
-                    help="exclude self-collision between links up to this many joints apart (default 3: "
-                    "across the hip and ankle compound joints; 1 = MuJoCo's parent/child rule only)")
+    ap.add_argument("--self-collision-hops", type=int, default=1,
+                    help="exclude self-collision between links up to this many joints apart (default 1: "
+                    "MuJoCo's parent/child rule only; 3 spans the hip and ankle compound joints)")
     diag = ap.add_argument_group("diagnostics only (NOT a hobby servo: never for the pass rule)")
     diag.add_argument("--kp-scale", type=float, default=1.0, help="multiply the servo kp and kv")
     diag.add_argument("--compliance-ff", action="store_true",
@@ -258,11 +261,10 @@ def main():
     data.qpos[3:7] = r0[col["base_qw"] : col["base_qw"] + 4]
     data.qpos[qadr] = q_ref[0]
     mujoco.mj_forward(model, data)
-    # Self-collision filter: MuJoCo skips parent/child pairs only; the hip (yaw, roll, pitch) and
-    # the ankle (pitch, roll) are compound joints whose small middle links leave the boxes on either
-    # side (pelvis/thigh, shank/foot) overlapping or touching within the joint range, so pairs up to
-    # `--self-collision-hops` joints apart are excluded too (listed in the summary). Any other
-    # self-contact during the walk is counted.
+    # Self-collision filter: MuJoCo skips parent/child pairs only. With `--self-collision-hops` > 1
+    # pairs up to that many joints apart are excluded too (listed in the summary), for a model
+    # whose boxes overlap across the compound hip or ankle joints. Any other self-contact during
+    # the walk is counted.
     excluded = []
     if args.self_collision_hops > 1:
         parent = model.body_parentid
