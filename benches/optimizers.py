@@ -13,6 +13,14 @@ evaluations for every optimiser:
   1 + P * iterations; the exact count is read back from gait.yaml (`optimizer.evaluations`), with
   the final best cost (`evaluation.cost`) and the convergence history (`history[]`).
 
+Smaller budgets are prefixes of the largest: each (URDF, optimiser, seed) is run once, to the
+largest budget, and the result at a smaller budget b is the best cost after exactly b + 1
+evaluations of that run. This is exact, not an approximation, because no optimiser here looks at
+the budget: CMA-ES asks the same generations whatever the budget (a run to b would cut the
+generation that crosses b + 1 at the same candidate), and ours run iteration by iteration with
+P dividing every budget (B/P iterations are the first B/P of a longer run, bit for bit). The
+wall time of a prefix is read at that point (CMA-ES) or pro-rated by evaluations (ours).
+
 Both URDFs use their own cost settings (the 23-DOF robot's defaults; `--preset paper` for the
 7-link model) and every optimiser on one URDF sees the same cost function. Seeds are 1..N.
 
@@ -22,7 +30,7 @@ convergence.svg (best so far against evaluations, median over seeds, quartile ba
 
     benches/optimizers.sh                                   # 10 seeds, budgets 4000 and 8000
     benches/optimizers.sh --seeds 3 --budgets 4000          # a quick look
-    benches/optimizers.py --binary target/release/re-gait --optimizers cmaes,pbilc --urdfs paper
+    benches/optimizers.py --binary target/release/re-gait --optimizers cmaes,eda --urdfs paper
 """
 
 import argparse
@@ -51,6 +59,12 @@ URDF_ALIASES = {"default": "robo_erectus", "robo_erectus": "robo_erectus", "pape
 # `algorithm` is passed as `--algorithm` when the binary has that flag; an optimiser that needs
 # it is skipped when the binary does not.
 OURS = {
+    "eda": {
+        "label": "eda (default)",
+        "algorithm": "eda",
+        "needs_algorithm": True,
+        "flags": ["--population", "16", "--selected", "4"],
+    },
     "paper": {
         "label": "PBILc alpha 0.01 (paper)",
         "algorithm": "pbilc",
@@ -63,15 +77,9 @@ OURS = {
         "needs_algorithm": False,
         "flags": ["--population", "40", "--selected", "20", "--learning-rate", "0.1"],
     },
-    "eda": {
-        "label": "Gaussian EDA (full covariance, AVS)",
-        "algorithm": "eda",
-        "needs_algorithm": True,
-        "flags": [],
-    },
 }
 CMA_LABEL = "CMA-ES (cmaes {v}, lambda {lam})"
-COLOURS = {"cmaes": "#d62728", "paper": "#7f7f7f", "pbilc": "#1f77b4", "eda": "#2ca02c"}
+COLOURS = {"cmaes": "#d62728", "eda": "#2ca02c", "paper": "#7f7f7f", "pbilc": "#1f77b4"}
 
 
 def parse_args():
@@ -82,16 +90,13 @@ def parse_args():
     ap.add_argument("--urdfs", default="robo_erectus,paper", help="robo_erectus (or default), paper")
     ap.add_argument(
         "--optimizers",
-        default="cmaes,paper,pbilc,eda",
-        help="comma-separated: cmaes, paper (PBILc alpha 0.01), pbilc (alpha 0.1), eda",
+        default="cmaes,eda,paper,pbilc",
+        help="comma-separated: cmaes, eda (our default), paper (PBILc alpha 0.01), pbilc (alpha 0.1)",
     )
     ap.add_argument("--jobs", type=int, default=2, help="runs at once (each uses one core)")
     ap.add_argument("--sigma", type=float, default=0.02, help="initial step size of CMA-ES, rad")
     ap.add_argument(
         "--cma-population", type=int, default=0, help="CMA-ES lambda (0: its default 4 + 3 ln n)"
-    )
-    ap.add_argument(
-        "--eda-population", type=int, default=40, help="population P of the eda runs (for B/P)"
     )
     ap.add_argument("--out", default="target/bench-optimizers", help="output directory")
     return ap.parse_args()
@@ -145,8 +150,9 @@ def describe(binary, urdf_args):
 # The runs
 
 
-def run_cmaes(binary, urdf, budget, seed, sigma, lam):
-    """CMA-ES from the initial point, exactly budget + 1 evaluations."""
+def run_cmaes(binary, urdf, budgets, seed, sigma, lam):
+    """CMA-ES from the initial point to the largest budget; the result at each budget b is the
+    best after exactly b + 1 evaluations."""
     d = describe(binary, URDFS[urdf]["args"])
     lower, upper = np.array(d["lower"]), np.array(d["upper"])
     x0 = np.array(d["initial"])
@@ -159,26 +165,34 @@ def run_cmaes(binary, urdf, budget, seed, sigma, lam):
     )
     ev = Evaluator(binary, URDFS[urdf]["args"])
     started = time.monotonic()
+    last = max(budgets)
+    out = {}
     try:
         best = ev.costs([x0])[0]
         history = [[ev.count, best]]
-        while ev.count < budget + 1:
+        while ev.count < last + 1:
             xs = [opt.ask() for _ in range(opt.population_size)]
-            take = min(len(xs), budget + 1 - ev.count)
+            take = min(len(xs), last + 1 - ev.count)
+            before = ev.count
             costs = ev.costs(xs[:take])
+            for b in budgets:
+                if before < b + 1 <= ev.count:
+                    at = min([best] + costs[: b + 1 - before])
+                    out[b] = {
+                        "evaluations": b + 1,
+                        "final": at,
+                        "history": history + [[b + 1, at]],
+                        "elapsed_s": time.monotonic() - started,
+                    }
             best = min(best, min(costs))
             history.append([ev.count, best])
             if take == len(xs):
                 opt.tell(list(zip(xs, costs)))
     finally:
         ev.close()
-    return {
-        "evaluations": ev.count,
-        "final": best,
-        "history": history,
-        "elapsed_s": time.monotonic() - started,
-        "population": opt.population_size,
-    }
+    for r in out.values():
+        r["population"] = opt.population_size
+    return out
 
 
 def read_gait(path):
@@ -204,38 +218,57 @@ def read_gait(path):
     return sections, history
 
 
-def run_ours(binary, urdf, budget, seed, name, has_algorithm, population):
+def run_ours(binary, urdf, budgets, seed, name, has_algorithm):
+    """One `re-gait optimize` run to the largest budget; the result at each budget b is the best
+    so far after iteration b / P (exactly b + 1 evaluations)."""
     spec = OURS[name]
     flags = list(spec["flags"])
     if has_algorithm:
         flags = ["--algorithm", spec["algorithm"], *flags]
-    if name == "eda":
-        flags += ["--population", str(population)]
-    p = population if name == "eda" else int(flags[flags.index("--population") + 1])
-    iterations = budget // p
+    p = int(flags[flags.index("--population") + 1])
+    bad = [b for b in budgets if b % p]
+    if bad:
+        raise SystemExit(f"{name}: budgets {bad} are not multiples of its population {p}")
+    iterations = max(budgets) // p
     with tempfile.TemporaryDirectory(prefix="re-gait-bench-") as tmp:
         cmd = [binary, "optimize", *URDFS[urdf]["args"], *flags, "--seed", str(seed)]
         cmd += ["--iterations", str(iterations), "--threads", "1", "--quiet", "--out", tmp]
         started = time.monotonic()
-        subprocess.run(cmd, check=True, capture_output=True, text=True)
+        done = subprocess.run(cmd, capture_output=True, text=True)
         elapsed = time.monotonic() - started
-        sections, hist = read_gait(Path(tmp) / "gait.yaml")
+        gait = Path(tmp) / "gait.yaml"
+        # gait.yaml is written first; a later failure (the walk or a picture) does not change
+        # the optimisation's result, so it is reported, not fatal.
+        if done.returncode != 0 and not gait.exists():
+            raise RuntimeError(f"{cmd} failed: {done.stderr.strip()}")
+        warning = done.stderr.strip().splitlines()[-1] if done.returncode != 0 else None
+        if warning:
+            print(f"warning: {name} seed {seed} on {urdf}: {warning}", file=sys.stderr)
+        sections, hist = read_gait(gait)
     opt = sections["optimizer"]
     history = [[int(h["evaluations"]), float(h["best_so_far"])] for h in hist]
+    feasible = [h.get("feasible") == "true" for h in hist]
     final = float(sections["evaluation"]["cost"])
+    if int(opt["evaluations"]) != max(budgets) + 1:
+        raise RuntimeError(f"{cmd}: {opt['evaluations']} evaluations, not {max(budgets) + 1}")
     if history and not math.isclose(history[-1][1], final, rel_tol=1e-12):
         raise RuntimeError(f"{cmd}: final cost {final} != last best_so_far {history[-1][1]}")
-    return {
-        "evaluations": int(opt["evaluations"]),
-        "final": final,
-        "feasible": sections["evaluation"].get("feasible") == "true",
-        "history": history,
-        "elapsed_s": elapsed,
-        "algorithm": opt.get("algorithm"),
-        "population": p,
-        "iterations": iterations,
-        "command": cmd[:-1] + ["DIR"],
-    }
+    out = {}
+    for b in budgets:
+        k = b // p
+        out[b] = {
+            "evaluations": history[k - 1][0],
+            "final": history[k - 1][1],
+            "feasible": feasible[k - 1],
+            "history": history[:k],
+            "elapsed_s": elapsed * (b + 1) / (max(budgets) + 1),
+            "algorithm": opt.get("algorithm"),
+            "population": p,
+            "iterations": k,
+            "command": cmd[:-1] + ["DIR"],
+            "warning": warning,
+        }
+    return out
 
 
 # ---------------------------------------------------------------------------------------------
@@ -428,8 +461,8 @@ def main():
             if n == "cmaes"
             else OURS[n]["label"]
         )
-    jobs = [(u, b, s, n) for u in urdfs for b in budgets for n in names for s in range(1, a.seeds + 1)]
-    cpu = sum(per_eval[u] * (b + 1) for u, b, _, _ in jobs)
+    jobs = [(u, s, n) for u in urdfs for n in names for s in range(1, a.seeds + 1)]
+    cpu = sum(per_eval[u] * (max(budgets) + 1) for u, _, _ in jobs)
     print(
         f"{len(jobs)} runs; evaluation {', '.join(f'{u} {per_eval[u] * 1e3:.2f} ms' for u in urdfs)}; "
         f"estimated {cpu / 60:.1f} CPU min, about {cpu / 60 / max(1, a.jobs):.1f} min on "
@@ -438,22 +471,26 @@ def main():
     )
 
     def one(job):
-        u, b, s, n = job
+        u, s, n = job
         if n == "cmaes":
-            r = run_cmaes(binary, u, b, s, a.sigma, a.cma_population)
+            per_budget = run_cmaes(binary, u, budgets, s, a.sigma, a.cma_population)
         else:
-            r = run_ours(binary, u, b, s, n, has_algorithm, a.eda_population)
-        r.update({"urdf": u, "budget": b, "seed": s, "optimizer": n})
+            per_budget = run_ours(binary, u, budgets, s, n, has_algorithm)
+        out = []
+        for b, r in sorted(per_budget.items()):
+            r.update({"urdf": u, "budget": b, "seed": s, "optimizer": n})
+            out.append(r)
         print(
-            f"{u:>12} {b:>5} {n:>6} seed {s:>2}: {r['final']:.6g} "
-            f"({r['evaluations']} evaluations, {r['elapsed_s']:.1f} s)",
+            f"{u:>12} {n:>6} seed {s:>2}: "
+            + ", ".join(f"{r['budget']}: {r['final']:.6g}" for r in out)
+            + f" ({out[-1]['evaluations']} evaluations, {out[-1]['elapsed_s']:.1f} s)",
             file=sys.stderr,
         )
-        return r
+        return out
 
     started = time.monotonic()
     with ThreadPoolExecutor(max_workers=max(1, a.jobs)) as pool:
-        runs = list(pool.map(one, jobs))
+        runs = [r for rs in pool.map(one, jobs) for r in rs]
     wall = time.monotonic() - started
 
     groups = {}

@@ -13,6 +13,7 @@ re_gait:
       apex_ratio: 0.5            # [0.2, 0.8] apex time as a fraction of single support
       blend_ratio: 0.25          # [0.05, 0.45] swing-leg blend into its footprint lock, each end
       arm_swing_rad: 0.0         # [0, 0.6] counter-phase shoulder-pitch swing (0: hold)
+      landing_clearance_m: 0.001 # [0, 0.01] swing sole arrives this high, set down early in double support
     cost:
       zmp_weight: 0.5            # [0, 1] beta_f; the torque weight beta_g = 1 - beta_f
       zmp_scale_m: 0.01          # (0, 1] ZMP deviation that costs 1/2
@@ -20,9 +21,13 @@ re_gait:
       samples_per_step: 100      # [5, 10000] dense sampling (the paper's s_n = 10 per gait is 5)
       min_zmp_margin_m: 0.005    # [0, 0.05] ZMP kept this far inside the support polygon
       balance: full              # full (x and y) | sagittal (x only, the paper's planar model)
+      servo_stall_error_rad: 0.0523599  # [0, 0.35] servo angle error at stall torque (3 deg); 0: no servo model
+      rotor_inertia_kg_m2: 0.01  # [0, 1] servo rotor inertia reflected to each joint
+      max_pelvis_tilt_rad: 0.174533  # [0.01, pi] pelvis (and torso) kept within 10 deg of upright
     optimizer:
+      algorithm: eda             # eda (the default: full-covariance Gaussian EDA) | pbilc (the paper's)
       population: 40             # [3, 10000] P
-      selected: 20               # 2 <= Q < P
+      selected: 10               # eda: 2 <= Q < P/2 (mirrored pairs); pbilc: 2 <= Q < P
       learning_rate: 0.1         # (0, 1] alpha (the paper's 0.01 is the `paper` preset)
       iterations: 100            # [1, 100000]
       seed: 1                    # RNG seed; 0 draws a fresh one and reports it

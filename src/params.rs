@@ -4,7 +4,8 @@
 
 use crate::gait::GaitSpec;
 use crate::gait::evaluate::{Balance, CostSettings};
-use crate::optim::PbilcSettings;
+use crate::gait::servo::ServoModel;
+use crate::optim::{GaussianEdaSettings, PbilcSettings};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -102,6 +103,9 @@ pub struct GaitParams {
     pub blend_ratio: f64,
     /// Counter-phase arm swing at the shoulder pitch joints, rad, in [0, 0.6].
     pub arm_swing_rad: f64,
+    /// Height above its footprint at which the swing sole arrives, set down early in double
+    /// support, m, in [0, 0.01] (see [`GaitSpec::landing_clearance_m`]).
+    pub landing_clearance_m: f64,
 }
 
 impl Default for GaitParams {
@@ -114,6 +118,7 @@ impl Default for GaitParams {
             apex_ratio: 0.5,
             blend_ratio: 0.25,
             arm_swing_rad: 0.0,
+            landing_clearance_m: 0.001,
         }
     }
 }
@@ -133,7 +138,14 @@ impl GaitParams {
         )?;
         check("gait.apex_ratio", self.apex_ratio, 0.2, 0.8, "")?;
         check("gait.blend_ratio", self.blend_ratio, 0.05, 0.45, "")?;
-        check("gait.arm_swing_rad", self.arm_swing_rad, 0.0, 0.6, "rad")
+        check("gait.arm_swing_rad", self.arm_swing_rad, 0.0, 0.6, "rad")?;
+        check(
+            "gait.landing_clearance_m",
+            self.landing_clearance_m,
+            0.0,
+            0.01,
+            "m",
+        )
     }
 
     /// As a gait specification.
@@ -146,6 +158,7 @@ impl GaitParams {
             apex_ratio: self.apex_ratio,
             blend_ratio: self.blend_ratio,
             arm_swing_rad: self.arm_swing_rad,
+            landing_clearance_m: self.landing_clearance_m,
         }
     }
 }
@@ -166,6 +179,13 @@ pub struct CostParams {
     pub min_zmp_margin_m: f64,
     /// `full` (x and y) or `sagittal` (x only, the paper's planar model).
     pub balance: Balance,
+    /// The servos' proportional band: angle error at stall torque, rad, in [0, 0.35]; 0 turns the
+    /// servo model off (see [`crate::gait::servo`]).
+    pub servo_stall_error_rad: f64,
+    /// Rotor inertia reflected to each joint, kg m^2, in [0, 1].
+    pub rotor_inertia_kg_m2: f64,
+    /// Largest pelvis tilt from upright, rad, in [0.01, 3.1416] (the torso sits on the pelvis).
+    pub max_pelvis_tilt_rad: f64,
 }
 
 impl Default for CostParams {
@@ -177,6 +197,9 @@ impl Default for CostParams {
             samples_per_step: 100,
             min_zmp_margin_m: 0.005,
             balance: Balance::Full,
+            servo_stall_error_rad: ServoModel::default().stall_error_rad,
+            rotor_inertia_kg_m2: ServoModel::default().rotor_inertia_kg_m2,
+            max_pelvis_tilt_rad: 10f64.to_radians(),
         }
     }
 }
@@ -186,6 +209,27 @@ impl CostParams {
     pub fn validate(&self) -> Result<(), ParamError> {
         check("cost.zmp_weight", self.zmp_weight, 0.0, 1.0, "")?;
         check_open("cost.zmp_scale_m", self.zmp_scale_m, 0.0, 1.0, "m")?;
+        check(
+            "cost.servo_stall_error_rad",
+            self.servo_stall_error_rad,
+            0.0,
+            0.35,
+            "rad",
+        )?;
+        check(
+            "cost.max_pelvis_tilt_rad",
+            self.max_pelvis_tilt_rad,
+            0.01,
+            std::f64::consts::PI,
+            "rad",
+        )?;
+        check(
+            "cost.rotor_inertia_kg_m2",
+            self.rotor_inertia_kg_m2,
+            0.0,
+            1.0,
+            "kg m^2",
+        )?;
         check_open(
             "cost.torque_scale_nm",
             self.torque_scale_nm,
@@ -217,6 +261,56 @@ impl CostParams {
             samples_per_step: self.samples_per_step as usize,
             min_zmp_margin_m: self.min_zmp_margin_m,
             balance: self.balance,
+            max_pelvis_tilt_rad: self.max_pelvis_tilt_rad,
+            constraint_margin: 0.0,
+            servo: ServoModel {
+                stall_error_rad: self.servo_stall_error_rad,
+                rotor_inertia_kg_m2: self.rotor_inertia_kg_m2,
+            },
+        }
+    }
+}
+
+/// Which optimiser runs.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Algorithm {
+    /// The default: the full-covariance Gaussian EDA with CMA-ES's estimation step
+    /// ([`crate::optim::GaussianEda`]).
+    #[default]
+    Eda,
+    /// The paper's univariate PBILc ([`crate::optim::Pbilc`]); the `paper` preset.
+    Pbilc,
+}
+
+impl Algorithm {
+    /// The name in params files, gait files and on the command line.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Algorithm::Eda => "eda",
+            Algorithm::Pbilc => "pbilc",
+        }
+    }
+}
+
+impl std::fmt::Display for Algorithm {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl std::str::FromStr for Algorithm {
+    type Err = ParamError;
+
+    fn from_str(s: &str) -> Result<Algorithm, ParamError> {
+        match s {
+            "eda" => Ok(Algorithm::Eda),
+            "pbilc" => Ok(Algorithm::Pbilc),
+            other => Err(ParamError::Bound {
+                field: "optimizer.algorithm".into(),
+                value: other.into(),
+                bound: "must be eda or pbilc".into(),
+            }),
         }
     }
 }
@@ -225,11 +319,15 @@ impl CostParams {
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct OptimizerParams {
-    /// Population size P, in [3, 10000].
+    /// `eda` (the default) or `pbilc` (the paper's).
+    pub algorithm: Algorithm,
+    /// Population size P, in [3, 10000]; even and at least 4 for the eda (mirrored pairs).
     pub population: u32,
-    /// Selected Q, 2 <= Q < P.
+    /// Selected Q, 2 <= Q < P. PBILc: the Q best set the spread. Eda: mu, the number of best
+    /// mirrored pairs whose better half has a positive weight, also Q < P/2.
     pub selected: u32,
-    /// Learning rate alpha in (0, 1].
+    /// PBILc's learning rate alpha in (0, 1]. Validated always, unused by the eda (its rates
+    /// follow from P, Q and the dimension).
     pub learning_rate: f64,
     /// Iterations, in [1, 100000].
     pub iterations: u32,
@@ -246,8 +344,9 @@ pub struct OptimizerParams {
 impl Default for OptimizerParams {
     fn default() -> Self {
         Self {
+            algorithm: Algorithm::Eda,
             population: 40,
-            selected: 20,
+            selected: 10,
             learning_rate: 0.1,
             iterations: 100,
             seed: 1,
@@ -273,6 +372,9 @@ impl OptimizerParams {
             });
         }
         check_open("optimizer.learning_rate", self.learning_rate, 0.0, 1.0, "")?;
+        if self.algorithm == Algorithm::Eda {
+            self.validate_eda()?;
+        }
         check_int("optimizer.iterations", self.iterations.into(), 1, 100_000)?;
         check_open(
             "optimizer.search_radius_rad",
@@ -291,12 +393,42 @@ impl OptimizerParams {
         check_int("optimizer.threads", self.threads.into(), 1, 64)
     }
 
+    /// The eda's extra rules: mirrored pairs need an even P, and Q counts pairs.
+    fn validate_eda(&self) -> Result<(), ParamError> {
+        if !self.population.is_multiple_of(2) {
+            return Err(ParamError::Bound {
+                field: "optimizer.population".into(),
+                value: self.population.to_string(),
+                bound: "must be even for the eda (it samples mirrored pairs)".into(),
+            });
+        }
+        if self.selected >= self.population / 2 {
+            return Err(ParamError::Bound {
+                field: "optimizer.selected".into(),
+                value: self.selected.to_string(),
+                bound: format!(
+                    "must satisfy 2 <= Q < P/2 = {} for the eda (Q of the P/2 mirrored pairs)",
+                    self.population / 2
+                ),
+            });
+        }
+        Ok(())
+    }
+
     /// PBILc's settings.
     pub fn pbilc(&self) -> PbilcSettings {
         PbilcSettings {
             population: self.population as usize,
             selected: self.selected as usize,
             learning_rate: self.learning_rate,
+        }
+    }
+
+    /// The eda's settings (mirrored, active, no restarts).
+    pub fn eda(&self) -> GaussianEdaSettings {
+        GaussianEdaSettings {
+            selected: self.selected as usize,
+            ..GaussianEdaSettings::new(self.population as usize)
         }
     }
 }
@@ -376,13 +508,15 @@ impl Params {
         serde_yaml::to_string(&f).unwrap_or_default()
     }
 
-    /// The paper's reproduction setting: the 7-link model, P = 40, Q = 20, alpha = 0.01, 200
-    /// iterations, s_n = 10 samples per gait (5 per step), sagittal balance.
+    /// The paper's reproduction setting: the 7-link model, PBILc with P = 40, Q = 20,
+    /// alpha = 0.01, 200 iterations, s_n = 10 samples per gait (5 per step), sagittal balance,
+    /// and the paper's idealisations: no servo model, no posture bound, no landing clearance.
     pub fn paper() -> Params {
         let mut p = Params {
             urdf: "urdf/re_sagittal7.urdf".into(),
             ..Default::default()
         };
+        p.optimizer.algorithm = Algorithm::Pbilc;
         p.optimizer.population = 40;
         p.optimizer.selected = 20;
         p.optimizer.learning_rate = 0.01;
@@ -392,6 +526,11 @@ impl Params {
         p.gait.step_period_s = 0.8;
         p.gait.step_length_m = 0.03;
         p.gait.step_height_m = 0.02;
+        // The paper's model: ideal actuators, no posture bound, feet planned to meet the floor.
+        p.cost.servo_stall_error_rad = 0.0;
+        p.cost.rotor_inertia_kg_m2 = 0.0;
+        p.cost.max_pelvis_tilt_rad = std::f64::consts::PI;
+        p.gait.landing_clearance_m = 0.0;
         p
     }
 }

@@ -409,12 +409,16 @@ fn stance_sole_fixed_swing_clear_apex_and_landing() {
             robot.forward_kinematics(&mut ws, &s.base.pose, &s.q);
             let sole = ws.link_placement(ctx.feet.get(swing).sole);
             let print = ctx.footprint(swing, step + 1, &spec);
+            // The sole arrives at its landing clearance above the footprint (set down in double
+            // support).
             assert!(
-                (sole.pos.x - print.pos.x).abs() < 1e-6 && sole.pos.z.abs() < 1e-6,
-                "{name}: step {step}: heel strike at x {} z {}, footprint x {}",
+                (sole.pos.x - print.pos.x).abs() < 1e-6
+                    && (sole.pos.z - spec.landing_clearance_m).abs() < 1e-6,
+                "{name}: step {step}: heel strike at x {} z {}, footprint x {} (clearance {})",
                 sole.pos.x,
                 sole.pos.z,
-                print.pos.x
+                print.pos.x,
+                spec.landing_clearance_m
             );
             // One step length from where it lifted off.
             let lift = ctx.footprint(swing, step - 1, &spec);

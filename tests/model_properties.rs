@@ -19,6 +19,7 @@ use nalgebra::{DMatrix, DVector, Matrix3, Point2, Point3, Rotation3, Vector3};
 use proptest::prelude::*;
 use re_gait::model::{
     BaseState, Chain, ConvexPolygon, GRAVITY, Motion, Placement, Robot, Wrench, split_min_norm,
+    split_weighted,
 };
 use std::path::Path;
 use std::sync::LazyLock;
@@ -318,6 +319,19 @@ proptest! {
     }
 
     #[test]
+    fn split_weighted_is_exact_least_weighted_norm_and_ends_in_single_support(
+        total in prop::array::uniform6(-50.0..50.0f64),
+        left in prop::array::uniform3(-0.3..0.3f64),
+        right in prop::array::uniform3(-0.3..0.3f64),
+        share in 0.01..0.99f64,
+        moves in prop::collection::vec(prop::array::uniform6(-10.0..10.0f64), 8),
+    ) {
+        let points = [left, right].map(|p| Point3::from(Vector3::from(p)));
+        let moves: Vec<Wrench> = moves.iter().map(wrench6).collect();
+        weighted_split(&wrench6(&total), &points, share, &moves)?;
+    }
+
+    #[test]
     fn rectangle_signed_distance(
         corner in (-1.0..1.0f64, -1.0..1.0f64), size in (0.05..1.0f64, 0.05..1.0f64),
         interior in prop::collection::vec((0.0..1.0f64, 0.0..1.0f64), 0..6),
@@ -559,6 +573,44 @@ fn ik_round_trip(robot: &Robot, side: &str, unit: &[f64], noise: &[f64]) -> Chec
         "{} {side}: IK pose error {err:.3e}",
         robot.name()
     );
+    Ok(())
+}
+
+/// The weighted split adds up to the total; any other split that does has a larger weighted norm
+/// `|x_1|^2 / (1 - s) + |x_2|^2 / s`; at share 0 (1) the second (first) foot carries exactly nothing
+/// and the other foot the whole wrench, as in single support.
+fn weighted_split(
+    total: &Wrench,
+    [p1, p2]: &[Point3<f64>; 2],
+    s: f64,
+    moves: &[Wrench],
+) -> Checked {
+    let scale = wrench_vec(total).iter().fold(1.0f64, |a, b| a.max(b.abs()));
+    let gap = |w: &Wrench| {
+        (w.moment - total.moment)
+            .amax()
+            .max((w.force - total.force).amax())
+    };
+    let [a, b] = split_weighted(total, p1, p2, s);
+    prop_assert!(gap(&(a.about_origin() + b.about_origin())) < 1e-10 * scale);
+    let wnorm = |x1: &Wrench, x2: &Wrench| {
+        let (v1, v2) = (wrench_vec(x1), wrench_vec(x2));
+        dot(&v1, &v1) / (1.0 - s) + dot(&v2, &v2) / s
+    };
+    let best = wnorm(&a.wrench, &b.wrench);
+    for d in moves {
+        let d1 = Wrench::new(d.moment_about(p1), d.force);
+        let d2 = Wrench::new(-d.moment_about(p2), -d.force);
+        prop_assert!(
+            wnorm(&(a.wrench + d1), &(b.wrench + d2)) > best * (1.0 - 1e-12),
+            "another split has a smaller weighted norm"
+        );
+    }
+    for (share, idle) in [(0.0, 1), (1.0, 0)] {
+        let w = split_weighted(total, p1, p2, share);
+        prop_assert!(wrench_vec(&w[idle].wrench).iter().all(|v| *v == 0.0));
+        prop_assert!(gap(&w[1 - idle].about_origin()) < 1e-10 * scale);
+    }
     Ok(())
 }
 

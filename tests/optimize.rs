@@ -4,6 +4,7 @@
 use re_gait::gait::GaitContext;
 use re_gait::gait::evaluate::record;
 use re_gait::gait::file::GaitFile;
+use re_gait::gait::walker::{CHECK_STEPS, check_walk};
 use re_gait::model::Robot;
 use re_gait::optim::{GaitProblem, Problem, RunResult, Silent, run_pbilc};
 use re_gait::params::Params;
@@ -67,6 +68,18 @@ fn default_optimisation_is_feasible_at_1khz() {
     );
     assert!(r.best.eval.cost <= r.history[0].best_so_far);
     let plan = p.plan(&r.best.x).expect("best repairs");
+    // The node's check before it applies a gait: the whole walk (stand, start, 4 steps, stop,
+    // stand) at 1 kHz against the bounds themselves (the search kept a margin inside them).
+    let walk = check_walk(
+        &Arc::new(plan.clone()),
+        &params.cost.settings(),
+        CHECK_STEPS,
+    );
+    assert!(
+        walk.feasible,
+        "the node would refuse the default gait: {:?}",
+        walk.violations
+    );
     let dt = 1e-3;
     let count = (2.0 * plan.spec().cycle_s() / dt).round() as usize;
     let (eval, recs) = record(&plan, p.settings(), 0.0, count, dt);
@@ -198,6 +211,7 @@ fn csv_header_expected(names: &[String]) -> Vec<String> {
     h.extend(names.iter().cloned());
     h.extend(["zmp_x", "zmp_y", "com_x", "com_y", "com_z"].map(String::from));
     h.extend(names.iter().map(|n| format!("tau_{n}")));
+    h.extend(names.iter().map(|n| format!("cmd_{n}")));
     h
 }
 
@@ -233,7 +247,7 @@ fn binary_optimize_export_and_evaluate() {
     let mut lines = csv.lines();
     let header: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
     assert_eq!(header, csv_header_expected(&names));
-    assert_eq!(header.len(), 9 + 23 + 5 + 23);
+    assert_eq!(header.len(), 9 + 23 + 5 + 23 + 23);
     let rows: Vec<Vec<f64>> = lines
         .map(|l| {
             l.split(',')
@@ -252,6 +266,18 @@ fn binary_optimize_export_and_evaluate() {
             r[0]
         );
         assert!([0.0, 1.0, 2.0].contains(&r[1]), "row {i}: phase {}", r[1]);
+        // The documented servo model: a servo of stiffness effort / 3 deg commanded `cmd_j`
+        // settles at `q_j` while it delivers `tau_j`, so cmd_j - q_j = 3 deg x tau_j / effort.
+        for (j, joint) in robot.joints().iter().enumerate() {
+            let (q, tau, cmd) = (r[9 + j], r[9 + 23 + 5 + j], r[9 + 23 + 5 + 23 + j]);
+            let k = joint.limits.effort / 3f64.to_radians();
+            assert!(
+                (k * (cmd - q) - tau).abs() < 1e-6,
+                "row {i}, {}: servo torque {} at the command, planned {tau}",
+                joint.name,
+                k * (cmd - q)
+            );
+        }
     }
     for svg in [
         "convergence.svg",

@@ -1,6 +1,7 @@
 //! Physics check of the default gait: `re-gait optimize --step-length L` (default iterations),
 //! then `tests/peers/mujoco_walk.py` replays its `walk.csv` (stand, weight shift, 10 steps, stop,
-//! stand) on `urdf/robo_erectus.urdf` in MuJoCo: free-floating base, box collision geometry, a
+//! stand; the servo commands the node would stream, its `cmd_<joint>` columns) on
+//! `urdf/robo_erectus.urdf` in MuJoCo: free-floating base, box collision geometry, a
 //! floor with friction 1, position servos of a digital hobby servo (kp = 2.94 N m / 3 deg,
 //! kv = 2.94 N m / 5.24 rad/s, force limited to the URDF's 2.94 N m). See the script's docstring
 //! for every modelling choice.
@@ -8,7 +9,7 @@
 //! The pass rule (issue 5): no fall (torso tilt < 30 deg, pelvis above 70 % of its standing
 //! height), forward progress >= 0.7 x L x 10 steps, at least 10 touchdowns, and the simulator's
 //! centre of pressure inside the planned support (the stance foot's sole in single support, both
-//! soles in double support) within 2 mm. The figures are printed whether it passes or not.
+//! soles in double support) at every millisecond. The figures are printed whether it passes or not.
 //!
 //! One test per step length, so a failure names its length and one can be run alone
 //! (`cargo test --test simulate step_0_04`); they take a lock and run one at a time, because the
@@ -24,7 +25,7 @@ use std::sync::Mutex;
 
 const STEPS: f64 = 10.0;
 const PROGRESS_RATIO: f64 = 0.7;
-const COP_TOLERANCE_M: f64 = 0.002;
+const COP_TOLERANCE_M: f64 = 0.0;
 
 static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
 
@@ -159,19 +160,16 @@ fn simulate(step_length: f64) {
 }
 
 #[test]
-#[ignore = "issue 5 open: with hobby-servo gains the robot tips onto its swing foot (CoP about 90 mm outside the stance sole) and falls at 0.06 m; run with --ignored"]
 fn step_0_02_walks_in_mujoco() {
     simulate(0.02);
 }
 
 #[test]
-#[ignore = "issue 5 open: with hobby-servo gains the robot tips onto its swing foot (CoP about 90 mm outside the stance sole) and falls at 0.06 m; run with --ignored"]
 fn step_0_04_walks_in_mujoco() {
     simulate(0.04);
 }
 
 #[test]
-#[ignore = "issue 5 open: with hobby-servo gains the robot tips onto its swing foot (CoP about 90 mm outside the stance sole) and falls at 0.06 m; run with --ignored"]
 fn step_0_06_walks_in_mujoco() {
     simulate(0.06);
 }

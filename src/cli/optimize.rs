@@ -7,8 +7,8 @@ use re_gait::gait::export::trajectory_csv;
 use re_gait::gait::file::{FORMAT, GaitFile, OptimizerRecord};
 use re_gait::gait::{GaitContext, GaitPlan};
 use re_gait::model::Robot;
-use re_gait::optim::{GaitProblem, IterationReport, Observer, Problem, run_pbilc};
-use re_gait::params::Params;
+use re_gait::optim::{GaitProblem, IterationReport, Observer, Problem, run_configured};
+use re_gait::params::{Algorithm, Params};
 use re_gait::report;
 use std::io::{BufRead, Write};
 use std::path::{Path, PathBuf};
@@ -47,16 +47,19 @@ pub struct ParamArgs {
     /// RNG seed (0: fresh).
     #[arg(long)]
     pub seed: Option<u64>,
+    /// The optimiser: `eda` (the default) or `pbilc` (the paper's).
+    #[arg(long)]
+    pub algorithm: Option<Algorithm>,
     /// Iterations.
     #[arg(long)]
     pub iterations: Option<u32>,
     /// Population P.
     #[arg(long)]
     pub population: Option<u32>,
-    /// Selected Q.
+    /// Selected Q (eda: mu, the best mirrored pairs that enter the mean).
     #[arg(long)]
     pub selected: Option<u32>,
-    /// Learning rate alpha.
+    /// Learning rate alpha (PBILc only).
     #[arg(long)]
     pub learning_rate: Option<f64>,
     /// Evaluation threads.
@@ -85,6 +88,7 @@ impl ParamArgs {
         set(&mut p.cost.samples_per_step, self.samples_per_step);
         let o = &mut p.optimizer;
         set(&mut o.seed, self.seed);
+        set(&mut o.algorithm, self.algorithm);
         set(&mut o.iterations, self.iterations);
         set(&mut o.population, self.population);
         set(&mut o.selected, self.selected);
@@ -199,7 +203,7 @@ pub fn effective_seed(seed: u64) -> u64 {
     now.max(1)
 }
 
-/// Run the optimiser of `params` (PBILc) from the problem's start.
+/// Run the optimiser of `params` (`optimizer.algorithm`) from the problem's start.
 pub fn optimize(
     params: &Params,
     problem: &GaitProblem,
@@ -208,7 +212,7 @@ pub fn optimize(
     let o = &params.optimizer;
     let seed = effective_seed(o.seed);
     let started = std::time::Instant::now();
-    let result = run_pbilc(o, problem, seed, observer);
+    let result = run_configured(o, problem, seed, observer)?;
     let elapsed = started.elapsed().as_secs_f64();
     let plan = problem
         .plan(&result.best.x)
@@ -223,7 +227,7 @@ pub fn optimize(
         key_poses: GaitFile::entries(ctx, problem.spec(), plan.key_poses()),
         evaluation: result.best.eval,
         optimizer: OptimizerRecord {
-            algorithm: "pbilc".into(),
+            algorithm: o.algorithm.as_str().into(),
             population: o.population,
             selected: o.selected,
             learning_rate: o.learning_rate,
@@ -252,7 +256,8 @@ pub fn run_optimize(a: OptimizeArgs) -> Result<()> {
         total: params.optimizer.iterations,
     };
     let out = optimize(&params, &problem, &mut progress)?;
-    write_outputs(&a.out, &out.file, &out.plan, problem.settings())?;
+    // The outputs and their walk check use the bounds themselves, not the search's margin.
+    write_outputs(&a.out, &out.file, &out.plan, &params.cost.settings())?;
     let e = &out.file.evaluation;
     println!(
         "cost {:.6} (zmp {:.6}, torque {:.6}) feasible {} min margin {:.4} m max torque {:.3} N m, {} evaluations in {:.2} s, seed {} -> {}",

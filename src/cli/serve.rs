@@ -25,7 +25,10 @@ const FIELDS: [(&str, &str); 8] = [
 ];
 
 /// The configured parameters with the request's non-zero fields put in, validated. Errors name
-/// the request field and the bound.
+/// the request field and the bound. The request has no algorithm field: the configured
+/// `optimizer.algorithm` runs (the eda by default). `population` and `selected` mean P and Q for
+/// either (for the eda Q counts mirrored pairs, so also Q < P/2 and P even); `learning_rate` is
+/// PBILc's alpha, validated for either but unused by the eda.
 pub fn request_params(base: &Params, r: &OptimizeGaitRequest) -> Result<Params, String> {
     let mut p = base.clone();
     let set = |slot: &mut f64, v: f64| {

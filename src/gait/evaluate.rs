@@ -3,7 +3,13 @@
 //!
 //! Per sample the motion gives the contact wrench it needs (FC1, from floating-base Newton-Euler),
 //! the ZMP from that wrench, and the joint torques with the wrench applied at the stance sole, or
-//! split between both soles by the minimum-norm rule in double support (FC2).
+//! split between both soles in double support (FC2) by the weighted minimum-norm rule of
+//! [`crate::model::split_weighted`]: the load moves from one foot to the other as the desired ZMP
+//! does (see [`load_share`]), so the foot that lifts off is unloaded when it leaves, the foot that
+//! lands starts unloaded, and the joint torques stay continuous through every phase change. The
+//! torques scored and limited are the actuators': the rigid-body torque plus the servo rotors'
+//! reflected inertia, and the servo command for each angle (see [`super::servo`]) must stay inside
+//! the joint limits as the angle itself must.
 //!
 //! The cost is `beta_f * zmp_cost + (1 - beta_f) * torque_cost`, each the mean over samples of a
 //! normalised term: `zmp_cost = 1/2 |p_zmp - p_d|^2 / zmp_scale^2` (`p_d` the middle line of the
@@ -15,6 +21,7 @@
 
 use super::motion::Motion;
 use super::plan::{GaitContext, GaitPlan, GaitSample, SampleScratch};
+use super::servo::ServoModel;
 use crate::model::IkError;
 use std::sync::Arc;
 
@@ -56,7 +63,7 @@ impl Sampler for Motion {
 }
 use super::setpoint::Phase;
 use crate::model::{
-    ExternalWrench, GRAVITY, Side, Wrench, contact::at_point, split_min_norm, zmp_from_wrench,
+    ExternalWrench, GRAVITY, Side, Wrench, contact::at_point, split_weighted, zmp_from_wrench,
 };
 use nalgebra::{Point2, Point3};
 
@@ -88,13 +95,38 @@ pub struct CostSettings {
     pub min_zmp_margin_m: f64,
     /// Full or sagittal balance.
     pub balance: Balance,
+    /// Largest tilt of the pelvis (the URDF root) from upright, rad: the angle between its z
+    /// axis and the vertical. Written before it existed, gait files read no limit (pi).
+    #[serde(default = "no_tilt_limit")]
+    pub max_pelvis_tilt_rad: f64,
+    /// Keep this fraction inside the torque, speed and tilt bounds (and `fraction x 10 mm` more
+    /// ZMP margin), in [0, 0.1): the optimiser's setting, so that the whole walk, checked at
+    /// 1 kHz against the bounds themselves, passes where the search sampled more coarsely.
+    #[serde(default)]
+    pub constraint_margin: f64,
+    /// The servos: actuator torques include the reflected rotor inertia, and the commands the
+    /// node streams (planned angle plus the servo's give under load) must stay inside the joint
+    /// limits. Gait files written before it existed read as [`ServoModel::NONE`].
+    #[serde(default = "no_servo")]
+    pub servo: ServoModel,
+}
+
+/// The ZMP margin that `constraint_margin = 1` would add, m.
+const ZMP_MARGIN_UNIT_M: f64 = 0.01;
+
+fn no_tilt_limit() -> f64 {
+    std::f64::consts::PI
+}
+
+fn no_servo() -> ServoModel {
+    ServoModel::NONE
 }
 
 /// How far a gait breaks each constraint, as the mean over samples of the amount beyond the
 /// bound (in the unit named), and the count of samples that break any.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Violations {
-    /// GC2: joint positions beyond the URDF limits, rad.
+    /// GC2: joint positions, or the servo commands for them, beyond the URDF limits, rad.
     pub joint_position_rad: f64,
     /// VC: joint speeds beyond the URDF limits, rad/s.
     pub joint_velocity_rad_s: f64,
@@ -108,6 +140,9 @@ pub struct Violations {
     pub feet_overlap_m: f64,
     /// FC1/FC2: a foot that would have to pull on the floor, N.
     pub pulling_force_n: f64,
+    /// GC: the pelvis (and the torso above it) leaning beyond the allowed tilt, rad.
+    #[serde(default)]
+    pub pelvis_tilt_rad: f64,
     /// Samples where leg inverse kinematics failed.
     pub ik_failures: u32,
     /// Samples breaking any constraint.
@@ -124,6 +159,7 @@ impl Violations {
             + self.swing_below_floor_m / 0.001
             + self.feet_overlap_m / 0.001
             + self.pulling_force_n / 1.0
+            + self.pelvis_tilt_rad / 0.01
             + f64::from(self.ik_failures)
     }
 }
@@ -162,8 +198,10 @@ pub struct SampleRecord {
     pub desired: Point2<f64>,
     /// Centre of mass, m.
     pub com: Point3<f64>,
-    /// Joint torques, N m.
+    /// Actuator torques (rigid-body torque plus reflected rotor inertia), N m.
     pub tau: Vec<f64>,
+    /// The servo commands: planned angle plus the servo model's give under `tau`, rad.
+    pub command: Vec<f64>,
     /// ZMP margin, m.
     pub margin: f64,
     /// The support polygon's vertices.
@@ -196,6 +234,11 @@ impl EvalScratch {
     /// The last sample and its diagnostics.
     pub fn last(&self) -> (&GaitSample, &SampleDiagnostics) {
         (&self.sample, &self.last)
+    }
+
+    /// The last sample's actuator torques, N m.
+    pub fn torques(&self) -> &[f64] {
+        &self.tau
     }
 }
 
@@ -298,6 +341,24 @@ pub fn record(
     (finish(tot, settings), out)
 }
 
+/// The constraints alone (not the cost) of `src` at the times `times`: the mean violations and
+/// the count of samples that break any, as in [`Evaluation::violations`].
+pub fn constraints_at(
+    src: &dyn Sampler,
+    settings: &CostSettings,
+    scratch: &mut EvalScratch,
+    times: impl Iterator<Item = f64>,
+) -> Violations {
+    let mut tot = Totals {
+        min_margin: f64::INFINITY,
+        ..Default::default()
+    };
+    for t in times {
+        evaluate_sample(src, settings, scratch, t, &mut tot, None);
+    }
+    finish(tot, settings).violations
+}
+
 fn finish(tot: Totals, settings: &CostSettings) -> Evaluation {
     let count = f64::from(tot.n.max(1));
     let mut v = tot.v;
@@ -308,6 +369,7 @@ fn finish(tot: Totals, settings: &CostSettings) -> Evaluation {
     v.swing_below_floor_m /= count;
     v.feet_overlap_m /= count;
     v.pulling_force_n /= count;
+    v.pelvis_tilt_rad /= count;
     let zmp_cost = tot.zmp / count;
     let torque_cost = tot.torque / count;
     let feasible = v.bad_samples == 0 && v.ik_failures == 0;
@@ -376,8 +438,10 @@ fn evaluate_sample(
             (desired, f64::NEG_INFINITY)
         }
     };
-    if margin < settings.min_zmp_margin_m {
-        tot.v.zmp_m += (settings.min_zmp_margin_m - margin).min(1.0);
+    let keep = 1.0 - settings.constraint_margin;
+    let min_margin = settings.min_zmp_margin_m + settings.constraint_margin * ZMP_MARGIN_UNIT_M;
+    if margin < min_margin {
+        tot.v.zmp_m += (min_margin - margin).min(1.0);
         bad = true;
     }
     tot.min_margin = tot.min_margin.min(margin);
@@ -390,8 +454,9 @@ fn evaluate_sample(
     tot.zmp += 0.5 * (dx * dx + dy * dy) / (settings.zmp_scale_m * settings.zmp_scale_m);
 
     // Joint torques with the contact wrench applied at the sole(s).
+    let share = load_share(&stance_c, &swing_c, &desired);
     let ext = contact_wrenches(
-        &total, double, stance, &stance_c, &swing_c, ctx, tot, &mut bad,
+        &total, double, stance, &stance_c, &swing_c, share, ctx, tot, &mut bad,
     );
     robot.rnea(
         ws,
@@ -403,13 +468,25 @@ fn evaluate_sample(
         GRAVITY,
         &mut s.tau,
     );
+    let tilt = smp.base.pose.rot[(2, 2)].clamp(-1.0, 1.0).acos();
+    if tilt > settings.max_pelvis_tilt_rad * keep {
+        tot.v.pelvis_tilt_rad += tilt - settings.max_pelvis_tilt_rad * keep;
+        bad = true;
+    }
     let mut tsum = 0.0;
+    let servo = settings.servo;
     for (j, joint) in robot.joints().iter().enumerate() {
         let l = &joint.limits;
+        s.tau[j] = servo.actuator_torque(s.tau[j], smp.qdd[j]);
         let (q, qd, tau) = (smp.q[j], smp.qd[j], s.tau[j]);
-        let over_q = (q - l.upper).max(l.lower - q).max(0.0);
-        let over_v = (qd.abs() - l.velocity).max(0.0);
-        let over_t = (tau.abs() - l.effort).max(0.0);
+        let cmd = q + servo.offset(l.effort, tau);
+        let over_q = (q - l.upper)
+            .max(l.lower - q)
+            .max(cmd - l.upper)
+            .max(l.lower - cmd)
+            .max(0.0);
+        let over_v = (qd.abs() - l.velocity * keep).max(0.0);
+        let over_t = (tau.abs() - l.effort * keep).max(0.0);
         if over_q > 0.0 || over_v > 0.0 || over_t > 0.0 {
             bad = true;
         }
@@ -443,6 +520,11 @@ fn evaluate_sample(
             desired,
             com,
             tau: s.tau.clone(),
+            command: {
+                let mut c = vec![0.0; s.tau.len()];
+                servo.commands(robot, &smp.q, &s.tau, &mut c);
+                c
+            },
             margin,
             support: poly.vertices().to_vec(),
         });
@@ -456,6 +538,7 @@ fn contact_wrenches(
     stance: Side,
     stance_c: &Point3<f64>,
     swing_c: &Point3<f64>,
+    share: f64,
     ctx: &super::plan::GaitContext,
     tot: &mut Totals,
     bad: &mut bool,
@@ -475,7 +558,7 @@ fn contact_wrenches(
             },
         ];
     }
-    let [a, b] = split_min_norm(total, stance_c, swing_c);
+    let [a, b] = split_weighted(total, stance_c, swing_c, share);
     for fw in [&a, &b] {
         if fw.wrench.force.z < 0.0 {
             tot.v.pulling_force_n += -fw.wrench.force.z;
@@ -492,6 +575,21 @@ fn contact_wrenches(
             wrench: b.about_origin(),
         },
     ]
+}
+
+/// The other foot's share of the load in double support: where the desired ZMP lies on the way
+/// from the stance sole's centre to the other sole's (0 at the stance centre, 1 at the other, 1/2
+/// midway), through the quintic smoothstep so the share starts and ends with zero slope. The
+/// desired ZMP moves that way in every double support (both feet standing: 1/2; a step's double
+/// support: 0 to 1; the start and stop weight shifts: 1/2 to 0 and back).
+pub fn load_share(stance_c: &Point3<f64>, other_c: &Point3<f64>, desired: &Point2<f64>) -> f64 {
+    let (ax, ay) = (other_c.x - stance_c.x, other_c.y - stance_c.y);
+    let len2 = ax * ax + ay * ay;
+    if len2 < 1e-12 {
+        return 0.5;
+    }
+    let u = ((desired.x - stance_c.x) * ax + (desired.y - stance_c.y) * ay) / len2;
+    super::spline::smoother_step(u.clamp(0.0, 1.0))
 }
 
 /// Signed margin of the ZMP: to the polygon (full) or to its forward extent (sagittal).

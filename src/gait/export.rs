@@ -1,6 +1,9 @@
 //! `trajectory.csv`: one row per sample, with the columns DESIGN.md section 3 fixes:
 //! `t, phase, base_x, base_y, base_z, base_qw, base_qx, base_qy, base_qz`, one column per actuated
-//! joint (rad) named as in the URDF, `zmp_x, zmp_y, com_x, com_y, com_z`, then `tau_<joint>` (N m).
+//! joint (rad) named as in the URDF, `zmp_x, zmp_y, com_x, com_y, com_z`, then `tau_<joint>` (N m,
+//! the actuator torque), and after them `cmd_<joint>` (rad): the servo command the node streams for
+//! that sample, the planned angle plus the servo model's give under load (equal to the angle when
+//! the model is off; see [`super::servo`]). A servo replaying the file takes the `cmd_` columns.
 
 use super::evaluate::SampleRecord;
 use std::fmt::Write;
@@ -14,6 +17,9 @@ pub fn csv_header(joint_names: &[String]) -> String {
     h.push_str(",zmp_x,zmp_y,com_x,com_y,com_z");
     for n in joint_names {
         let _ = write!(h, ",tau_{n}");
+    }
+    for n in joint_names {
+        let _ = write!(h, ",cmd_{n}");
     }
     h
 }
@@ -40,7 +46,7 @@ pub fn trajectory_csv(joint_names: &[String], records: &[SampleRecord]) -> Strin
             ",{:.9},{:.9},{:.9},{:.9},{:.9}",
             r.zmp.x, r.zmp.y, r.com.x, r.com.y, r.com.z
         );
-        for v in &r.tau {
+        for v in r.tau.iter().chain(&r.command) {
             let _ = write!(out, ",{v:.9}");
         }
         out.push('\n');

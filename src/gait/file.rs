@@ -27,7 +27,7 @@ pub struct KeyPoseEntry {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct OptimizerRecord {
-    /// `pbilc`, or `none` for an unoptimised gait.
+    /// `eda`, `pbilc`, or `none` for an unoptimised gait.
     pub algorithm: String,
     /// P.
     pub population: u32,

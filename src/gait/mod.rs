@@ -7,6 +7,7 @@ pub mod file;
 pub mod mirror;
 pub mod motion;
 pub mod plan;
+pub mod servo;
 pub mod setpoint;
 pub mod spline;
 pub mod stand;

@@ -16,7 +16,7 @@
 //! [`super::plan::GaitPlan::sample`]; the base motion follows from the stance sole being fixed.
 
 use super::plan::{
-    GaitContext, GaitPlan, GaitSample, PoseSample, SampleScratch, StepFrame, SwingPath,
+    GaitContext, GaitPlan, GaitSample, PoseSample, SampleScratch, StepFrame, SwingPath, set_down,
     sole_center, support_phase, swing_arc,
 };
 use super::setpoint::Phase;
@@ -302,7 +302,7 @@ impl Motion {
             }
             Stage::Starting => {
                 out.base = self.start_shift.at(u, &mut out.q);
-                self.solve_both(ctx, self.origin_x, out)?;
+                self.solve_both(ctx, self.origin_x, [0.0; 2], out)?;
                 Ok((Side::Left, self.stand_sole(Side::Left, self.origin_x)))
             }
             Stage::Walking => {
@@ -332,11 +332,14 @@ impl Motion {
                 let t0 = self.end_time().unwrap_or(u) - self.shift_s;
                 out.base = stop.shift.at(u - t0, &mut out.q);
                 let advance = self.final_origin_x().unwrap_or(self.origin_x);
-                self.solve_both(ctx, advance, out)?;
                 let stance = self
                     .plan
                     .frame_at(stop.step as f64 * self.plan.spec().step_period_s)
                     .stance;
+                // The closing step's sole arrived at its clearance: set it down as a step's is.
+                let mut lift = [0.0; 2];
+                lift[stance.other() as usize] = set_down(self.plan.spec(), u - t0);
+                self.solve_both(ctx, advance, lift, out)?;
                 Ok((stance, self.stand_sole(stance, advance)))
             }
         }
@@ -355,9 +358,11 @@ impl Motion {
         let spec = self.plan.spec();
         tr.at(tau, &mut out.q);
         out.base = ctx.base_from_sole(f.stance, &f.stance_sole, &out.q);
+        let mut landing = f.landing;
+        landing.pos.z += spec.landing_clearance_m;
         let foot = swing_arc(
             &f.liftoff,
-            &f.landing,
+            &landing,
             tau / spec.single_support_s(),
             spec.step_height_m,
         );
@@ -371,9 +376,17 @@ impl Motion {
         p
     }
 
-    fn solve_both(&self, ctx: &GaitContext, x: f64, out: &mut PoseSample) -> Result<(), IkError> {
+    /// Both legs by IK onto the stand's soles shifted by `x`, each `lift[side]` above the floor.
+    fn solve_both(
+        &self,
+        ctx: &GaitContext,
+        x: f64,
+        lift: [f64; 2],
+        out: &mut PoseSample,
+    ) -> Result<(), IkError> {
         for s in Side::BOTH {
-            let sole = self.stand_sole(s, x);
+            let mut sole = self.stand_sole(s, x);
+            sole.pos.z += lift[s as usize];
             ctx.solve_leg(s, &out.base, &sole, &mut out.q)?;
         }
         Ok(())

@@ -47,7 +47,17 @@ pub struct GaitSpec {
     pub blend_ratio: f64,
     /// Amplitude of the counter-phase arm swing at the shoulder pitch joints, rad (0: hold).
     pub arm_swing_rad: f64,
+    /// How far above its footprint the swing sole arrives at the end of single support, m; it is
+    /// set down on the footprint over the first [`SET_DOWN_RATIO`] of double support, while its
+    /// share of the load is still small. Servo give and floor compliance leave the real robot
+    /// lower than planned; a sole planned to meet the floor exactly meets it early, at the slow end
+    /// of its descent, and takes load in single support. Gait files without it read 0.
+    #[serde(default)]
+    pub landing_clearance_m: f64,
 }
+
+/// Fraction of double support over which the landed sole is set down from its clearance.
+pub const SET_DOWN_RATIO: f64 = 0.5;
 
 impl GaitSpec {
     /// Single-support duration, s.
@@ -534,6 +544,9 @@ impl GaitPlan {
         self.spline.eval_all(t, &mut out.q, None, None);
         self.add_arm_swing(t, &mut out.q);
         let ss = self.spec.single_support_s();
+        let mut landing = f.landing;
+        landing.pos.z += landing_lift(&self.spec, tau);
+        let f = &StepFrame { landing, ..*f };
         if tau < ss {
             out.base = ctx.base_from_sole(stance, &f.stance_sole, &out.q);
             match f.swing {
@@ -653,6 +666,29 @@ pub struct StepFrame {
     pub landing: Placement,
     /// How the swing leg moves.
     pub swing: SwingPath,
+}
+
+/// How far above its footprint the landing sole is at time `tau` of a step (s since the step's
+/// start): the spec's landing clearance through single support, then lowered to 0 over the first
+/// [`SET_DOWN_RATIO`] of double support (see [`set_down`]).
+pub fn landing_lift(spec: &GaitSpec, tau: f64) -> f64 {
+    let ss = spec.single_support_s();
+    if tau < ss {
+        spec.landing_clearance_m
+    } else {
+        set_down(spec, tau - ss)
+    }
+}
+
+/// The landed sole's remaining clearance `t` seconds into the double support that follows its
+/// landing: the septic smoothstep, whose first three derivatives vanish at both ends, so the set-down
+/// starts without a jump in jerk. (The quintic's jerk jumps: the joint accelerations, and with them
+/// the torques and the servo commands, would kink where double support begins.)
+pub fn set_down(spec: &GaitSpec, t: f64) -> f64 {
+    let ds = spec.step_period_s - spec.single_support_s();
+    let u = (t / (SET_DOWN_RATIO * ds)).clamp(0.0, 1.0);
+    let step = u * u * u * u * (35.0 - u * (84.0 - u * (70.0 - 20.0 * u)));
+    spec.landing_clearance_m * (1.0 - step)
 }
 
 /// The swing sole at fraction `s` of single support on a Cartesian arc: horizontal position by

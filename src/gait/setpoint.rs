@@ -17,11 +17,13 @@ pub enum Phase {
 /// One sample of the streamed motion.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Setpoint {
-    /// Joint positions, rad, URDF order.
+    /// Joint position commands, rad, URDF order: the planned angles plus the servo model's give
+    /// under the planned load (the angles themselves when the model is off; see
+    /// [`super::servo`]).
     pub positions: Vec<f64>,
-    /// Joint velocities, rad/s.
+    /// Their rates, rad/s (the planned joint velocities plus the give's rate).
     pub velocities: Vec<f64>,
-    /// Joint accelerations, rad/s^2.
+    /// Their second derivatives, rad/s^2.
     pub accelerations: Vec<f64>,
     /// Planned ZMP in the world, m.
     pub zmp: [f64; 2],

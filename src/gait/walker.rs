@@ -9,9 +9,9 @@
 //! stop and a fresh start (both smooth), never in the middle of a step. Every gait is checked over
 //! a whole walk (start, steps, stop) before it is accepted: an infeasible gait is never applied.
 
-use super::evaluate::{CostSettings, EvalScratch, Evaluation, diagnose, record};
+use super::evaluate::{CostSettings, EvalScratch, Evaluation, Sampler, diagnose, record};
 use super::motion::{Motion, Stage};
-use super::plan::{GaitContext, GaitPlan};
+use super::plan::{GaitContext, GaitPlan, GaitSample, SampleScratch};
 use super::setpoint::{Phase, Setpoint};
 use super::stand::StandPose;
 use crate::model::{Feet, Robot, Side, zmp_from_wrench};
@@ -54,6 +54,9 @@ pub enum WalkError {
     #[error("gait refused: it was built for another robot or stand pose")]
     Mismatch,
 }
+
+/// Half-width of the central difference that gives the rates of the servo give, s.
+const GIVE_STEP_S: f64 = 0.001;
 
 /// Steps of the walk checked before a gait is accepted.
 pub const CHECK_STEPS: i64 = 4;
@@ -108,6 +111,8 @@ pub struct Walker {
     mode: Mode,
     restart: bool,
     scratch: RefCell<Option<EvalScratch>>,
+    /// The servo give (command minus angle) just before and after a sampled time, per joint.
+    give: RefCell<[Vec<f64>; 2]>,
 }
 
 impl Walker {
@@ -118,6 +123,7 @@ impl Walker {
             .ok()
             .map(Arc::new);
         let scratch = ctx.as_ref().map(|c| EvalScratch::for_context(c));
+        let dof = robot.dof();
         Walker {
             robot,
             stand,
@@ -130,18 +136,41 @@ impl Walker {
                 samples_per_step: 100,
                 min_zmp_margin_m: 0.0,
                 balance: super::evaluate::Balance::Full,
+                max_pelvis_tilt_rad: std::f64::consts::PI,
+                constraint_margin: 0.0,
+                servo: super::servo::ServoModel::NONE,
             },
             gait: None,
             next_gait: None,
             mode: Mode::Standing { origin_x: 0.0 },
             restart: false,
             scratch: RefCell::new(scratch),
+            give: RefCell::new([vec![0.0; dof], vec![0.0; dof]]),
         }
     }
 
-    /// The cost settings used for the diagnostics and for checking gaits.
+    /// The cost settings used for the diagnostics and for checking gaits; their servo model turns
+    /// the planned angles into the streamed commands (see [`super::servo`]), standing included.
     pub fn set_settings(&mut self, settings: CostSettings) {
         self.settings = settings;
+        self.stand_sample.positions.copy_from_slice(&self.stand.q);
+        if let Some(ctx) = &self.ctx {
+            let still = Still {
+                ctx: ctx.clone(),
+                q: self.stand.q.clone(),
+                base: self.stand.base,
+                desired: self.stand_sample.desired_zmp,
+            };
+            let mut scratch = EvalScratch::for_context(ctx);
+            if diagnose(&still, &settings, &mut scratch, 0.0) {
+                settings.servo.commands(
+                    &self.robot,
+                    &self.stand.q,
+                    scratch.torques(),
+                    &mut self.stand_sample.positions,
+                );
+            }
+        }
     }
 
     /// Number of joints streamed.
@@ -270,7 +299,22 @@ impl Walker {
             out.clone_from(&self.stand_sample);
             return;
         };
-        let ok = diagnose(motion, &self.settings, scratch, u.max(0.0));
+        let servo = self.settings.servo;
+        // With a servo model the commands move with the load as well as with the angles: their
+        // rates are the plan's plus the give's, which is differenced over +-GIVE_STEP_S (two
+        // more evaluations; done first so the scratch ends on the sample itself).
+        let (t0, t1) = ((u - GIVE_STEP_S).max(0.0), u.max(0.0) + GIVE_STEP_S);
+        let mut give = self.give.borrow_mut();
+        let mut ok = true;
+        if servo.stall_error_rad > 0.0 {
+            for (k, t) in [t0, t1].into_iter().enumerate() {
+                ok &= diagnose(motion, &self.settings, scratch, t);
+                for (j, joint) in self.robot.joints().iter().enumerate() {
+                    give[k][j] = servo.offset(joint.limits.effort, scratch.torques()[j]);
+                }
+            }
+        }
+        ok &= diagnose(motion, &self.settings, scratch, u.max(0.0));
         let (smp, d) = scratch.last();
         if !ok {
             // Kinematics failed (cannot happen for a checked gait): hold the stand rather than
@@ -278,15 +322,73 @@ impl Walker {
             out.clone_from(&self.stand_sample);
             return;
         }
-        out.positions.copy_from_slice(&smp.q);
+        self.settings
+            .servo
+            .commands(&self.robot, &smp.q, scratch.torques(), &mut out.positions);
         out.velocities.copy_from_slice(&smp.qd);
         out.accelerations.copy_from_slice(&smp.qdd);
+        if servo.stall_error_rad > 0.0 {
+            let (before, after) = (&give[0], &give[1]);
+            let tm = u.max(0.0);
+            for j in 0..out.positions.len() {
+                let now = out.positions[j] - smp.q[j];
+                // First and second divided differences on the (possibly uneven) three points.
+                let (h0, h1) = (tm - t0, t1 - tm);
+                let (s0, s1) = if h0 > 0.0 {
+                    ((now - before[j]) / h0, (after[j] - now) / h1)
+                } else {
+                    ((after[j] - now) / h1, (after[j] - now) / h1)
+                };
+                out.velocities[j] += if h0 > 0.0 {
+                    (after[j] - before[j]) / (h0 + h1)
+                } else {
+                    s1
+                };
+                if h0 > 0.0 {
+                    out.accelerations[j] += 2.0 * (s1 - s0) / (h0 + h1);
+                }
+            }
+        }
         out.zmp = d.zmp;
         out.desired_zmp = d.desired;
         out.com = d.com;
         out.margin = d.margin;
         out.phase = smp.phase;
         out.gait_time = u.max(0.0);
+    }
+}
+
+/// A pose held still on both feet, as a [`Sampler`]: for the stand's torques, computed exactly as
+/// a walk's (both feet sharing the load, the ZMP at the stand's).
+struct Still {
+    ctx: Arc<GaitContext>,
+    q: Vec<f64>,
+    base: crate::model::Placement,
+    desired: [f64; 2],
+}
+
+impl Sampler for Still {
+    fn context(&self) -> &Arc<GaitContext> {
+        &self.ctx
+    }
+
+    fn sample_at(
+        &self,
+        t: f64,
+        out: &mut GaitSample,
+        _: &mut SampleScratch,
+    ) -> Result<(), crate::model::IkError> {
+        out.t = t;
+        out.q.copy_from_slice(&self.q);
+        out.qd.fill(0.0);
+        out.qdd.fill(0.0);
+        out.base = crate::model::BaseState::at_rest(self.base);
+        out.stance = Side::Left;
+        out.phase = Phase::DoubleStance;
+        out.step = 0;
+        out.tau = 0.0;
+        out.desired_zmp = self.desired;
+        Ok(())
     }
 }
 

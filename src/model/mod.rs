@@ -14,7 +14,7 @@ pub mod spatial;
 pub mod urdf;
 pub mod zmp;
 
-pub use contact::{FootWrench, split_min_norm};
+pub use contact::{FootWrench, split_min_norm, split_weighted};
 pub use dynamics::{BaseState, ExternalWrench, GRAVITY};
 pub use error::ModelError;
 pub use feet::{Feet, Foot, Side};

@@ -1,103 +1,77 @@
-//! A full-covariance Gaussian EDA with adaptive variance scaling, meant as the default optimiser
-//! (not yet selectable in the params: issue 5), stronger than the paper's univariate PBILc where
-//! the variables interact (they do: the three key poses of one leg).
+//! The default optimiser: a full-covariance Gaussian EDA whose estimation step is the one of
+//! CMA-ES. Each iteration samples `P` candidates from `N(m, sigma^2 C)` and re-estimates the
+//! model from them, as in Hansen's "The CMA Evolution Strategy: A Tutorial" (2016), with these
+//! parts:
 //!
-//! The model is `N(mu, c C)`: a mean, a full covariance `C` and a scalar multiplier `c`. Each
-//! iteration samples `P` candidates (clamped into the bounds), ranks them together with the best
-//! candidate so far (elitism costs no evaluation), and truncates to the `Q` best. Then, in the
-//! manner of AMaLGaM (Bosman, Grahl and Thierens 2008; Grahl et al.'s adaptive variance scaling):
+//! - estimation: the mean is the weighted maximum-likelihood mean of the `mu` best (log-rank
+//!   weights `ln(mu + 1/2) - ln i`); the covariance learns from the same weighted sample
+//!   (rank-mu), from an evolution path of the mean's moves (rank-one), and, with negative
+//!   weights, from the worst (the active update; tutorial eqs. 46-47 and 53);
+//! - step size: cumulative step-size adaptation (the path-length rule, eqs. 43-44);
+//! - mirrored sampling with pairwise selection (Auger, Brockhoff and Hansen, "Mirrored sampling
+//!   in evolution strategies with weighted recombination", GECCO 2011): each draw `z` is used as
+//!   `m + sigma y` and `m - sigma y`, and only the better of the two may be selected, which keeps
+//!   the step-size rule unbiased; the model is then estimated from `P/2` directions;
+//! - bounds without bias: a candidate is evaluated clamped into the box, but the model learns
+//!   from the unclamped sample, ranked with a quadratic penalty on its distance outside the box
+//!   (in units of the sampling spread, weighted by the population's interquartile cost range);
+//! - restarts (optional): the model goes back to its initial spread around the initial mean
+//!   when the spread has collapsed to `restart_spread` times the initial one.
 //!
-//! - the mean becomes the selected mean; a smoothed mean shift is kept, and a fraction of the next
-//!   samples is moved along it (anticipated mean shift), which speeds up travel down a slope;
-//! - `C <- (1 - eta_c) C + eta_c S`, with `S` the maximum-likelihood covariance of the selected
-//!   around the new mean: the memory keeps `C` full rank even when `Q` is below the dimension;
-//! - the multiplier `c` grows when an iteration improves on the best far from the mean (the
-//!   improvements' mean lies more than `scale_threshold` standard deviations out along some
-//!   axis: the model is too narrow), resets to 1 after a plain improvement, and shrinks once
-//!   `patience` iterations have passed without one. It stays within `[min_scale, max_scale]`.
-//! - a restart (optional) puts the model back to the initial spread around the best candidate
-//!   when the largest sampling standard deviation falls below `restart_sigma`.
-//!
-//! Everything random comes from the injected RNG, in a fixed order, so a run is reproducible.
+//! In other words it is active CMA-ES with mirrored sampling and pairwise selection, written as
+//! an estimation of distribution algorithm. Everything random comes from the injected RNG in a
+//! fixed order (`P/2` or `P` standard normal vectors per iteration), and the update uses only
+//! the scored population in the order it was asked for, so a run is bit-for-bit reproducible
+//! whatever the number of evaluation threads.
 
 use super::{Candidate, Optimizer};
-use nalgebra::{DMatrix, DVector};
+use nalgebra::{DMatrix, DVector, SymmetricEigen};
 use rand::RngExt;
 use rand::rngs::StdRng;
 use rand_distr::StandardNormal;
 
-/// The EDA's parameters. [`GaussianEdaSettings::new`] derives the rates from the dimension.
+/// The EDA's parameters; the learning rates follow from these and the dimension.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct GaussianEdaSettings {
-    /// Population P, candidates sampled per iteration (at least 3).
+    /// Population P, candidates sampled per iteration (>= 4; even when `mirrored`).
     pub population: usize,
-    /// Selected Q, the truncation (2 <= Q <= P).
+    /// mu, the number of best directions with positive weights: 1 <= mu < P/2 when `mirrored`
+    /// (there are P/2 directions), 1 <= mu < P otherwise.
     pub selected: usize,
-    /// eta_c in (0, 1]: how much of the selected covariance enters `C` per iteration.
-    pub covariance_rate: f64,
-    /// eta_shift in (0, 1]: how much of the latest mean move enters the smoothed shift.
-    pub shift_rate: f64,
-    /// Fraction of each population moved along the shift, in [0, 1).
-    pub shifted_fraction: f64,
-    /// How far those move, in multiples of `c` times the shift (>= 0).
-    pub shift_distance: f64,
-    /// The multiplier's decrease factor in (0, 1); its increase factor is the inverse.
-    pub scale_factor: f64,
-    /// Standard deviations beyond which an improvement enlarges the model (> 0).
-    pub scale_threshold: f64,
-    /// Iterations without improvement before the multiplier shrinks below 1 (>= 1).
-    pub patience: usize,
-    /// Bounds of the multiplier `c` (0 < min <= 1 <= max).
-    pub min_scale: f64,
-    /// See `min_scale`.
-    pub max_scale: f64,
-    /// Restart when the largest sampling standard deviation falls below this (0: never).
-    pub restart_sigma: f64,
-    /// How the multiplier adapts.
-    pub step: StepControl,
-    /// Estimate the covariance around the previous mean (true) or the selected mean (false).
-    pub about_old_mean: bool,
-    /// Cumulation rate of the mean path in (0, 1].
-    pub path_rate: f64,
-    /// Damping of the path rule (> 0).
-    pub path_damping: f64,
-}
-
-/// How the variance multiplier adapts.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum StepControl {
-    /// The standard-deviation-ratio rule.
-    Sdr,
-    /// Cumulative path length.
-    Path,
+    /// Mirrored sampling with pairwise selection.
+    pub mirrored: bool,
+    /// The active (negative-weight) covariance update from the worst directions.
+    pub active: bool,
+    /// Restart when the largest sampling standard deviation falls below this fraction of the
+    /// initial one, in [0, 1) (0: never).
+    pub restart_spread: f64,
+    /// alpha_cov, the tutorial's covariance learning-rate factor in (0, 50] (the tutorial's
+    /// value is 2): `c_1` and `c_mu` grow about in proportion. A larger value learns the
+    /// variables' interactions in fewer iterations, which pays at our budgets of a few hundred
+    /// iterations.
+    pub alpha_cov: f64,
 }
 
 impl GaussianEdaSettings {
-    /// Settings for `dim` variables with population `population` and `selected` of them kept:
-    /// the learning rates grow with the selection and fall with the dimension (AMaLGaM's
-    /// guidelines), the shifted fraction is half the selected share, patience `25 + dim`.
-    pub fn new(dim: usize, population: usize, selected: usize) -> GaussianEdaSettings {
-        let (n, q) = (dim.max(1) as f64, selected.max(1) as f64);
+    /// Mirrored and active, `mu` = a quarter of the population (half the directions), no
+    /// restarts.
+    pub fn new(population: usize) -> GaussianEdaSettings {
         GaussianEdaSettings {
             population,
-            selected,
-            covariance_rate: 1.0 - (-1.1 * q.powf(1.2) / n.powf(1.6)).exp(),
-            shift_rate: 1.0 - (-1.2 * q.powf(0.31) / n.sqrt()).exp(),
-            shifted_fraction: 0.5 * q / population.max(1) as f64,
-            shift_distance: 2.0,
-            scale_factor: 0.9,
-            scale_threshold: 1.0,
-            patience: 25 + dim,
-            min_scale: 1e-10,
-            max_scale: 1e4,
-            restart_sigma: 0.0,
-            step: StepControl::Sdr,
-            about_old_mean: false,
-            path_rate: (q + 2.0) / (n + q + 5.0),
-            path_damping: 1.0
-                + 2.0 * (((q - 1.0) / (n + 1.0)).sqrt() - 1.0).max(0.0)
-                + (q + 2.0) / (n + q + 5.0),
+            selected: (population / 4).max(1),
+            mirrored: true,
+            active: true,
+            restart_spread: 0.0,
+            alpha_cov: 6.0,
+        }
+    }
+
+    /// The number of directions ranked per iteration.
+    pub fn directions(&self) -> usize {
+        if self.mirrored {
+            self.population / 2
+        } else {
+            self.population
         }
     }
 
@@ -110,42 +84,29 @@ impl GaussianEdaSettings {
                 bound,
             })
         };
-        let unit = |v: f64| v > 0.0 && v <= 1.0;
-        if self.population < 3 {
-            return bad("population", self.population as f64, ">= 3");
+        if self.population < 4 {
+            return bad("population", self.population as f64, "an integer >= 4");
         }
-        if self.selected < 2 || self.selected > self.population {
-            return bad("selected", self.selected as f64, "2 <= Q <= population");
+        if self.mirrored && !self.population.is_multiple_of(2) {
+            return bad(
+                "population",
+                self.population as f64,
+                "even (mirrored sampling draws pairs)",
+            );
         }
-        if !unit(self.covariance_rate) {
-            return bad("covariance_rate", self.covariance_rate, "in (0, 1]");
+        if self.selected < 1 || self.selected >= self.directions() {
+            let bound = if self.mirrored {
+                "1 <= mu < P/2 (P/2 mirrored directions)"
+            } else {
+                "1 <= mu < P"
+            };
+            return bad("selected", self.selected as f64, bound);
         }
-        if !unit(self.shift_rate) {
-            return bad("shift_rate", self.shift_rate, "in (0, 1]");
+        if !(0.0..1.0).contains(&self.restart_spread) {
+            return bad("restart_spread", self.restart_spread, "in [0, 1)");
         }
-        if !(0.0..1.0).contains(&self.shifted_fraction) {
-            return bad("shifted_fraction", self.shifted_fraction, "in [0, 1)");
-        }
-        if !(self.shift_distance >= 0.0 && self.shift_distance.is_finite()) {
-            return bad("shift_distance", self.shift_distance, ">= 0");
-        }
-        if !(self.scale_factor > 0.0 && self.scale_factor < 1.0) {
-            return bad("scale_factor", self.scale_factor, "in (0, 1)");
-        }
-        if !(self.scale_threshold > 0.0 && self.scale_threshold.is_finite()) {
-            return bad("scale_threshold", self.scale_threshold, "> 0");
-        }
-        if self.patience < 1 {
-            return bad("patience", 0.0, ">= 1");
-        }
-        if !(self.min_scale > 0.0 && self.min_scale <= 1.0) {
-            return bad("min_scale", self.min_scale, "in (0, 1]");
-        }
-        if !(self.max_scale >= 1.0 && self.max_scale.is_finite()) {
-            return bad("max_scale", self.max_scale, ">= 1");
-        }
-        if !(self.restart_sigma >= 0.0 && self.restart_sigma.is_finite()) {
-            return bad("restart_sigma", self.restart_sigma, ">= 0");
+        if !(self.alpha_cov > 0.0 && self.alpha_cov <= 50.0) {
+            return bad("alpha_cov", self.alpha_cov, "in (0, 50]");
         }
         Ok(())
     }
@@ -169,23 +130,149 @@ pub enum EdaError {
     Start(String),
 }
 
-/// The EDA's state: the model, the search memory and the bounds.
+/// The weights and learning rates of the tutorial's table 1, for `lambda` ranked directions.
+#[derive(Clone, Debug, PartialEq)]
+struct Rates {
+    /// One weight per rank, best first: positive for the `mu` best (summing to 1), negative
+    /// (active) or zero for the rest.
+    weights: Vec<f64>,
+    mu_eff: f64,
+    c_sigma: f64,
+    d_sigma: f64,
+    c_c: f64,
+    c_1: f64,
+    c_mu: f64,
+    /// E||N(0, I)||.
+    chi_n: f64,
+}
+
+impl Rates {
+    fn new(n: usize, s: &GaussianEdaSettings) -> Rates {
+        let (lambda, mu, active, alpha) = (s.directions(), s.selected, s.active, s.alpha_cov);
+        let nf = n as f64;
+        let raw: Vec<f64> = (1..=lambda)
+            .map(|i| (mu as f64 + 0.5).ln() - (i as f64).ln())
+            .collect();
+        let pos: f64 = raw[..mu].iter().sum();
+        let pos_sq: f64 = raw[..mu].iter().map(|w| w * w).sum();
+        let mu_eff = pos * pos / pos_sq;
+        let neg: f64 = raw[mu..].iter().filter(|w| **w < 0.0).map(|w| -w).sum();
+        let neg_sq: f64 = raw[mu..].iter().map(|w| w * w).sum();
+        let mu_eff_neg = if neg_sq > 0.0 { neg * neg / neg_sq } else { 0.0 };
+        let c_sigma = (mu_eff + 2.0) / (nf + mu_eff + 5.0);
+        let d_sigma = 1.0 + 2.0 * (((mu_eff - 1.0) / (nf + 1.0)).sqrt() - 1.0).max(0.0) + c_sigma;
+        let c_c = (4.0 + mu_eff / nf) / (nf + 4.0 + 2.0 * mu_eff / nf);
+        // With a large alpha_cov on a small problem, c_1 + c_mu must stay below 1.
+        let c_1 = (alpha / ((nf + 1.3).powi(2) + mu_eff)).min(0.5);
+        let c_mu = (0.9 - c_1).min(
+            alpha * (mu_eff - 2.0 + 1.0 / mu_eff) / ((nf + 2.0).powi(2) + alpha * mu_eff / 2.0),
+        );
+        // The negative weights' total (tutorial eq. 53): no more than the positive update can
+        // balance, and small enough to keep C positive definite.
+        let alpha_neg = (1.0 + c_1 / c_mu)
+            .min(1.0 + 2.0 * mu_eff_neg / (mu_eff + 2.0))
+            .min((1.0 - c_1 - c_mu) / (nf * c_mu));
+        let weights = raw
+            .iter()
+            .enumerate()
+            .map(|(i, &w)| match (i < mu, active && neg > 0.0) {
+                (true, _) => w / pos,
+                (false, true) => alpha_neg * w.min(0.0) / neg,
+                (false, false) => 0.0,
+            })
+            .collect();
+        Rates {
+            weights,
+            mu_eff,
+            c_sigma,
+            d_sigma,
+            c_c,
+            c_1,
+            c_mu,
+            chi_n: nf.sqrt() * (1.0 - 1.0 / (4.0 * nf) + 1.0 / (21.0 * nf * nf)),
+        }
+    }
+}
+
+/// The model `N(m, sigma^2 C)` with `C = B diag(d)^2 B^T`.
+#[derive(Clone, Debug, PartialEq)]
+struct Model {
+    mean: DVector<f64>,
+    sigma: f64,
+    cov: DMatrix<f64>,
+    /// Eigenvectors of `cov`, by column.
+    basis: DMatrix<f64>,
+    /// Square roots of the eigenvalues.
+    scales: DVector<f64>,
+    /// `C^(-1/2)`.
+    inv_sqrt: DMatrix<f64>,
+    /// The step-size path.
+    p_sigma: DVector<f64>,
+    /// The covariance (rank-one) path.
+    p_c: DVector<f64>,
+    /// Iterations since the model was (re)started.
+    age: u32,
+}
+
+impl Model {
+    /// Mean `mean`, independent spreads `spread`: `sigma` is the largest, `C` the ratios squared.
+    fn new(mean: &[f64], spread: &[f64]) -> Model {
+        let n = mean.len();
+        let sigma = spread.iter().copied().fold(0.0, f64::max);
+        let diag = DVector::from_iterator(n, spread.iter().map(|s| (s / sigma).powi(2)));
+        let mut m = Model {
+            mean: DVector::from_column_slice(mean),
+            sigma,
+            cov: DMatrix::from_diagonal(&diag),
+            basis: DMatrix::identity(n, n),
+            scales: DVector::from_element(n, 1.0),
+            inv_sqrt: DMatrix::identity(n, n),
+            p_sigma: DVector::zeros(n),
+            p_c: DVector::zeros(n),
+            age: 0,
+        };
+        m.decompose();
+        m
+    }
+
+    /// Eigen-decomposition of the (symmetrised) covariance, eigenvalues floored at 1e-14 of the
+    /// largest so that `C^(-1/2)` exists.
+    fn decompose(&mut self) {
+        self.cov = (&self.cov + self.cov.transpose()) * 0.5;
+        let eig = SymmetricEigen::new(self.cov.clone());
+        let top = eig.eigenvalues.max().max(f64::MIN_POSITIVE);
+        self.scales = eig.eigenvalues.map(|v| v.max(top * 1e-14).sqrt());
+        self.basis = eig.eigenvectors;
+        let inv = DMatrix::from_diagonal(&self.scales.map(|d| 1.0 / d));
+        self.inv_sqrt = &self.basis * inv * self.basis.transpose();
+    }
+
+    /// `B diag(d) z`, a sample of `N(0, C)`.
+    fn shape(&self, z: &DVector<f64>) -> DVector<f64> {
+        &self.basis * self.scales.component_mul(z)
+    }
+
+    /// The sampling standard deviation of each variable, `sigma sqrt(C_ii)`.
+    fn spread(&self) -> DVector<f64> {
+        self.cov.diagonal().map(|v| self.sigma * v.max(0.0).sqrt())
+    }
+}
+
+/// The EDA's state: the model, the samples awaiting their scores, the bounds.
 #[derive(Clone, Debug, PartialEq)]
 pub struct GaussianEda {
     settings: GaussianEdaSettings,
-    mean: DVector<f64>,
-    cov: DMatrix<f64>,
-    /// Lower Cholesky factor of `cov`.
-    chol: DMatrix<f64>,
-    scale: f64,
-    shift: DVector<f64>,
-    stall: usize,
-    elite: Option<Candidate>,
-    initial_sigma: Vec<f64>,
-    lower: Vec<f64>,
-    upper: Vec<f64>,
+    rates: Rates,
+    model: Model,
+    /// The unclamped steps `y` (candidate = clamp(m + sigma y)) of the population last asked.
+    pending: Vec<DVector<f64>>,
+    /// The mean the pending population was drawn around.
+    drawn_from: DVector<f64>,
+    initial_mean: Vec<f64>,
+    initial_spread: Vec<f64>,
+    lower: DVector<f64>,
+    upper: DVector<f64>,
     restarts: u32,
-    path: DVector<f64>,
 }
 
 impl GaussianEda {
@@ -219,22 +306,19 @@ impl GaussianEda {
                 mean[i], lower[i], upper[i]
             )));
         }
-        let cov = DMatrix::from_diagonal(&DVector::from_iterator(n, sigma.iter().map(|s| s * s)));
-        let chol = DMatrix::from_diagonal(&DVector::from_column_slice(sigma));
+        let rates = Rates::new(n, &settings);
+        let model = Model::new(mean, sigma);
         Ok(GaussianEda {
             settings,
-            mean: DVector::from_column_slice(mean),
-            cov,
-            chol,
-            scale: 1.0,
-            shift: DVector::zeros(n),
-            stall: 0,
-            elite: None,
-            initial_sigma: sigma.to_vec(),
-            lower: lower.to_vec(),
-            upper: upper.to_vec(),
+            rates,
+            drawn_from: model.mean.clone(),
+            model,
+            pending: Vec::new(),
+            initial_mean: mean.to_vec(),
+            initial_spread: sigma.to_vec(),
+            lower: DVector::from_column_slice(lower),
+            upper: DVector::from_column_slice(upper),
             restarts: 0,
-            path: DVector::zeros(n),
         })
     }
 
@@ -243,9 +327,14 @@ impl GaussianEda {
         &self.settings
     }
 
-    /// The variance multiplier `c`.
-    pub fn scale(&self) -> f64 {
-        self.scale
+    /// The global step size `sigma`.
+    pub fn sigma(&self) -> f64 {
+        self.model.sigma
+    }
+
+    /// The model covariance without the step size.
+    pub fn covariance(&self) -> &DMatrix<f64> {
+        &self.model.cov
     }
 
     /// Restarts so far.
@@ -253,158 +342,118 @@ impl GaussianEda {
         self.restarts
     }
 
-    /// The model covariance without the multiplier.
-    pub fn covariance(&self) -> &DMatrix<f64> {
-        &self.cov
-    }
-
-    fn clamp(&self, x: &mut DVector<f64>) {
-        for (i, v) in x.iter_mut().enumerate() {
-            *v = v.clamp(self.lower[i], self.upper[i]);
-        }
+    /// The weight of each rank, best first (positive weights sum to 1).
+    pub fn weights(&self) -> &[f64] {
+        &self.rates.weights
     }
 
     fn dim(&self) -> usize {
-        self.mean.len()
+        self.model.mean.len()
     }
 
-    /// The candidates ranked best first, the elite among them.
-    fn ranked<'a>(&'a self, population: &'a [Candidate]) -> Vec<&'a Candidate> {
-        let elite = if std::env::var("EDA_NOELITE").is_ok() {
-            None
+    fn clamp(&self, x: &DVector<f64>) -> DVector<f64> {
+        x.zip_zip_map(&self.lower, &self.upper, |v, l, u| v.clamp(l, u))
+    }
+
+    /// Ranking costs: the evaluated (clamped) cost plus `gamma` times the squared distance of
+    /// the unclamped sample outside the box in units of the sampling spread, with `gamma` the
+    /// interquartile range of the population's costs (so one spread outside costs about as
+    /// much as the middle half of the population differs).
+    fn ranking_costs(&self, population: &[Candidate]) -> Vec<f64> {
+        let mut sorted: Vec<f64> = population.iter().map(|c| c.eval.cost).collect();
+        sorted.sort_by(f64::total_cmp);
+        let (q1, q3) = (sorted[sorted.len() / 4], sorted[3 * sorted.len() / 4]);
+        let gamma = if (q3 - q1).is_finite() && q3 > q1 {
+            q3 - q1
         } else {
-            self.elite.as_ref()
+            1e-12 * (1.0 + q1.abs().min(1e300))
         };
-        let mut order: Vec<&Candidate> = population.iter().chain(elite).collect();
-        order.sort_by(|a, b| a.eval.cost.total_cmp(&b.eval.cost));
-        order
+        let spread = self.model.spread();
+        population
+            .iter()
+            .zip(&self.pending)
+            .map(|(c, y)| {
+                let x = &self.drawn_from + y * self.model.sigma;
+                let outside = (&x - self.clamp(&x)).component_div(&spread);
+                c.eval.cost + gamma * outside.norm_squared()
+            })
+            .collect()
     }
 
-    /// Adapt the multiplier from the population's improvements on the elite.
-    fn adapt_scale(&mut self, population: &[Candidate]) {
-        let best = self.elite.as_ref().map_or(f64::INFINITY, |e| e.eval.cost);
-        let better: Vec<&Candidate> = population.iter().filter(|c| c.eval.cost < best).collect();
-        let s = &self.settings;
-        if better.is_empty() {
-            if self.scale <= 1.0 {
-                self.stall += 1;
-            }
-            if self.scale > 1.0 || self.stall >= s.patience {
-                self.scale *= s.scale_factor;
-            }
-            if self.scale < 1.0 && self.stall < s.patience {
-                self.scale = 1.0;
-            }
+    /// The directions, best first: with mirroring, the better of each pair (its signed step).
+    fn ranked_steps(&self, population: &[Candidate]) -> Vec<&DVector<f64>> {
+        let f = self.ranking_costs(population);
+        let mut entries: Vec<(f64, &DVector<f64>)> = if self.settings.mirrored {
+            (0..self.pending.len() / 2)
+                .map(|k| {
+                    let (a, b) = (2 * k, 2 * k + 1);
+                    let w = if f[b].total_cmp(&f[a]).is_lt() { b } else { a };
+                    (f[w], &self.pending[w])
+                })
+                .collect()
         } else {
-            self.stall = 0;
-            self.scale = self.scale.max(1.0);
-            if self.improvement_ratio(&better) > s.scale_threshold {
-                self.scale /= s.scale_factor;
-            }
-        }
-        self.scale = self.scale.clamp(s.min_scale, s.max_scale);
-    }
-
-    /// How far the improvements' mean lies from the model mean, in standard deviations of `C`
-    /// along the whitened axes (the largest of them).
-    fn improvement_ratio(&self, better: &[&Candidate]) -> f64 {
-        let n = self.dim();
-        let mut d = DVector::zeros(n);
-        for c in better {
-            d += DVector::from_column_slice(&c.x);
-        }
-        d /= better.len() as f64;
-        d -= &self.mean;
-        self.chol
-            .solve_lower_triangular(&d)
-            .map_or(0.0, |w| w.amax())
-    }
-
-    /// Mean, shift and covariance from the selected candidates.
-    fn estimate(&mut self, selected: &[&Candidate]) {
-        let n = self.dim();
-        let q = selected.len() as f64;
-        let mut mean = DVector::zeros(n);
-        for c in selected {
-            mean += DVector::from_column_slice(&c.x);
-        }
-        mean /= q;
-        let s = self.settings;
-        self.shift = &self.shift * (1.0 - s.shift_rate) + (&mean - &self.mean) * s.shift_rate;
-        let mut ml = DMatrix::zeros(n, n);
-        let centre = if s.about_old_mean {
-            self.mean.clone()
-        } else {
-            mean.clone()
+            f.iter().copied().zip(&self.pending).collect()
         };
-        let norm = match s.step {
-            StepControl::Sdr => 1.0,
-            StepControl::Path => self.scale,
-        };
-        for c in selected {
-            let d = DVector::from_column_slice(&c.x) - &centre;
-            ml.ger(1.0 / (q * norm), &d, &d, 1.0);
-        }
-        self.cov = &self.cov * (1.0 - s.covariance_rate) + ml * s.covariance_rate;
-        self.mean = mean;
-        self.factor();
+        entries.sort_by(|a, b| a.0.total_cmp(&b.0));
+        entries.into_iter().map(|(_, y)| y).collect()
     }
 
-    /// Cholesky factor of the covariance, with a growing ridge if rounding made it indefinite.
-    fn factor(&mut self) {
+    /// One estimation step from the ranked steps (tutorial eqs. 41 to 47).
+    fn update(&mut self, ranked: &[&DVector<f64>]) {
         let n = self.dim();
-        self.cov = (&self.cov + self.cov.transpose()) * 0.5;
-        let tiny = self.cov.trace() / n as f64 * 1e-14;
-        let mut ridge = 0.0;
-        for _ in 0..20 {
-            let m = &self.cov + DMatrix::identity(n, n) * ridge;
-            if let Some(c) = m.clone().cholesky() {
-                self.cov = m;
-                self.chol = c.unpack();
-                return;
-            }
-            ridge = if ridge == 0.0 {
-                tiny.max(1e-300)
+        let r = &self.rates;
+        let m = &mut self.model;
+        let mu = self.settings.selected;
+        let mut y_w = DVector::zeros(n);
+        for (w, y) in r.weights[..mu].iter().zip(ranked) {
+            y_w.axpy(*w, y, 1.0);
+        }
+        m.mean = &self.drawn_from + &y_w * m.sigma;
+        m.age += 1;
+        let c_s = r.c_sigma;
+        let white = &m.inv_sqrt * &y_w;
+        m.p_sigma = &m.p_sigma * (1.0 - c_s) + white * (c_s * (2.0 - c_s) * r.mu_eff).sqrt();
+        let decay = 1.0 - (1.0 - c_s).powi(2 * m.age as i32);
+        let stalled = m.p_sigma.norm() / decay.sqrt() >= (1.4 + 2.0 / (n as f64 + 1.0)) * r.chi_n;
+        let h_sigma = if stalled { 0.0 } else { 1.0 };
+        let c_c = r.c_c;
+        m.p_c = &m.p_c * (1.0 - c_c) + &y_w * (h_sigma * (c_c * (2.0 - c_c) * r.mu_eff).sqrt());
+        let delta = (1.0 - h_sigma) * c_c * (2.0 - c_c);
+        let sum_w: f64 = r.weights.iter().sum();
+        let mut cov = &m.cov * (1.0 + r.c_1 * delta - r.c_1 - r.c_mu * sum_w);
+        cov.ger(r.c_1, &m.p_c, &m.p_c, 1.0);
+        for (w, y) in r.weights.iter().zip(ranked) {
+            let w = if *w < 0.0 {
+                // Negative weights scaled by n / ||C^(-1/2) y||^2 (eq. 46).
+                w * n as f64 / (&m.inv_sqrt * *y).norm_squared().max(1e-300)
             } else {
-                ridge * 10.0
+                *w
             };
+            if w != 0.0 {
+                cov.ger(r.c_mu * w, y, y, 1.0);
+            }
         }
-        self.reset_model();
+        m.cov = cov;
+        let log_step = (c_s / r.d_sigma) * (m.p_sigma.norm() / r.chi_n - 1.0);
+        m.sigma *= log_step.min(1.0).exp();
+        m.decompose();
     }
 
-    /// The initial spread around the best candidate so far.
-    fn reset_model(&mut self) {
-        let sigma = DVector::from_column_slice(&self.initial_sigma);
-        self.cov = DMatrix::from_diagonal(&sigma.map(|s| s * s));
-        self.chol = DMatrix::from_diagonal(&sigma);
-        if let Some(e) = &self.elite {
-            self.mean = DVector::from_column_slice(&e.x);
+    /// Cap the spread at the box's widest side, restart when it has collapsed or broken.
+    fn keep_in_range(&mut self) {
+        let widest = (&self.upper - &self.lower).max();
+        let largest = self.model.spread().max();
+        if largest > widest && widest > 0.0 {
+            self.model.sigma *= widest / largest;
         }
-        self.scale = 1.0;
-        self.shift.fill(0.0);
-        self.path.fill(0.0);
-        self.stall = 0;
-    }
-
-    /// The path rule: lengthen the multiplier when successive mean moves line up.
-    fn follow_path(&mut self, step: &DVector<f64>, chol: &DMatrix<f64>, scale: f64) {
-        let s = self.settings;
-        let n = self.dim() as f64;
-        let Some(w) = chol.solve_lower_triangular(step) else {
-            return;
-        };
-        let w = w / scale.sqrt();
-        let q = s.selected as f64;
-        self.path =
-            &self.path * (1.0 - s.path_rate) + w * ((s.path_rate * (2.0 - s.path_rate) * q).sqrt());
-        let chi = n.sqrt() * (1.0 - 1.0 / (4.0 * n) + 1.0 / (21.0 * n * n));
-        let log = 2.0 * s.path_rate / s.path_damping * (self.path.norm() / chi - 1.0);
-        self.scale = (self.scale * log.min(1.0).exp()).clamp(s.min_scale, s.max_scale);
-    }
-
-    /// Largest sampling standard deviation, `sqrt(c C_ii)`.
-    fn largest_sigma(&self) -> f64 {
-        (self.scale * self.cov.diagonal().max()).sqrt()
+        let first = self.initial_spread.iter().copied().fold(0.0, f64::max);
+        let broken = !(self.model.sigma.is_finite() && self.model.sigma > 0.0)
+            || self.model.mean.iter().any(|v| !v.is_finite());
+        let collapsed = self.model.spread().max() < self.settings.restart_spread * first;
+        if broken || collapsed {
+            self.restarts += 1;
+            self.model = Model::new(&self.initial_mean, &self.initial_spread);
+        }
     }
 }
 
@@ -415,60 +464,100 @@ impl Optimizer for GaussianEda {
 
     fn ask(&mut self, rng: &mut StdRng) -> Vec<Vec<f64>> {
         let n = self.dim();
-        let s = self.settings;
-        let shifted = (s.shifted_fraction * s.population as f64).floor() as usize;
-        let root = self.scale.sqrt();
-        let jump = &self.shift * (s.shift_distance * self.scale);
-        (0..s.population)
-            .map(|k| {
-                let z =
-                    DVector::from_iterator(n, (0..n).map(|_| rng.sample::<f64, _>(StandardNormal)));
-                let mut x = &self.mean + &self.chol * z * root;
-                if k < shifted {
-                    x += &jump;
-                }
-                self.clamp(&mut x);
-                x.iter().copied().collect()
+        let draws = self.settings.directions();
+        self.pending.clear();
+        for _ in 0..draws {
+            let z = DVector::from_iterator(n, (0..n).map(|_| rng.sample::<f64, _>(StandardNormal)));
+            let y = self.model.shape(&z);
+            if self.settings.mirrored {
+                self.pending.push(y.clone());
+                self.pending.push(-y);
+            } else {
+                self.pending.push(y);
+            }
+        }
+        self.drawn_from = self.model.mean.clone();
+        self.pending
+            .iter()
+            .map(|y| {
+                let x = &self.drawn_from + y * self.model.sigma;
+                self.clamp(&x).iter().copied().collect()
             })
             .collect()
     }
 
     fn tell(&mut self, population: &[Candidate]) {
-        if population.is_empty() {
+        if population.len() != self.pending.len() || population.is_empty() {
             return;
         }
-        if self.settings.step == StepControl::Sdr {
-            self.adapt_scale(population);
-        }
-        let q = self.settings.selected;
-        let ranked = self.ranked(population);
-        let selected: Vec<Candidate> = ranked.iter().take(q).map(|c| (*c).clone()).collect();
-        let best = selected[0].clone();
-        let refs: Vec<&Candidate> = selected.iter().collect();
-        let (old_mean, old_chol, old_scale) = (self.mean.clone(), self.chol.clone(), self.scale);
-        self.estimate(&refs);
-        if self.settings.step == StepControl::Path {
-            let step = &self.mean - old_mean;
-            self.follow_path(&step, &old_chol, old_scale);
-        }
-        if self
-            .elite
-            .as_ref()
-            .is_none_or(|e| best.eval.cost < e.eval.cost)
-        {
-            self.elite = Some(best);
-        }
-        if self.settings.restart_sigma > 0.0 && self.largest_sigma() < self.settings.restart_sigma {
-            self.restarts += 1;
-            self.reset_model();
-        }
+        let ranked: Vec<DVector<f64>> = self
+            .ranked_steps(population)
+            .into_iter()
+            .cloned()
+            .collect();
+        let refs: Vec<&DVector<f64>> = ranked.iter().collect();
+        self.update(&refs);
+        self.pending.clear();
+        self.keep_in_range();
     }
 
     fn model(&self) -> (Vec<f64>, Vec<f64>) {
-        let sigma = self.cov.diagonal().map(|v| (self.scale * v).sqrt());
         (
-            self.mean.iter().copied().collect(),
-            sigma.iter().copied().collect(),
+            self.model.mean.iter().copied().collect(),
+            self.model.spread().iter().copied().collect(),
         )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    fn eda(settings: GaussianEdaSettings) -> GaussianEda {
+        GaussianEda::new(settings, &[0.0; 5], &[0.5; 5], &[-1.0; 5], &[1.0; 5]).expect("valid")
+    }
+
+    #[test]
+    fn weights_follow_the_tutorial() {
+        let e = eda(GaussianEdaSettings::new(16));
+        let w = e.weights();
+        assert_eq!(w.len(), 8, "P/2 mirrored directions");
+        let pos: f64 = w.iter().filter(|v| **v > 0.0).sum();
+        assert!((pos - 1.0).abs() < 1e-12, "positive weights sum to {pos}");
+        assert_eq!(w.iter().filter(|v| **v > 0.0).count(), 4);
+        assert!(w.windows(2).all(|p| p[0] > p[1]), "decreasing: {w:?}");
+        assert!(w[7] < 0.0, "active: the worst gets a negative weight");
+        let passive = eda(GaussianEdaSettings {
+            active: false,
+            ..GaussianEdaSettings::new(16)
+        });
+        assert!(passive.weights()[4..].iter().all(|v| *v == 0.0));
+    }
+
+    #[test]
+    fn mirrored_pairs_are_symmetric_and_clamped() {
+        let mut e = eda(GaussianEdaSettings::new(8));
+        let mut rng = StdRng::seed_from_u64(3);
+        let xs = e.ask(&mut rng);
+        assert_eq!(xs.len(), 8);
+        for pair in e.pending.chunks(2) {
+            assert_eq!(pair[0], -&pair[1]);
+        }
+        assert!(xs.iter().flatten().all(|v| (-1.0..=1.0).contains(v)));
+    }
+
+    #[test]
+    fn settings_name_the_field_and_bound() {
+        let odd = GaussianEdaSettings::new(9).validate().unwrap_err();
+        assert!(odd.to_string().contains("eda.population = 9"), "{odd}");
+        let mut s = GaussianEdaSettings::new(16);
+        s.selected = 8;
+        let e = s.validate().unwrap_err().to_string();
+        assert!(e.contains("eda.selected = 8") && e.contains("mu < P/2"), "{e}");
+        s.selected = 4;
+        s.restart_spread = 1.0;
+        let e = s.validate().unwrap_err().to_string();
+        assert!(e.contains("restart_spread") && e.contains("[0, 1)"), "{e}");
     }
 }

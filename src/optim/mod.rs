@@ -8,7 +8,7 @@ pub mod eda;
 pub mod pbilc;
 pub mod problem;
 
-pub use eda::{EdaError, GaussianEda, GaussianEdaSettings, StepControl};
+pub use eda::{EdaError, GaussianEda, GaussianEdaSettings};
 pub use pbilc::{Pbilc, PbilcSettings};
 pub use problem::GaitProblem;
 
@@ -151,8 +151,33 @@ pub fn evaluate_all<P: Problem>(problem: &P, xs: Vec<Vec<f64>>, threads: usize) 
     out
 }
 
+/// The optimiser `params` choose (`optimizer.algorithm`), started at the problem's initial point
+/// with spread `initial_sigma_rad`, run with `seed` (not 0): what `re-gait optimize` and the node
+/// run.
+pub fn run_configured<P: Problem>(
+    params: &crate::params::OptimizerParams,
+    problem: &P,
+    seed: u64,
+    observer: &mut dyn Observer,
+) -> Result<RunResult, EdaError> {
+    match params.algorithm {
+        crate::params::Algorithm::Pbilc => Ok(run_pbilc(params, problem, seed, observer)),
+        crate::params::Algorithm::Eda => run_eda(params, problem, seed, observer),
+    }
+}
+
+/// The run settings `params` give.
+fn run_settings(params: &crate::params::OptimizerParams, seed: u64) -> RunSettings {
+    RunSettings {
+        iterations: params.iterations,
+        seed,
+        threads: params.threads as usize,
+        tracked: 0,
+    }
+}
+
 /// PBILc as `params` configure it (initial spread `initial_sigma_rad` around the problem's start),
-/// run with `seed` (not 0). The paper's optimiser and the default.
+/// run with `seed` (not 0). The paper's optimiser.
 pub fn run_pbilc<P: Problem>(
     params: &crate::params::OptimizerParams,
     problem: &P,
@@ -162,13 +187,20 @@ pub fn run_pbilc<P: Problem>(
     let (lo, hi) = problem.bounds();
     let sigma = vec![params.initial_sigma_rad; problem.dim()];
     let mut opt = Pbilc::new(params.pbilc(), problem.initial(), &sigma, lo, hi);
-    let settings = RunSettings {
-        iterations: params.iterations,
-        seed,
-        threads: params.threads as usize,
-        tracked: 0,
-    };
-    run(problem, &mut opt, &settings, observer)
+    run(problem, &mut opt, &run_settings(params, seed), observer)
+}
+
+/// The eda as `params` configure it, like [`run_pbilc`]. The default optimiser.
+pub fn run_eda<P: Problem>(
+    params: &crate::params::OptimizerParams,
+    problem: &P,
+    seed: u64,
+    observer: &mut dyn Observer,
+) -> Result<RunResult, EdaError> {
+    let (lo, hi) = problem.bounds();
+    let sigma = vec![params.initial_sigma_rad; problem.dim()];
+    let mut opt = GaussianEda::new(params.eda(), problem.initial(), &sigma, lo, hi)?;
+    Ok(run(problem, &mut opt, &run_settings(params, seed), observer))
 }
 
 /// Run `optimizer` on `problem`. Deterministic for a given seed, whatever the thread count.

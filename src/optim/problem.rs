@@ -1,12 +1,33 @@
 //! The gait as an optimisation problem: the variables are the stance leg's joint angles at the
 //! three key poses of a step; each candidate becomes key poses (swing leg repaired by inverse
 //! kinematics), a spline gait, and a dense evaluation of the paper's cost and constraints.
+//!
+//! The cost is the periodic gait's. The constraints are also checked, more coarsely, on the walk
+//! from the stand and back (the weight shift, the first step, a closing step and the settle), which
+//! interpolate between the gait's states and can break a bound the cycle keeps; and every bound is
+//! kept [`SEARCH_MARGIN`] inside, so the optimum, pushed against its active bounds at the sampled
+//! instants, still passes the node's check of the whole walk at 1 kHz against the bounds
+//! themselves (without the margin a default run's best gait broke the torque limit by 3e-7 N m
+//! between samples and was refused).
 
 use super::Problem;
-use crate::gait::evaluate::{CostSettings, EvalScratch, Evaluation, PENALTY, Violations, evaluate};
+use crate::gait::evaluate::{
+    CostSettings, EvalScratch, Evaluation, PENALTY, Violations, constraints_at, evaluate,
+};
+use crate::gait::motion::Motion;
+use crate::gait::walker::shift_duration;
 use crate::gait::{GaitContext, GaitPlan, GaitSpec, KeyPoses};
 use crate::model::Side;
 use std::sync::Arc;
+
+/// The fraction of every bound the search keeps clear (see the module docs).
+pub const SEARCH_MARGIN: f64 = 0.01;
+
+/// Steps of the walk whose start and stop transitions are checked (the stop follows step 2).
+const WALK_CHECK_STEPS: i64 = 2;
+
+/// Sampling interval of the walk check, s.
+const WALK_CHECK_DT_S: f64 = 0.02;
 
 /// The gait optimisation problem.
 #[derive(Clone, Debug)]
@@ -46,6 +67,10 @@ impl GaitProblem {
                 names.push(format!("{key}.{}", joints[j].name));
             }
         }
+        let settings = CostSettings {
+            constraint_margin: SEARCH_MARGIN,
+            ..settings
+        };
         GaitProblem {
             ctx,
             spec,
@@ -103,6 +128,33 @@ impl GaitProblem {
     pub fn context(&self) -> &Arc<GaitContext> {
         &self.ctx
     }
+
+    /// The constraints on the walk's transitions: from the stand through the first step, and
+    /// from the closing step through the settle, every `WALK_CHECK_DT_S`.
+    fn walk_violations(&self, plan: GaitPlan, s: &mut EvalScratch) -> Violations {
+        let plan = Arc::new(plan);
+        let shift = shift_duration(&plan);
+        let ik_failed = Violations {
+            ik_failures: 1,
+            bad_samples: 1,
+            ..Default::default()
+        };
+        let Ok(mut m) = Motion::new(plan.clone(), 0.0, shift) else {
+            return ik_failed;
+        };
+        if m.stop_at(WALK_CHECK_STEPS).is_err() {
+            return ik_failed;
+        }
+        let end = m.end_time().unwrap_or(0.0);
+        let start_end = shift + self.spec.single_support_s();
+        let stop_start = shift + WALK_CHECK_STEPS as f64 * self.spec.step_period_s;
+        let span = |a: f64, b: f64| {
+            let n = ((b - a) / WALK_CHECK_DT_S).ceil().max(1.0) as usize;
+            (0..=n).map(move |k| a + (b - a) * k as f64 / n as f64)
+        };
+        let times = span(0.0, start_end).chain(span(stop_start, end));
+        constraints_at(&m, &self.settings, s, times)
+    }
 }
 
 /// Scratch: built lazily from the first plan (they depend only on the robot).
@@ -142,6 +194,15 @@ impl Problem for GaitProblem {
             };
         };
         let s = scratch.0.get_or_insert_with(|| EvalScratch::new(&plan));
-        evaluate(&plan, &self.settings, s, None)
+        let mut e = evaluate(&plan, &self.settings, s, None);
+        if e.feasible {
+            let v = self.walk_violations(plan, s);
+            if v.bad_samples > 0 || v.ik_failures > 0 {
+                e.feasible = false;
+                e.cost += PENALTY * (1.0 + v.normalised());
+                e.violations = v;
+            }
+        }
+        e
     }
 }

@@ -43,7 +43,11 @@ make a walk pass):
   between the robot's own links are counted and reported, those in the first pose listed.
 
 The run: the robot is placed at the csv's first row (base pose and joint angles), held by its
-servos for a 0.5 s settle, then fed the csv's joint positions row by row at 1 kHz. It stops early
+servos for a 0.5 s settle, then fed the csv's servo commands row by row at 1 kHz: the
+`cmd_<joint>` columns, which are what re-gait's node streams (the planned angle plus the give its
+servo model expects under the planned torque; the servo model is re-gait's, in
+src/gait/servo.rs, with its own parameters, not read from here), or the joint angles for a csv
+without them. Tracking errors are against the planned joint angles. It stops early
 at a fall (torso tilt > 30 deg or pelvis below 70 % of its standing height).
 
 Measured: torso tilt (pelvis z axis vs world z), pelvis height vs standing (its height after the
@@ -74,7 +78,7 @@ SERVO_ERROR_AT_STALL_RAD = math.radians(3.0)
 ARMATURE = 0.01
 TILT_FALL_DEG = 30.0
 HEIGHT_FALL_RATIO = 0.7
-COP_TOLERANCE_M = 0.002
+COP_TOLERANCE_M = 0.0
 MIN_AIR_S = 0.05
 SOLES = ("left", "right")  # phase 0 = left stance, 1 = right stance, 2 = double
 
@@ -167,6 +171,14 @@ def sole_corners(data, model, g):
     return np.array(pts)[:, :2]
 
 
+def lowest_corner(data, model, g):
+    """Height of the lowest bottom corner of a foot box above the floor, m."""
+    hx, hy, hz = model.geom_size[g]
+    R = data.geom_xmat[g].reshape(3, 3)
+    c = data.geom_xpos[g]
+    return min(float((c + R @ np.array([sx * hx, sy * hy, -hz]))[2]) for sx in (1, -1) for sy in (1, -1))
+
+
 def hull(points):
     """Convex hull, counter-clockwise (monotone chain)."""
     pts = sorted(map(tuple, points))
@@ -218,9 +230,6 @@ def main():
                     "MuJoCo's parent/child rule only; 3 spans the hip and ankle compound joints)")
     diag = ap.add_argument_group("diagnostics only (NOT a hobby servo: never for the pass rule)")
     diag.add_argument("--kp-scale", type=float, default=1.0, help="multiply the servo kp and kv")
-    diag.add_argument("--compliance-ff", action="store_true",
-                      help="prototype of a gait-side fix: command q + tau_<joint>/kp (the csv's planned torque "
-                      "over the servo stiffness) so the servo's deflection under load is pre-compensated")
     diag.add_argument("--effort-scale", type=float, default=1.0, help="multiply the servo force range")
     args = ap.parse_args()
 
@@ -235,11 +244,11 @@ def main():
     if len(rows) > 1 and not np.allclose(np.diff(t_csv), DT, atol=1e-6):
         sys.exit(f"{args.walk_csv}: samples are not at 1 kHz")
     q_ref = rows[:, j0:j1]
+    # The servo commands re-gait streams (planned angle plus the servo model's give under load);
+    # files without them (servo model off, or older) command the planned angles.
+    cmd_cols = [col.get("cmd_" + j) for j in joint_names]
+    cmd_ref = rows[:, cmd_cols] if None not in cmd_cols else q_ref
     qd_ref = np.gradient(q_ref, DT, axis=0)
-    tau_cols = [col.get("tau_" + j) for j in joint_names]
-    if args.compliance_ff and None in tau_cols:
-        sys.exit(f"{args.walk_csv}: --compliance-ff needs the tau_<joint> columns")
-    tau_ref = rows[:, tau_cols] if None not in tau_cols else None
     phase = rows[:, col["phase"]].astype(int)
 
     urdf_text = open(args.urdf).read()
@@ -304,11 +313,9 @@ def main():
     weight = mass * 9.81
 
     def set_ctrl(k):
-        c = q_ref[k].copy()
+        c = cmd_ref[k].copy()
         if args.velocity_ff:
             c += kv / kp * qd_ref[k]
-        if args.compliance_ff:
-            c += tau_ref[k] / kp
         data.ctrl[:] = c
 
     def foot_wrenches():
@@ -370,6 +377,8 @@ def main():
     # Per planned single support: the swing foot's load and how early it touched down.
     episodes = []
     trace = [] if args.trace else None
+    # The plan's own pose, for the trace: the csv's base pose and joints through MuJoCo's kinematics.
+    plan_data = mujoco.MjData(model) if args.trace else None
     contact_threshold = 0.02 * weight
     for k in range(n):
         set_ctrl(k)
@@ -457,6 +466,12 @@ def main():
             else:
                 stance_anchor.pop(s, None)
         if trace is not None:
+            r = rows[k]
+            plan_data.qpos[0:3] = r[col["base_x"] : col["base_x"] + 3]
+            plan_data.qpos[3:7] = r[col["base_qw"] : col["base_qw"] + 4]
+            plan_data.qpos[qadr] = q_ref[k]
+            mujoco.mj_kinematics(model, plan_data)
+            soles_z = [lowest_corner(d, model, feet[s]) for d in (data, plan_data) for s in SOLES]
             trace.append(
                 [t, ph, *data.xpos[pelvis], tilt]
                 + list(rows[k, [col["zmp_x"], col["zmp_y"]]])
@@ -466,6 +481,7 @@ def main():
                 + [float(err.max()), joint_names[int(err.argmax())], int(sat.sum())]
                 + list(q - q_ref[k])
                 + list(force)
+                + soles_z
             )
         if tilt > TILT_FALL_DEG or z < HEIGHT_FALL_RATIO * stand_z:
             fell, fall_t = True, t
@@ -507,7 +523,7 @@ def main():
             "velocity_feedforward": bool(args.velocity_ff),
             "diagnostic_kp_scale": args.kp_scale,
             "diagnostic_effort_scale": args.effort_scale,
-            "diagnostic_compliance_ff": bool(args.compliance_ff),
+            "servo_commands": "cmd_<joint> columns" if cmd_ref is not q_ref else "joint angles",
             "self_collision_hops": args.self_collision_hops,
             "excluded_self_collisions": ["/".join(p) for p in excluded],
             "self_contacts_in_first_pose": ["/".join(p) for p in initial_self],
@@ -573,8 +589,6 @@ def main():
             reasons.append(f"progress {progress:.3f} m < 0.7 x {args.step_length} m x {args.steps} steps = {need:.3f} m")
     if args.kp_scale != 1.0 or args.effort_scale != 1.0:
         reasons.append("diagnostic servo model (kp/effort scaled): not a pass")
-    if args.compliance_ff:
-        reasons.append("diagnostic --compliance-ff (a proposed gait-side fix, not the csv as written): not a pass")
     summary["pass"] = not reasons
     summary["reasons"] = reasons
     if trace is not None:
@@ -583,6 +597,7 @@ def main():
              "cop_margin", "fz_left", "fz_right", "max_err", "max_err_joint", "n_saturated"]
             + [f"err_{j}" for j in joint_names]
             + [f"tau_{j}" for j in joint_names]
+            + ["sole_z_left", "sole_z_right", "plan_sole_z_left", "plan_sole_z_right"]
         )
         with open(args.trace, "w") as f:
             f.write(",".join(names) + "\n")
