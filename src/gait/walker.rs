@@ -301,13 +301,15 @@ impl Walker {
         };
         let servo = self.settings.servo;
         // With a servo model the commands move with the load as well as with the angles: their
-        // rates are the plan's plus the give's, which is differenced over +-GIVE_STEP_S (two
-        // more evaluations; done first so the scratch ends on the sample itself).
-        let (t0, t1) = ((u - GIVE_STEP_S).max(0.0), u.max(0.0) + GIVE_STEP_S);
+        // rates are the plan's plus the give's, a central difference over +-GIVE_STEP_S (two more
+        // evaluations, done first so the scratch ends on the sample itself). In the first
+        // GIVE_STEP_S of a walk the robot is still at rest and the give's rates are left out.
+        let h = GIVE_STEP_S;
+        let rates = servo.stall_error_rad > 0.0 && u >= h;
         let mut give = self.give.borrow_mut();
         let mut ok = true;
-        if servo.stall_error_rad > 0.0 {
-            for (k, t) in [t0, t1].into_iter().enumerate() {
+        if rates {
+            for (k, t) in [u - h, u + h].into_iter().enumerate() {
                 ok &= diagnose(motion, &self.settings, scratch, t);
                 for (j, joint) in self.robot.joints().iter().enumerate() {
                     give[k][j] = servo.offset(joint.limits.effort, scratch.torques()[j]);
@@ -322,31 +324,14 @@ impl Walker {
             out.clone_from(&self.stand_sample);
             return;
         }
-        self.settings
-            .servo
-            .commands(&self.robot, &smp.q, scratch.torques(), &mut out.positions);
+        servo.commands(&self.robot, &smp.q, scratch.torques(), &mut out.positions);
         out.velocities.copy_from_slice(&smp.qd);
         out.accelerations.copy_from_slice(&smp.qdd);
-        if servo.stall_error_rad > 0.0 {
-            let (before, after) = (&give[0], &give[1]);
-            let tm = u.max(0.0);
+        if rates {
             for j in 0..out.positions.len() {
-                let now = out.positions[j] - smp.q[j];
-                // First and second divided differences on the (possibly uneven) three points.
-                let (h0, h1) = (tm - t0, t1 - tm);
-                let (s0, s1) = if h0 > 0.0 {
-                    ((now - before[j]) / h0, (after[j] - now) / h1)
-                } else {
-                    ((after[j] - now) / h1, (after[j] - now) / h1)
-                };
-                out.velocities[j] += if h0 > 0.0 {
-                    (after[j] - before[j]) / (h0 + h1)
-                } else {
-                    s1
-                };
-                if h0 > 0.0 {
-                    out.accelerations[j] += 2.0 * (s1 - s0) / (h0 + h1);
-                }
+                let (a, b, c) = (give[0][j], out.positions[j] - smp.q[j], give[1][j]);
+                out.velocities[j] += (c - a) / (2.0 * h);
+                out.accelerations[j] += (c - 2.0 * b + a) / (h * h);
             }
         }
         out.zmp = d.zmp;
