@@ -345,10 +345,10 @@ impl Default for OptimizerParams {
     fn default() -> Self {
         Self {
             algorithm: Algorithm::Eda,
-            population: 40,
-            selected: 10,
+            population: 16,
+            selected: 4,
             learning_rate: 0.1,
-            iterations: 100,
+            iterations: 250,
             seed: 1,
             search_radius_rad: 0.3,
             initial_sigma_rad: 0.02,

@@ -1,7 +1,8 @@
-//! Known answers for the optimisers on standard functions in 21 dimensions (the paper's problem
-//! size: 7 angles x 3 key poses), 4,000 evaluations, started at x = 3 (sphere value 189), bounds
-//! [-5, 5], initial spread 1: the figures of NOTES.md ("The optimiser: what the paper's settings
-//! do"), and determinism of `optim::run`.
+//! Known answers for the optimisers on standard functions in 18 dimensions (the 23-DOF robot's
+//! problem size: 6 leg angles x 3 key poses), started at x = 3 with spread 1 inside [-5, 5]:
+//! the default eda reaches 1e-8 where a full covariance is needed, its median beats PBILc's by
+//! orders of magnitude at the same budget, it never evaluates outside the box yet finds an
+//! optimum on its edge, and a run is bit-for-bit the same for any number of threads.
 
 use nalgebra::{DMatrix, DVector};
 use rand::rngs::StdRng;
@@ -12,27 +13,34 @@ use re_gait::optim::{
     GaussianEda, GaussianEdaSettings, Optimizer, Pbilc, PbilcSettings, Problem, RunResult,
     RunSettings, Silent, run,
 };
+use std::sync::Mutex;
 
-const DIM: usize = 21;
+const DIM: usize = 18;
 const START: f64 = 3.0;
 const BOUND: f64 = 5.0;
 const SIGMA0: f64 = 1.0;
+/// The default eda's population (`OptimizerParams::default()`).
+const P: usize = 16;
 
 #[derive(Clone, Copy, Debug)]
 enum Kind {
     Sphere,
-    Rosenbrock,
-    Ellipsoid,
+    /// Condition 1e4 after a fixed rotation: the variables interact.
     RotatedEllipsoid,
+    /// The sphere centred at 7 in the first 6 variables: outside the box, so the optimum in
+    /// the box lies on its edge (x_i = 5).
+    OutsideSphere,
 }
 
-/// A standard function as a [`Problem`].
+/// A standard function as a [`Problem`]; it remembers how far any evaluated point lay outside
+/// the box.
 struct Standard {
     kind: Kind,
     rotation: DMatrix<f64>,
     initial: Vec<f64>,
     lower: Vec<f64>,
     upper: Vec<f64>,
+    worst_outside: Mutex<f64>,
 }
 
 impl Standard {
@@ -43,6 +51,7 @@ impl Standard {
             initial: vec![START; DIM],
             lower: vec![-BOUND; DIM],
             upper: vec![BOUND; DIM],
+            worst_outside: Mutex::new(0.0),
         }
     }
 
@@ -51,15 +60,6 @@ impl Standard {
         let weight = |i: usize, cond: f64| cond.powf(i as f64 / (n - 1) as f64);
         match self.kind {
             Kind::Sphere => x.iter().map(|v| v * v).sum(),
-            Kind::Rosenbrock => x
-                .windows(2)
-                .map(|w| 100.0 * (w[1] - w[0] * w[0]).powi(2) + (1.0 - w[0]).powi(2))
-                .sum(),
-            Kind::Ellipsoid => x
-                .iter()
-                .enumerate()
-                .map(|(i, v)| weight(i, 1e6) * v * v)
-                .sum(),
             Kind::RotatedEllipsoid => {
                 let y = &self.rotation * DVector::from_column_slice(x);
                 y.iter()
@@ -67,6 +67,19 @@ impl Standard {
                     .map(|(i, v)| weight(i, 1e4) * v * v)
                     .sum()
             }
+            Kind::OutsideSphere => x
+                .iter()
+                .enumerate()
+                .map(|(i, v)| if i < 6 { (v - 7.0).powi(2) } else { v * v })
+                .sum(),
+        }
+    }
+
+    /// The optimum within the box.
+    fn best_value(&self) -> f64 {
+        match self.kind {
+            Kind::OutsideSphere => 6.0 * 4.0,
+            _ => 0.0,
         }
     }
 }
@@ -96,228 +109,161 @@ impl Problem for Standard {
     fn scratch(&self) {}
 
     fn evaluate(&self, x: &[f64], _: &mut ()) -> Evaluation {
+        let outside = x
+            .iter()
+            .map(|v| (v.abs() - BOUND).max(0.0))
+            .fold(0.0, f64::max);
+        if let Ok(mut w) = self.worst_outside.lock() {
+            *w = w.max(outside);
+        }
         Evaluation {
-            cost: self.value(x),
+            cost: self.value(x) - self.best_value(),
             feasible: true,
             ..Default::default()
         }
     }
 }
 
-fn pbilc(p: &Standard, learning_rate: f64) -> Pbilc {
+type Made = (Box<dyn Optimizer>, usize);
+
+fn pbilc(p: &Standard, learning_rate: f64) -> Made {
     let settings = PbilcSettings {
         population: 40,
         selected: 20,
         learning_rate,
     };
-    Pbilc::new(settings, &p.initial, &[SIGMA0; DIM], &p.lower, &p.upper)
+    let opt = Pbilc::new(settings, &p.initial, &[SIGMA0; DIM], &p.lower, &p.upper);
+    (Box::new(opt), 40)
 }
 
-fn eda(p: &Standard) -> GaussianEda {
-    let settings = GaussianEdaSettings::new(DIM, 40, 14);
-    GaussianEda::new(settings, &p.initial, &[SIGMA0; DIM], &p.lower, &p.upper)
-        .expect("valid settings")
+/// The default eda, as `OptimizerParams::default()` configures it.
+fn eda(p: &Standard) -> Made {
+    let settings = re_gait::params::OptimizerParams::default().eda();
+    assert_eq!(settings.population, P, "the default population");
+    let opt = GaussianEda::new(settings, &p.initial, &[SIGMA0; DIM], &p.lower, &p.upper)
+        .expect("valid settings");
+    (Box::new(opt), P)
 }
 
-fn solve(p: &Standard, opt: &mut dyn Optimizer, seed: u64, threads: usize) -> RunResult {
+/// `budget` evaluations (plus the initial point) of `opt`, which samples `population` a time.
+fn solve(
+    p: &Standard,
+    (mut opt, population): (Box<dyn Optimizer>, usize),
+    budget: usize,
+    seed: u64,
+    threads: usize,
+) -> RunResult {
     let settings = RunSettings {
-        iterations: 100,
+        iterations: (budget / population) as u32,
         seed,
         threads,
         tracked: 0,
     };
-    run(p, opt, &settings, &mut Silent)
+    run(p, opt.as_mut(), &settings, &mut Silent)
 }
 
-/// Median final cost over seeds 1..=10.
-fn median(kind: Kind, make: &dyn Fn(&Standard) -> Box<dyn Optimizer>) -> f64 {
+/// Final costs over seeds 1..=`seeds`.
+fn finals(kind: Kind, make: &dyn Fn(&Standard) -> Made, budget: usize, seeds: u64) -> Vec<f64> {
     let p = Standard::new(kind);
-    let mut v: Vec<f64> = (1..=10)
-        .map(|seed| {
-            let r = solve(&p, make(&p).as_mut(), seed, 1);
-            assert_eq!(r.evaluations, 4001);
-            r.best.eval.cost
-        })
+    let mut v: Vec<f64> = (1..=seeds)
+        .map(|seed| solve(&p, make(&p), budget, seed, 1).best.eval.cost)
         .collect();
     v.sort_by(f64::total_cmp);
-    0.5 * (v[4] + v[5])
+    v
+}
+
+fn median(v: &[f64]) -> f64 {
+    0.5 * (v[(v.len() - 1) / 2] + v[v.len() / 2])
 }
 
 #[test]
-fn survey() {
-    for kind in [
-        Kind::Sphere,
-        Kind::Rosenbrock,
-        Kind::Ellipsoid,
-        Kind::RotatedEllipsoid,
-    ] {
-        let a = median(kind, &|p| Box::new(pbilc(p, 0.01)));
-        let b = median(kind, &|p| Box::new(pbilc(p, 0.1)));
-        let c = median(kind, &|p| Box::new(eda(p)));
-        println!("{kind:?}: pbilc 0.01 {a:.3e} pbilc 0.1 {b:.3e} eda {c:.3e}");
-    }
-}
-
-// ---- TEMPORARY tuning harness (removed before hand-back) ----
-fn env(name: &str, default: f64) -> f64 {
-    std::env::var(name)
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(default)
-}
-
-fn tuned(dim: usize) -> GaussianEdaSettings {
-    let p = env("EDA_P", 40.0) as usize;
-    let q = env("EDA_Q", 14.0) as usize;
-    let mut s = GaussianEdaSettings::new(dim, p, q);
-    s.covariance_rate = (s.covariance_rate * env("EDA_CR", 1.0)).min(1.0);
-    s.shift_rate = (s.shift_rate * env("EDA_SR", 1.0)).min(1.0);
-    s.shifted_fraction = env("EDA_SF", s.shifted_fraction);
-    s.shift_distance = env("EDA_SD", s.shift_distance);
-    s.scale_factor = env("EDA_F", s.scale_factor);
-    s.scale_threshold = env("EDA_T", s.scale_threshold);
-    s.patience = env("EDA_PAT", s.patience as f64) as usize;
-    s.restart_sigma = env("EDA_RS", 0.0);
-    if env("EDA_PATH", 0.0) > 0.0 {
-        s.step = re_gait::optim::StepControl::Path;
-    }
-    s.about_old_mean = env("EDA_OLD", 0.0) > 0.0;
-    s.path_damping *= env("EDA_DAMP", 1.0);
-    s.path_rate = (s.path_rate * env("EDA_PR", 1.0)).min(1.0);
-    s
-}
-
-fn gait_problem(paper: bool) -> re_gait::optim::GaitProblem {
-    use re_gait::gait::{GaitContext, KeyPoses, StandPose};
-    use re_gait::model::Robot;
-    use re_gait::params::Params;
-    use std::sync::Arc;
-    let params = if paper {
-        Params::paper()
-    } else {
-        Params::default()
-    };
-    let file = if paper {
-        "urdf/re_sagittal7.urdf"
-    } else {
-        "urdf/robo_erectus.urdf"
-    };
-    let text = std::fs::read_to_string(file).unwrap();
-    let robot = Arc::new(Robot::from_urdf_str(&text).unwrap());
-    let nominal = vec![0.0; robot.dof()];
-    let stand = StandPose::compute(&robot, &nominal, params.stand.pelvis_drop_m).unwrap();
-    let ctx = Arc::new(GaitContext::new(robot, stand).unwrap());
-    let spec = params.gait.spec();
-    let start = KeyPoses::initial(&ctx, &spec).unwrap();
-    re_gait::optim::GaitProblem::new(
-        ctx,
-        spec,
-        params.cost.settings(),
-        start,
-        params.optimizer.search_radius_rad,
-    )
-}
-
-#[test]
-#[ignore]
-fn tune_standard() {
-    for kind in [
-        Kind::Sphere,
-        Kind::Rosenbrock,
-        Kind::Ellipsoid,
-        Kind::RotatedEllipsoid,
-    ] {
-        let p = Standard::new(kind);
-        let mut v: Vec<f64> = (1..=10)
-            .map(|seed| {
-                let s = tuned(DIM);
-                let mut o =
-                    GaussianEda::new(s, &p.initial, &[SIGMA0; DIM], &p.lower, &p.upper).unwrap();
-                let settings = RunSettings {
-                    iterations: (4000 / s.population) as u32,
-                    seed,
-                    threads: 1,
-                    tracked: 0,
-                };
-                run(&p, &mut o, &settings, &mut Silent).best.eval.cost
-            })
-            .collect();
-        v.sort_by(f64::total_cmp);
-        println!(
-            "{kind:?}: eda median {:.3e} (min {:.3e} max {:.3e})",
-            0.5 * (v[4] + v[5]),
-            v[0],
-            v[9]
+fn eda_reaches_1e_minus_8_on_sphere_and_rotated_ellipsoid() {
+    for (kind, budget) in [(Kind::Sphere, 3_200), (Kind::RotatedEllipsoid, 16_000)] {
+        let v = finals(kind, &eda, budget, 5);
+        assert!(
+            v.iter().all(|c| *c < 1e-8),
+            "{kind:?} after {budget} evaluations: {v:?}"
         );
     }
 }
 
 #[test]
-#[ignore]
-fn tune_gait() {
-    let paper = env("GAIT_PAPER", 0.0) > 0.0;
-    let seeds = env("GAIT_SEEDS", 3.0) as u64;
-    let budget = env("GAIT_BUDGET", 4000.0) as usize;
-    let p = gait_problem(paper);
-    let (lo, hi) = p.bounds();
-    let mut v = vec![];
-    for seed in 1..=seeds {
-        let s = tuned(p.dim());
-        let mut o = GaussianEda::new(s, p.initial(), &vec![0.02; p.dim()], lo, hi).unwrap();
-        let settings = RunSettings {
-            iterations: (budget / s.population) as u32,
-            seed,
-            threads: 2,
-            tracked: 0,
-        };
-        let r = if env("GAIT_TRACE", 0.0) > 0.0 {
-            run(&p, &mut o, &settings, &mut Print)
-        } else {
-            run(&p, &mut o, &settings, &mut Silent)
-        };
-        if env("GAIT_VERBOSE", 0.0) > 0.0 {
-            println!(
-                "seed {seed}: {:.6} after {} (restarts {}, scale {:.3e})",
-                r.best.eval.cost,
-                r.evaluations,
-                o.restarts(),
-                o.scale()
+fn eda_median_beats_pbilc_at_the_same_budget() {
+    for kind in [Kind::Sphere, Kind::RotatedEllipsoid] {
+        let ours = median(&finals(kind, &eda, 4_000, 5));
+        for alpha in [0.1, 0.01] {
+            let theirs = median(&finals(kind, &|p| pbilc(p, alpha), 4_000, 5));
+            assert!(
+                ours * 1e3 < theirs,
+                "{kind:?}: eda median {ours:e} vs PBILc alpha {alpha} {theirs:e}"
             );
         }
-        v.push(r.best.eval.cost);
     }
-    v.sort_by(f64::total_cmp);
-    println!(
-        "gait paper={paper} median {:.8} (min {:.8} max {:.8})",
-        0.5 * (v[(v.len() - 1) / 2] + v[v.len() / 2]),
-        v[0],
-        v[v.len() - 1]
-    );
 }
 
-struct Print;
-impl re_gait::optim::Observer for Print {
-    fn on_iteration(&mut self, r: &re_gait::optim::IterationReport) {
-        if r.iteration.is_multiple_of(5) {
-            println!(
-                "{:>4} {:>6} best {:.3e} so far {:.3e} sigma0 {:.3e}",
-                r.iteration, r.evaluations, r.best, r.best_so_far, r.tracked_sigma
-            );
+/// The box is handled without resampling or reflection: candidates are clamped into it, the
+/// model learns from the unclamped samples with a quadratic penalty. On an edge optimum this
+/// converges, but more slowly than inside (the penalty also ranks).
+#[test]
+fn eda_evaluates_inside_the_box_and_finds_an_optimum_on_its_edge() {
+    let p = Standard::new(Kind::OutsideSphere);
+    for seed in 1..=3 {
+        let r = solve(&p, eda(&p), 16_000, seed, 2);
+        eprintln!("seed {seed}: {:e}", r.best.eval.cost);
+        assert!(r.best.eval.cost < 1e-4, "seed {seed}: {}", r.best.eval.cost);
+        for (i, x) in r.best.x.iter().enumerate() {
+            let want = if i < 6 { BOUND } else { 0.0 };
+            assert!((x - want).abs() < 1e-2, "seed {seed}: x[{i}] = {x}");
         }
     }
+    let outside = *p.worst_outside.lock().expect("lock");
+    assert_eq!(outside, 0.0, "a candidate was evaluated outside the box");
 }
 
 #[test]
-#[ignore]
-fn tune_trace() {
-    let p = Standard::new(Kind::Sphere);
-    let s = tuned(DIM);
-    let mut o = GaussianEda::new(s, &p.initial, &[SIGMA0; DIM], &p.lower, &p.upper).unwrap();
-    let settings = RunSettings {
-        iterations: (4000 / s.population) as u32,
-        seed: 1,
-        threads: 1,
-        tracked: 0,
+fn eda_run_is_the_same_for_any_thread_count() {
+    let p = Standard::new(Kind::RotatedEllipsoid);
+    let bits = |r: &RunResult| {
+        let x: Vec<u64> = r.best.x.iter().map(|v| v.to_bits()).collect();
+        let h: Vec<(u64, u64, u64)> = r
+            .history
+            .iter()
+            .map(|h| {
+                (
+                    h.best.to_bits(),
+                    h.mean.to_bits(),
+                    h.tracked_sigma.to_bits(),
+                )
+            })
+            .collect();
+        (x, h)
     };
-    run(&p, &mut o, &settings, &mut Print);
+    let a = solve(&p, eda(&p), 800, 1, 1);
+    let b = solve(&p, eda(&p), 800, 1, 1);
+    let c = solve(&p, eda(&p), 800, 1, 3);
+    assert_eq!(a.evaluations, 1 + 800);
+    assert_eq!(bits(&a), bits(&b), "run twice");
+    assert_eq!(bits(&a), bits(&c), "1 thread vs 3");
+    let d = solve(&p, eda(&p), 800, 2, 1);
+    assert_ne!(bits(&a).1, bits(&d).1, "seed 2 gave seed 1's history");
+}
+
+#[test]
+fn eda_refuses_bad_starts_naming_what_is_wrong() {
+    let s = GaussianEdaSettings::new(P);
+    let e = GaussianEda::new(s, &[0.0; 3], &[1.0; 2], &[-1.0; 3], &[1.0; 3]).unwrap_err();
+    assert!(e.to_string().contains("equal, non-zero length"), "{e}");
+    let e = GaussianEda::new(s, &[0.0; 3], &[1.0, 0.0, 1.0], &[-1.0; 3], &[1.0; 3]).unwrap_err();
+    assert!(e.to_string().contains("sigma[1] = 0"), "{e}");
+    let e = GaussianEda::new(s, &[0.0, 2.0, 0.0], &[1.0; 3], &[-1.0; 3], &[1.0; 3]).unwrap_err();
+    assert!(
+        e.to_string().contains("mean[1] = 2 is outside [-1, 1]"),
+        "{e}"
+    );
+    let bad = GaussianEdaSettings {
+        selected: P / 2,
+        ..s
+    };
+    let e = GaussianEda::new(bad, &[0.0; 3], &[1.0; 3], &[-1.0; 3], &[1.0; 3]).unwrap_err();
+    assert!(e.to_string().starts_with("eda.selected = 8"), "{e}");
 }

@@ -6,7 +6,7 @@ use re_gait::gait::evaluate::record;
 use re_gait::gait::file::GaitFile;
 use re_gait::gait::walker::{CHECK_STEPS, check_walk};
 use re_gait::model::Robot;
-use re_gait::optim::{GaitProblem, Problem, RunResult, Silent, run_pbilc};
+use re_gait::optim::{GaitProblem, Problem, RunResult, Silent, run_configured};
 use re_gait::params::Params;
 use std::path::PathBuf;
 use std::process::{Command, Stdio};
@@ -26,13 +26,13 @@ fn problem(params: &Params) -> GaitProblem {
     GaitProblem::from_params(ctx, params, None).expect("problem")
 }
 
-/// The same call as `re-gait optimize` makes (`optim::run_pbilc`), with the iteration count and
-/// thread count overridden.
+/// The same call as `re-gait optimize` makes (`optim::run_configured`: the eda by default,
+/// PBILc for the paper preset), with the iteration count and thread count overridden.
 fn optimise(params: &Params, problem: &GaitProblem, iterations: u32, threads: usize) -> RunResult {
     let mut o = params.optimizer;
     o.iterations = iterations;
     o.threads = threads as u32;
-    run_pbilc(&o, problem, o.seed, &mut Silent)
+    run_configured(&o, problem, o.seed, &mut Silent).expect("valid optimiser settings")
 }
 
 fn temp_dir(tag: &str) -> PathBuf {

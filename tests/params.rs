@@ -1,7 +1,7 @@
 //! Parameter validation: bad values are refused with the field and the bound named, through the
 //! library and through the binary, and valid files round-trip.
 
-use re_gait::params::{ParamError, Params};
+use re_gait::params::{Algorithm, ParamError, Params};
 use std::process::Command;
 
 const BIN: &str = env!("CARGO_BIN_EXE_re-gait");
@@ -73,9 +73,24 @@ fn library_names_field_and_bound() {
             "selected",
             "40",
             "optimizer.selected",
-            "Q < P = 40",
+            "Q < P = 16",
         ),
         ("optimizer", "selected", "1", "optimizer.selected", "2 <= Q"),
+        // The eda (the default) samples mirrored pairs: P even, Q < P/2.
+        (
+            "optimizer",
+            "population",
+            "15",
+            "optimizer.population",
+            "must be even for the eda",
+        ),
+        (
+            "optimizer",
+            "selected",
+            "8",
+            "optimizer.selected",
+            "2 <= Q < P/2 = 8 for the eda",
+        ),
         (
             "optimizer",
             "learning_rate",
@@ -120,6 +135,7 @@ fn library_rejects_unknown_keys_and_bad_shapes() {
             "frobnicate",
         ),
         ("re_gait:\n  params: {}\n".to_string(), "params"),
+        (yaml("optimizer", "algorithm", "cmaes"), "cmaes"),
     ] {
         match Params::from_yaml(&text, "bad.yaml") {
             Err(ParamError::File { path, message }) => {
@@ -147,6 +163,13 @@ fn round_trips_and_presets_validate() {
         let back = Params::from_yaml(&text, "roundtrip").expect("parses back");
         assert_eq!(back, p, "round trip of\n{text}");
     }
+    // The default optimiser is the eda; the paper's is PBILc with alpha 0.01; either is named.
+    assert_eq!(Params::default().optimizer.algorithm, Algorithm::Eda);
+    assert_eq!(Params::paper().optimizer.algorithm, Algorithm::Pbilc);
+    assert_eq!(Params::paper().optimizer.learning_rate, 0.01);
+    let p = Params::from_yaml(&yaml("optimizer", "algorithm", "pbilc"), "x").unwrap();
+    assert_eq!(p.optimizer.algorithm, Algorithm::Pbilc);
+    assert_eq!("eda".parse::<Algorithm>(), Ok(Algorithm::Eda));
     // Partial files take the defaults for the rest.
     let p = Params::from_yaml(&yaml("gait", "step_length_m", "0.05"), "x").unwrap();
     let mut expected = Params::default();
@@ -178,12 +201,20 @@ fn run_fail(args: &[&str]) -> String {
 fn binary_refuses_bad_values() {
     let out = std::env::temp_dir().join(format!("re_gait_params_{}", std::process::id()));
     let o = out.to_str().unwrap();
-    let cases: [(&[&str], &[&str]); 5] = [
+    let cases: [(&[&str], &[&str]); 7] = [
         (&["--step-period", "0"], &["gait.step_period_s", "[0.2, 5]"]),
         (&["--step-length", "NaN"], &["gait.step_length_m", "finite"]),
         (
             &["--selected", "40", "--population", "40"],
             &["optimizer.selected", "Q < P = 40"],
+        ),
+        (
+            &["--selected", "10", "--population", "20"],
+            &["optimizer.selected", "Q < P/2 = 10 for the eda"],
+        ),
+        (
+            &["--algorithm", "cmaes"],
+            &["--algorithm", "must be eda or pbilc"],
         ),
         (&["--zmp-weight", "1.5"], &["cost.zmp_weight", "[0, 1]"]),
         (

@@ -53,8 +53,8 @@ pub struct GaussianEdaSettings {
 }
 
 impl GaussianEdaSettings {
-    /// Mirrored and active, `mu` = a quarter of the population (half the directions), no
-    /// restarts.
+    /// Mirrored and active, `mu` = a quarter of the population (half the directions),
+    /// `alpha_cov` = 4, no restarts.
     pub fn new(population: usize) -> GaussianEdaSettings {
         GaussianEdaSettings {
             population,
@@ -62,7 +62,7 @@ impl GaussianEdaSettings {
             mirrored: true,
             active: true,
             restart_spread: 0.0,
-            alpha_cov: 6.0,
+            alpha_cov: 4.0,
         }
     }
 
@@ -158,7 +158,11 @@ impl Rates {
         let mu_eff = pos * pos / pos_sq;
         let neg: f64 = raw[mu..].iter().filter(|w| **w < 0.0).map(|w| -w).sum();
         let neg_sq: f64 = raw[mu..].iter().map(|w| w * w).sum();
-        let mu_eff_neg = if neg_sq > 0.0 { neg * neg / neg_sq } else { 0.0 };
+        let mu_eff_neg = if neg_sq > 0.0 {
+            neg * neg / neg_sq
+        } else {
+            0.0
+        };
         let c_sigma = (mu_eff + 2.0) / (nf + mu_eff + 5.0);
         let d_sigma = 1.0 + 2.0 * (((mu_eff - 1.0) / (nf + 1.0)).sqrt() - 1.0).max(0.0) + c_sigma;
         let c_c = (4.0 + mu_eff / nf) / (nf + 4.0 + 2.0 * mu_eff / nf);
@@ -490,11 +494,8 @@ impl Optimizer for GaussianEda {
         if population.len() != self.pending.len() || population.is_empty() {
             return;
         }
-        let ranked: Vec<DVector<f64>> = self
-            .ranked_steps(population)
-            .into_iter()
-            .cloned()
-            .collect();
+        let ranked: Vec<DVector<f64>> =
+            self.ranked_steps(population).into_iter().cloned().collect();
         let refs: Vec<&DVector<f64>> = ranked.iter().collect();
         self.update(&refs);
         self.pending.clear();
@@ -554,7 +555,10 @@ mod tests {
         let mut s = GaussianEdaSettings::new(16);
         s.selected = 8;
         let e = s.validate().unwrap_err().to_string();
-        assert!(e.contains("eda.selected = 8") && e.contains("mu < P/2"), "{e}");
+        assert!(
+            e.contains("eda.selected = 8") && e.contains("mu < P/2"),
+            "{e}"
+        );
         s.selected = 4;
         s.restart_spread = 1.0;
         let e = s.validate().unwrap_err().to_string();

@@ -200,7 +200,12 @@ pub fn run_eda<P: Problem>(
     let (lo, hi) = problem.bounds();
     let sigma = vec![params.initial_sigma_rad; problem.dim()];
     let mut opt = GaussianEda::new(params.eda(), problem.initial(), &sigma, lo, hi)?;
-    Ok(run(problem, &mut opt, &run_settings(params, seed), observer))
+    Ok(run(
+        problem,
+        &mut opt,
+        &run_settings(params, seed),
+        observer,
+    ))
 }
 
 /// Run `optimizer` on `problem`. Deterministic for a given seed, whatever the thread count.
