@@ -63,7 +63,7 @@ OURS = {
         "label": "eda (default)",
         "algorithm": "eda",
         "needs_algorithm": True,
-        "flags": ["--population", "16", "--selected", "4"],
+        "flags": ["--population", "20", "--selected", "5"],
     },
     "paper": {
         "label": "PBILc alpha 0.01 (paper)",

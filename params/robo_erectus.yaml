@@ -26,10 +26,10 @@ re_gait:
       max_pelvis_tilt_rad: 0.174533  # [0.01, pi] pelvis (and torso) kept within 10 deg of upright
     optimizer:
       algorithm: eda             # eda (the default: full-covariance Gaussian EDA) | pbilc (the paper's)
-      population: 16             # [3, 10000] P; eda: even (mirrored pairs)
-      selected: 4                # eda: 2 <= Q < P/2 (mirrored pairs); pbilc: 2 <= Q < P
+      population: 20             # [3, 10000] P; eda: even (mirrored pairs)
+      selected: 5                # eda: 2 <= Q < P/2 (mirrored pairs); pbilc: 2 <= Q < P
       learning_rate: 0.1         # (0, 1] PBILc's alpha, unused by the eda (the paper's 0.01 is the `paper` preset)
-      iterations: 250            # [1, 100000]; 1 + P x iterations cost evaluations
+      iterations: 200            # [1, 100000]; 1 + P x iterations cost evaluations
       seed: 1                    # RNG seed; 0 draws a fresh one and reports it
       search_radius_rad: 0.3     # (0, 1.5] each variable searched this far from its start
       initial_sigma_rad: 0.02    # (0, 1] initial spread of every variable

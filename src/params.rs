@@ -345,10 +345,10 @@ impl Default for OptimizerParams {
     fn default() -> Self {
         Self {
             algorithm: Algorithm::Eda,
-            population: 16,
-            selected: 4,
+            population: 20,
+            selected: 5,
             learning_rate: 0.1,
-            iterations: 250,
+            iterations: 200,
             seed: 1,
             search_radius_rad: 0.3,
             initial_sigma_rad: 0.02,

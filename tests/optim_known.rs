@@ -20,7 +20,7 @@ const START: f64 = 3.0;
 const BOUND: f64 = 5.0;
 const SIGMA0: f64 = 1.0;
 /// The default eda's population (`OptimizerParams::default()`).
-const P: usize = 16;
+const P: usize = 20;
 
 #[derive(Clone, Copy, Debug)]
 enum Kind {
@@ -178,7 +178,7 @@ fn median(v: &[f64]) -> f64 {
 
 #[test]
 fn eda_reaches_1e_minus_8_on_sphere_and_rotated_ellipsoid() {
-    for (kind, budget) in [(Kind::Sphere, 3_200), (Kind::RotatedEllipsoid, 16_000)] {
+    for (kind, budget) in [(Kind::Sphere, 4_000), (Kind::RotatedEllipsoid, 16_000)] {
         let v = finals(kind, &eda, budget, 5);
         assert!(
             v.iter().all(|c| *c < 1e-8),
@@ -209,7 +209,6 @@ fn eda_evaluates_inside_the_box_and_finds_an_optimum_on_its_edge() {
     let p = Standard::new(Kind::OutsideSphere);
     for seed in 1..=3 {
         let r = solve(&p, eda(&p), 16_000, seed, 2);
-        eprintln!("seed {seed}: {:e}", r.best.eval.cost);
         assert!(r.best.eval.cost < 1e-4, "seed {seed}: {}", r.best.eval.cost);
         for (i, x) in r.best.x.iter().enumerate() {
             let want = if i < 6 { BOUND } else { 0.0 };
@@ -265,5 +264,5 @@ fn eda_refuses_bad_starts_naming_what_is_wrong() {
         ..s
     };
     let e = GaussianEda::new(bad, &[0.0; 3], &[1.0; 3], &[-1.0; 3], &[1.0; 3]).unwrap_err();
-    assert!(e.to_string().starts_with("eda.selected = 8"), "{e}");
+    assert!(e.to_string().starts_with("eda.selected = 10"), "{e}");
 }

@@ -73,7 +73,7 @@ fn library_names_field_and_bound() {
             "selected",
             "40",
             "optimizer.selected",
-            "Q < P = 16",
+            "Q < P = 20",
         ),
         ("optimizer", "selected", "1", "optimizer.selected", "2 <= Q"),
         // The eda (the default) samples mirrored pairs: P even, Q < P/2.
@@ -87,9 +87,9 @@ fn library_names_field_and_bound() {
         (
             "optimizer",
             "selected",
-            "8",
+            "10",
             "optimizer.selected",
-            "2 <= Q < P/2 = 8 for the eda",
+            "2 <= Q < P/2 = 10 for the eda",
         ),
         (
             "optimizer",

@@ -54,7 +54,7 @@ pub struct GaussianEdaSettings {
 
 impl GaussianEdaSettings {
     /// Mirrored and active, `mu` = a quarter of the population (half the directions),
-    /// `alpha_cov` = 4, no restarts.
+    /// `alpha_cov` = 6, no restarts.
     pub fn new(population: usize) -> GaussianEdaSettings {
         GaussianEdaSettings {
             population,
@@ -62,7 +62,7 @@ impl GaussianEdaSettings {
             mirrored: true,
             active: true,
             restart_spread: 0.0,
-            alpha_cov: 4.0,
+            alpha_cov: 6.0,
         }
     }
 
