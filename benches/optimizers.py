@@ -296,9 +296,10 @@ def summary(finals):
 
 
 def fmt(v):
+    """Six significant digits: on the 7-link model the optimisers differ in the fifth."""
     if v == 0 or (1e-3 <= abs(v) < 1e4):
-        return f"{v:.4f}"
-    return f"{v:.3e}"
+        return f"{v:.6g}"
+    return f"{v:.5e}"
 
 
 def table(groups, labels):
