@@ -7,6 +7,8 @@
 //!   weights `ln(mu + 1/2) - ln i`); the covariance learns from the same weighted sample
 //!   (rank-mu), from an evolution path of the mean's moves (rank-one), and, with negative
 //!   weights, from the worst (the active update; tutorial eqs. 46-47 and 53);
+//! - learning rates: the tutorial's, except `alpha_cov` (6 by default instead of 2), which makes
+//!   the covariance learn about three times faster: our runs have a few hundred iterations;
 //! - step size: cumulative step-size adaptation (the path-length rule, eqs. 43-44);
 //! - mirrored sampling with pairwise selection (Auger, Brockhoff and Hansen, "Mirrored sampling
 //!   in evolution strategies with weighted recombination", GECCO 2011): each draw `z` is used as
