@@ -639,7 +639,7 @@ fn bad_requests_are_refused_and_nothing_changes() {
             gait("learning_rate", "optimizer.learning_rate", "2", "(0, 1]"),
             gait("learning_rate", "optimizer.learning_rate", "-0.1", "(0, 1]"),
             int("population", "2", "must be an integer in [3, 10000]"),
-            int("selected", "1", &q_rule(40)),
+            int("selected", "1", &q_rule(20)),
             int("selected", "10", &q_rule(10)),
             int("selected", "30", &q_rule(10)),
             int(
