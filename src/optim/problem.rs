@@ -26,7 +26,8 @@ pub const SEARCH_MARGIN: f64 = 0.01;
 /// Steps of the walk whose start and stop transitions are checked (the stop follows step 2).
 const WALK_CHECK_STEPS: i64 = 2;
 
-/// Sampling interval of the walk check, s.
+/// Sampling interval of the walk check, s (or the cycle's own, when that is coarser: the paper's
+/// s_n = 10 per gait would otherwise spend most of its time on the walk).
 const WALK_CHECK_DT_S: f64 = 0.02;
 
 /// The gait optimisation problem.
@@ -130,7 +131,7 @@ impl GaitProblem {
     }
 
     /// The constraints on the walk's transitions: from the stand through the first step, and
-    /// from the closing step through the settle, every `WALK_CHECK_DT_S`.
+    /// from the closing step through the settle, every `WALK_CHECK_DT_S` (or the cycle's interval).
     fn walk_violations(&self, plan: GaitPlan, s: &mut EvalScratch) -> Violations {
         let plan = Arc::new(plan);
         let shift = shift_duration(&plan);
@@ -148,8 +149,10 @@ impl GaitProblem {
         let end = m.end_time().unwrap_or(0.0);
         let start_end = shift + self.spec.single_support_s();
         let stop_start = shift + WALK_CHECK_STEPS as f64 * self.spec.step_period_s;
+        let dt = WALK_CHECK_DT_S
+            .max(self.spec.step_period_s / self.settings.samples_per_step.max(1) as f64);
         let span = |a: f64, b: f64| {
-            let n = ((b - a) / WALK_CHECK_DT_S).ceil().max(1.0) as usize;
+            let n = ((b - a) / dt).ceil().max(1.0) as usize;
             (0..=n).map(move |k| a + (b - a) * k as f64 / n as f64)
         };
         let times = span(0.0, start_end).chain(span(stop_start, end));
