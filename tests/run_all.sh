@@ -11,4 +11,11 @@ echo "peers: $RE_GAIT_PYTHON"
 
 cargo fmt --all -- --check
 cargo clippy --all-targets -- -D warnings
+figures="${CARGO_TARGET_DIR:-target}/tmp/simulate-figures.txt"
+rm -f "$figures"
 cargo test --all-targets
+# The MuJoCo walks' figures (tests/simulate.rs), which cargo does not show for passing tests.
+if [[ -f "$figures" ]]; then
+    echo "MuJoCo walks of the default gait:"
+    cat "$figures"
+fi

@@ -103,7 +103,7 @@ fn simulate(step_length: f64) {
     let margin = f("worst_cop_margin_m");
     let steps = s["steps"].as_u64().unwrap_or(0);
     let fell = s["fell"].as_bool().unwrap_or(true);
-    println!(
+    let figures = format!(
         "simulate step {step_length:.3} m: fell {fell}{}, progress {progress:.3} m (need {need:.3}, \
          planned {:.3}), speed {:.3} m/s, lateral drift {:.3} m, worst tilt {:.1} deg at {:.3} s, \
          lowest pelvis {:.0} % of standing, touchdowns {steps}, worst CoP margin {:.1} mm at {:.3} s \
@@ -130,6 +130,18 @@ fn simulate(step_length: f64) {
         s["self_contact_pairs_ms"],
         dir.display(),
     );
+    println!("{figures}");
+    // Also kept for tests/run_all.sh, which prints them after the run (cargo captures the
+    // output of tests that pass).
+    let log = Path::new(env!("CARGO_TARGET_TMPDIR")).join("simulate-figures.txt");
+    if let Ok(mut f) = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(&log)
+    {
+        use std::io::Write;
+        let _ = writeln!(f, "{figures}");
+    }
 
     let mut failures = Vec::new();
     if fell {
