@@ -1,0 +1,47 @@
+#!/usr/bin/env bash
+# CPU of the node standing and walking, at the servo rates given (default 100 and 1000 Hz): starts
+# `re-gait node`, reads its CPU time (utime + stime, /proc/PID/stat fields 14 and 15) over a window
+# while it stands, asks it for the default gait (`re-gait call optimize --seed 1 --apply`), makes
+# it walk (`re-gait call walk true`) and reads the CPU time over the same window while it walks.
+# The optimisation itself runs between the two windows and is not counted.
+#
+#   bash benches/walk_cpu.sh                 # 100 and 1000 Hz, 8 s windows
+#   SECONDS_PER_RUN=20 bash benches/walk_cpu.sh 100
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bin="${RE_GAIT_BIN:-}"
+if [[ -z "$bin" ]]; then
+    cargo build --release --quiet
+    bin="target/release/re-gait"
+fi
+window="${SECONDS_PER_RUN:-8}"
+rates=("$@")
+[[ ${#rates[@]} -gt 0 ]] || rates=(100 1000)
+tck="$(getconf CLK_TCK)"
+for rate in "${rates[@]}"; do
+    work="$(mktemp -d)"
+    cat >"$work/params.yaml" <<YAML
+re_gait:
+  ros__parameters:
+    node:
+      servo_rate_hz: $rate
+      servo_priority: 0
+YAML
+    # A domain of its own, so other nodes on the machine do not answer.
+    export ROS_DOMAIN_ID=$((40 + RANDOM % 50))
+    "$bin" node --params "$work/params.yaml" >"$work/node.log" 2>&1 &
+    pid=$!
+    ticks() { awk '{print $14 + $15}' "/proc/$pid/stat"; }
+    sleep 3
+    a=$(ticks); sleep "$window"; b=$(ticks)
+    stand=$(awk -v d=$((b - a)) -v t="$tck" -v w="$window" 'BEGIN { printf "%.2f", 100 * d / t / w }')
+    "$bin" call optimize --seed 1 --apply >"$work/optimize.log" 2>&1
+    "$bin" call walk true >"$work/walk.log" 2>&1
+    sleep 3
+    a=$(ticks); sleep "$window"; b=$(ticks)
+    walk=$(awk -v d=$((b - a)) -v t="$tck" -v w="$window" 'BEGIN { printf "%.2f", 100 * d / t / w }')
+    kill -INT "$pid"
+    wait "$pid" 2>/dev/null || true
+    echo "$rate Hz: standing $stand % of a core, walking $walk % (walk: $(tail -n 1 "$work/walk.log"))"
+    rm -rf "$work"
+done
