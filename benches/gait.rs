@@ -16,21 +16,24 @@
 use criterion::{Criterion, criterion_group, criterion_main};
 use rand::SeedableRng;
 use rand::rngs::StdRng;
-use re_gait::gait::GaitContext;
-use re_gait::model::Robot;
-use re_gait::optim::{GaitProblem, GaussianEda, Optimizer, Problem, Silent, evaluate_all, run_eda};
-use re_gait::params::Params;
+use re_gait::app::GaitProblem;
+use re_gait::app::params::Params;
+use re_gait::app::pipeline::{problem_for, run_eda};
+use re_gait::optim::{Candidate, GaussianEda, Optimizer, Problem, Silent, evaluate_all};
 use std::hint::black_box;
 use std::path::Path;
-use std::sync::Arc;
 use std::time::Duration;
 
 fn problem() -> GaitProblem {
     let params = Params::default();
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("urdf/robo_erectus.urdf");
-    let robot = Arc::new(Robot::from_urdf_file(path).expect("the checked-in URDF loads"));
-    let ctx = GaitContext::from_params(robot, &params).expect("context");
-    GaitProblem::from_params(ctx, &params, None).expect("problem")
+    let params = Params {
+        urdf: Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("urdf/robo_erectus.urdf")
+            .display()
+            .to_string(),
+        ..params
+    };
+    problem_for(&params, None).expect("problem")
 }
 
 fn benches(c: &mut Criterion) {
@@ -62,7 +65,7 @@ fn benches(c: &mut Criterion) {
         b.iter(|| {
             let xs = opt.ask(&mut rng);
             let pop = evaluate_all(&p, xs, params.optimizer.threads as usize);
-            opt.tell(&pop);
+            opt.tell(&pop.iter().map(Candidate::scored).collect::<Vec<_>>());
             black_box(pop.len())
         })
     });

@@ -10,11 +10,11 @@
 //! - [`model`]: the robot from its URDF: kinematics, dynamics, contact wrenches, ZMP.
 //! - [`gait`]: the standing pose, key poses and splines, the walker that streams setpoints.
 
+pub mod app;
 pub mod bag;
 pub mod gait;
 pub mod model;
 pub mod msgs;
 pub mod node;
 pub mod optim;
-pub mod params;
 pub mod report;

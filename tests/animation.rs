@@ -9,7 +9,7 @@
 //! RE_GAIT_PYTHON="$(tests/peers/setup_venv.sh | tail -n1)" cargo test --test animation
 //! ```
 
-use re_gait::gait::file::GaitFile;
+use re_gait::app::gait_file::GaitFile;
 use serde_json::{Value, json};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};

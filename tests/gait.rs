@@ -3,11 +3,11 @@
 //! stance sole, swing clearance, apex and landing, and left/right mirror symmetry.
 
 use proptest::prelude::*;
+use re_gait::app::params::Params;
 use re_gait::gait::plan::{GaitSample, PoseSample};
 use re_gait::gait::spline::{PeriodicSpline, SplineError};
 use re_gait::gait::{GaitContext, GaitPlan, KeyPoses, StandPose};
 use re_gait::model::{Placement, Robot, Side};
-use re_gait::params::Params;
 use std::sync::Arc;
 
 fn urdf_path(params: &Params) -> String {
@@ -24,7 +24,7 @@ fn build(params: &Params) -> GaitPlan {
     let zeros = vec![0.0; robot.dof()];
     let stand = StandPose::compute(&robot, &zeros, params.stand.pelvis_drop_m).expect("stand");
     let ctx = Arc::new(GaitContext::new(robot, stand).expect("context"));
-    let spec = params.gait.spec();
+    let spec = params.gait;
     let key = KeyPoses::initial(&ctx, &spec).expect("initial key poses");
     GaitPlan::new(ctx, spec, key).expect("plan")
 }

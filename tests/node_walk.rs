@@ -452,7 +452,7 @@ fn optimize_apply_walks_smoothly() {
         assert!(r["cost"].as_f64().is_some_and(f64::is_finite), "{r}");
         assert_eq!(r["iterations"], 20, "{r}");
         // 20 iterations of the default population, plus the start.
-        let population = u64::from(re_gait::params::Params::default().optimizer.population);
+        let population = u64::from(re_gait::app::params::Params::default().optimizer.population);
         assert_eq!(r["evaluations"], 1 + population * 20, "{r}");
         assert_eq!(r["seed"], 3, "{r}");
         let names: Vec<String> = serde_json::from_value(r["joint_names"].clone()).expect("names");

@@ -8,10 +8,9 @@ use nalgebra::{DMatrix, DVector};
 use rand::rngs::StdRng;
 use rand::{RngExt, SeedableRng};
 use rand_distr::StandardNormal;
-use re_gait::gait::evaluate::Evaluation;
 use re_gait::optim::{
     GaussianEda, GaussianEdaSettings, Optimizer, Pbilc, PbilcSettings, Problem, RunResult,
-    RunSettings, Silent, run,
+    RunSettings, Score, Silent, run,
 };
 use std::sync::Mutex;
 
@@ -93,6 +92,7 @@ fn rotation(n: usize, seed: u64) -> DMatrix<f64> {
 
 impl Problem for Standard {
     type Scratch = ();
+    type Eval = Score;
 
     fn dim(&self) -> usize {
         DIM
@@ -108,7 +108,7 @@ impl Problem for Standard {
 
     fn scratch(&self) {}
 
-    fn evaluate(&self, x: &[f64], _: &mut ()) -> Evaluation {
+    fn evaluate(&self, x: &[f64], _: &mut ()) -> Score {
         let outside = x
             .iter()
             .map(|v| (v.abs() - BOUND).max(0.0))
@@ -116,10 +116,9 @@ impl Problem for Standard {
         if let Ok(mut w) = self.worst_outside.lock() {
             *w = w.max(outside);
         }
-        Evaluation {
+        Score {
             cost: self.value(x) - self.best_value(),
             feasible: true,
-            ..Default::default()
         }
     }
 }
@@ -138,7 +137,7 @@ fn pbilc(p: &Standard, learning_rate: f64) -> Made {
 
 /// The default eda, as `OptimizerParams::default()` configures it.
 fn eda(p: &Standard) -> Made {
-    let settings = re_gait::params::OptimizerParams::default().eda();
+    let settings = re_gait::app::params::OptimizerParams::default().eda();
     assert_eq!(settings.population, P, "the default population");
     let opt = GaussianEda::new(settings, &p.initial, &[SIGMA0; DIM], &p.lower, &p.upper)
         .expect("valid settings");

@@ -1,34 +1,41 @@
 //! The optimiser on the real problem: feasibility of the default run, determinism, the paper
 //! preset's convergence, and the binary's optimize / export / evaluate workflow.
 
-use re_gait::gait::GaitContext;
-use re_gait::gait::evaluate::record;
-use re_gait::gait::file::GaitFile;
+use re_gait::app::GaitProblem;
+use re_gait::app::gait_file::GaitFile;
+use re_gait::app::params::Params;
+use re_gait::app::pipeline::{problem_for, run_configured};
+use re_gait::gait::evaluate::{Evaluation, record};
 use re_gait::gait::walker::{CHECK_STEPS, check_walk};
 use re_gait::model::Robot;
-use re_gait::optim::{GaitProblem, Problem, RunResult, Silent, run_configured};
-use re_gait::params::Params;
+use re_gait::optim::{Problem, RunResult, Silent};
 use std::path::PathBuf;
 use std::process::{Command, Stdio};
 use std::sync::Arc;
 
 const BIN: &str = env!("CARGO_BIN_EXE_re-gait");
 
+/// The problem as `re-gait optimize` builds it, with the URDF the params name read from the
+/// checked-in file.
 fn problem(params: &Params) -> GaitProblem {
+    let mut params = params.clone();
     let rel = if params.urdf.is_empty() {
         "urdf/robo_erectus.urdf"
     } else {
         params.urdf.as_str()
     };
-    let path = format!("{}/{}", env!("CARGO_MANIFEST_DIR"), rel);
-    let robot = Arc::new(Robot::from_urdf_file(path).expect("urdf"));
-    let ctx = GaitContext::from_params(robot, params).expect("context");
-    GaitProblem::from_params(ctx, params, None).expect("problem")
+    params.urdf = format!("{}/{}", env!("CARGO_MANIFEST_DIR"), rel);
+    problem_for(&params, None).expect("problem")
 }
 
-/// The same call as `re-gait optimize` makes (`optim::run_configured`: the eda by default,
+/// The same call as `re-gait optimize` makes (`app::pipeline::run_configured`: the eda by default,
 /// PBILc for the paper preset), with the iteration count and thread count overridden.
-fn optimise(params: &Params, problem: &GaitProblem, iterations: u32, threads: usize) -> RunResult {
+fn optimise(
+    params: &Params,
+    problem: &GaitProblem,
+    iterations: u32,
+    threads: usize,
+) -> RunResult<Evaluation> {
     let mut o = params.optimizer;
     o.iterations = iterations;
     o.threads = threads as u32;
@@ -70,11 +77,7 @@ fn default_optimisation_is_feasible_at_1khz() {
     let plan = p.plan(&r.best.x).expect("best repairs");
     // The node's check before it applies a gait: the whole walk (stand, start, 4 steps, stop,
     // stand) at 1 kHz against the bounds themselves (the search kept a margin inside them).
-    let walk = check_walk(
-        &Arc::new(plan.clone()),
-        &params.cost.settings(),
-        CHECK_STEPS,
-    );
+    let walk = check_walk(&Arc::new(plan.clone()), &params.cost, CHECK_STEPS);
     assert!(
         walk.feasible,
         "the node would refuse the default gait: {:?}",
@@ -126,7 +129,7 @@ fn same_seed_same_result_any_thread_count() {
     let a = optimise(&params, &p, 5, 2);
     let b = optimise(&params, &p, 5, 2);
     let c = optimise(&params, &p, 5, 1);
-    let bits = |r: &RunResult| {
+    let bits = |r: &RunResult<Evaluation>| {
         (
             r.best.x.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
             r.best.eval.cost.to_bits(),

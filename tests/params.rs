@@ -1,7 +1,7 @@
 //! Parameter validation: bad values are refused with the field and the bound named, through the
 //! library and through the binary, and valid files round-trip.
 
-use re_gait::params::{Algorithm, ParamError, Params};
+use re_gait::app::params::{Algorithm, ParamError, Params};
 use std::process::Command;
 
 const BIN: &str = env!("CARGO_BIN_EXE_re-gait");
@@ -159,7 +159,7 @@ fn library_rejects_unknown_keys_and_bad_shapes() {
 fn round_trips_and_presets_validate() {
     for p in [Params::default(), Params::paper()] {
         p.validate().expect("preset validates");
-        let text = p.to_yaml();
+        let text = p.to_yaml().expect("params serialise");
         let back = Params::from_yaml(&text, "roundtrip").expect("parses back");
         assert_eq!(back, p, "round trip of\n{text}");
     }

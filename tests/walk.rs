@@ -2,6 +2,7 @@
 //! Continuity at every stage boundary, fixed soles, feasibility over the whole walk, and the
 //! walker's state machine.
 
+use re_gait::app::params::Params;
 use re_gait::gait::evaluate::{Balance, CostSettings, record};
 use re_gait::gait::motion::{Motion, Stage};
 use re_gait::gait::plan::SET_DOWN_RATIO;
@@ -11,7 +12,6 @@ use re_gait::gait::walker::{CHECK_STEPS, WalkError, check_walk, shift_duration};
 use re_gait::gait::{GaitContext, GaitPlan, GaitSample, KeyPoses, Setpoint, StandPose, Walker};
 use re_gait::gait::{Phase, WalkState};
 use re_gait::model::{Placement, Robot, Side};
-use re_gait::params::Params;
 use std::path::Path;
 use std::sync::Arc;
 
@@ -21,7 +21,7 @@ fn plan() -> Arc<GaitPlan> {
     let robot = Arc::new(Robot::from_urdf_file(path).expect("URDF"));
     let stand = StandPose::compute(&robot, &vec![0.0; robot.dof()], 0.03).expect("stand");
     let ctx = Arc::new(GaitContext::new(robot, stand).expect("context"));
-    let spec = params.gait.spec();
+    let spec = params.gait;
     let key = KeyPoses::initial(&ctx, &spec).expect("initial key poses");
     Arc::new(GaitPlan::new(ctx, spec, key).expect("plan"))
 }
@@ -36,7 +36,8 @@ fn settings() -> CostSettings {
         balance: Balance::Full,
         max_pelvis_tilt_rad: 10f64.to_radians(),
         constraint_margin: 0.0,
-        servo: ServoModel::default(),
+        servo_stall_error_rad: ServoModel::default().stall_error_rad,
+        rotor_inertia_kg_m2: ServoModel::default().rotor_inertia_kg_m2,
     }
 }
 
@@ -322,7 +323,7 @@ fn walker_streams_servo_commands_continuously() {
         .zip(&ctx.stand.q)
         .map(|(c, q)| c - q)
         .collect();
-    let servo = settings().servo;
+    let servo = settings().servo();
     let knee = ctx
         .robot
         .joints()

@@ -12,7 +12,7 @@ use super::mcap_file::{BagWriter, McapMessages, WriterTopic};
 use super::metadata::BagInfo;
 use super::schema;
 use ros2_client::dds::rustdds::cdr_encoding;
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -34,18 +34,7 @@ pub const CDR_LE: [u8; 4] = [0, 1, 0, 0];
 /// killed recorder loses at most about this much (plus what is in flight).
 pub const CHUNK_PERIOD: Duration = Duration::from_secs(1);
 
-/// Chunk compression.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Compression {
-    /// Zstandard (rosbag2's default for MCAP).
-    #[default]
-    Zstd,
-    /// LZ4 frames.
-    Lz4,
-    /// Uncompressed chunks.
-    None,
-}
+pub use crate::app::params::Compression;
 
 impl Compression {
     fn mcap(self) -> Option<mcap::Compression> {

@@ -5,4 +5,3 @@ pub mod call;
 pub mod model;
 pub mod node;
 pub mod optimize;
-pub mod serve;

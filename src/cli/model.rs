@@ -1,20 +1,12 @@
 //! `re-gait model [URDF]`: a summary of the robot model.
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use re_gait::model::{Feet, Placement, Robot};
 use std::path::Path;
 
-/// The checked-in Robo-Erectus URDF, embedded so the binary works from any directory.
-pub const DEFAULT_URDF: &str = include_str!("../../urdf/robo_erectus.urdf");
-
 /// Load `path`, or the embedded default.
 pub fn load_robot(path: Option<&Path>) -> Result<Robot> {
-    match path {
-        Some(p) => Robot::from_urdf_file(p).with_context(|| format!("loading {}", p.display())),
-        None => {
-            Robot::from_urdf_str(DEFAULT_URDF).context("loading the embedded robo_erectus.urdf")
-        }
-    }
+    Ok(re_gait::app::pipeline::load_robot(path)?)
 }
 
 /// Print the summary.

@@ -6,10 +6,11 @@
 
 use super::model::load_robot;
 use anyhow::{Context, Result, bail};
+use re_gait::app::params::Params;
+use re_gait::app::service::GaitService;
 use re_gait::gait::mirror::Mirror;
 use re_gait::gait::{StandPose, Walker};
-use re_gait::node::{self, GaitOptimiser, NodeParams, NodeSetup, Shutdown, config};
-use re_gait::params::Params;
+use re_gait::node::{self, GaitOptimiser, NodeSetup, Shutdown, config};
 use signal_hook::consts::{SIGINT, SIGTERM};
 use std::ffi::OsString;
 use std::path::PathBuf;
@@ -140,18 +141,19 @@ fn handle_signals(shutdown: Arc<Shutdown>) -> Result<()> {
 pub fn run(args: NodeArgs, ros: RosArgs) -> Result<()> {
     let shutdown = Shutdown::new();
     handle_signals(Arc::clone(&shutdown))?;
-    let (mut params, all) = match params_path(&args, &ros)? {
-        Some(p) => (NodeParams::from_params_file(&p)?, Params::from_file(&p)?),
-        None => (NodeParams::default(), Params::default()),
+    let mut all = match params_path(&args, &ros)? {
+        Some(p) => Params::from_file(&p)?,
+        None => Params::default(),
     };
     if let Some(dir) = &args.record {
-        params.record_dir = dir.to_string_lossy().into_owned();
+        all.node.record_dir = dir.to_string_lossy().into_owned();
     }
+    let params = all.node.clone();
     let domain_id = config::domain_id_from_env()?;
     let mapping = params.service_mapping.resolve_from_env();
     let robot = match args.urdf.as_deref() {
         Some(path) => load_robot(Some(path))?,
-        None => super::optimize::robot_for(&all)?,
+        None => re_gait::app::pipeline::robot_for(&all)?,
     };
     // The walker mirrors steps left to right and stands on both soles: check the robot has them.
     Mirror::new(&robot)?;
@@ -159,12 +161,12 @@ pub fn run(args: NodeArgs, ros: RosArgs) -> Result<()> {
     let stand =
         StandPose::compute(&robot, &nominal, all.stand.pelvis_drop_m).context("standing pose")?;
     let mut walker = Walker::standing(Arc::new(robot), stand);
-    walker.set_settings(all.cost.settings());
+    walker.set_settings(all.cost);
     let ctx = walker
         .context()
         .cloned()
         .context("the robot has no feet to walk on (left_sole and right_sole with foot boxes)")?;
-    let optimiser: Box<dyn GaitOptimiser> = Box::new(super::serve::node_optimiser(all, ctx));
+    let optimiser: Box<dyn GaitOptimiser> = Box::new(GaitService::new(all, ctx));
     let notes = ros
         .ignored
         .iter()

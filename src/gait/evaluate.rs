@@ -80,47 +80,72 @@ pub enum Balance {
     Sagittal,
 }
 
-/// How a gait is scored.
+/// How a gait is scored: the cost of eq. (12), the balance constraint and the servo model. Its
+/// serde form is the `cost:` section of the params file and of `gait.yaml`; every field has a
+/// default ([`CostSettings::default`], the product's settings), unknown keys are errors, and the
+/// bounds are checked by the params' validator.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
 pub struct CostSettings {
     /// beta_f, the ZMP weight in [0, 1]; the torque weight is 1 - beta_f.
     pub zmp_weight: f64,
-    /// ZMP deviation that costs 1/2, m.
+    /// ZMP deviation that costs 1/2, m, in (0, 1].
     pub zmp_scale_m: f64,
-    /// Joint torque that costs 1, N m.
+    /// Joint torque that costs 1, N m, in (0, 100].
     pub torque_scale_nm: f64,
-    /// Samples per step (the paper's s_n is 10 per gait).
-    pub samples_per_step: usize,
-    /// The ZMP must stay this far inside the support polygon, m.
+    /// Samples per step, in [5, 10000] (the paper's s_n = 10 per gait is 5 per step).
+    pub samples_per_step: u32,
+    /// The ZMP must stay this far inside the support polygon, m, in [0, 0.05].
     pub min_zmp_margin_m: f64,
-    /// Full or sagittal balance.
+    /// `full` (x and y) or `sagittal` (x only, the paper's planar model).
     pub balance: Balance,
-    /// Largest tilt of the pelvis (the URDF root) from upright, rad: the angle between its z
-    /// axis and the vertical. Written before it existed, gait files read no limit (pi).
-    #[serde(default = "no_tilt_limit")]
+    /// The servos' proportional band: angle error at stall torque, rad, in [0, 0.35]; 0 turns the
+    /// servo model off (see [`super::servo`]): commands are then the planned angles.
+    pub servo_stall_error_rad: f64,
+    /// Rotor inertia reflected to each joint, kg m^2, in [0, 1]: actuator torques are the
+    /// rigid-body torques plus this times the joint acceleration.
+    pub rotor_inertia_kg_m2: f64,
+    /// Largest tilt of the pelvis (the URDF root) from upright, rad, in [0.01, pi]: the angle
+    /// between its z axis and the vertical (the torso sits on the pelvis).
     pub max_pelvis_tilt_rad: f64,
     /// Keep this fraction inside the torque, speed and tilt bounds (and `fraction x 10 mm` more
     /// ZMP margin), in [0, 0.1): the optimiser's setting, so that the whole walk, checked at
-    /// 1 kHz against the bounds themselves, passes where the search sampled more coarsely.
-    #[serde(default)]
+    /// 1 kHz against the bounds themselves, passes where the search sampled more coarsely. Not a
+    /// parameter: the optimisation problem sets it.
+    #[serde(skip)]
     pub constraint_margin: f64,
-    /// The servos: actuator torques include the reflected rotor inertia, and the commands the
-    /// node streams (planned angle plus the servo's give under load) must stay inside the joint
-    /// limits. Gait files written before it existed read as [`ServoModel::NONE`].
-    #[serde(default = "no_servo")]
-    pub servo: ServoModel,
+}
+
+impl Default for CostSettings {
+    fn default() -> Self {
+        let servo = ServoModel::default();
+        CostSettings {
+            zmp_weight: 0.5,
+            zmp_scale_m: 0.01,
+            torque_scale_nm: 1.0,
+            samples_per_step: 100,
+            min_zmp_margin_m: 0.005,
+            balance: Balance::Full,
+            servo_stall_error_rad: servo.stall_error_rad,
+            rotor_inertia_kg_m2: servo.rotor_inertia_kg_m2,
+            max_pelvis_tilt_rad: 10f64.to_radians(),
+            constraint_margin: 0.0,
+        }
+    }
+}
+
+impl CostSettings {
+    /// The servo model these settings describe.
+    pub fn servo(&self) -> ServoModel {
+        ServoModel {
+            stall_error_rad: self.servo_stall_error_rad,
+            rotor_inertia_kg_m2: self.rotor_inertia_kg_m2,
+        }
+    }
 }
 
 /// The ZMP margin that `constraint_margin = 1` would add, m.
 const ZMP_MARGIN_UNIT_M: f64 = 0.01;
-
-fn no_tilt_limit() -> f64 {
-    std::f64::consts::PI
-}
-
-fn no_servo() -> ServoModel {
-    ServoModel::NONE
-}
 
 /// How far a gait breaks each constraint, as the mean over samples of the amount beyond the
 /// bound (in the unit named), and the count of samples that break any.
@@ -302,7 +327,7 @@ pub fn evaluate(
     mut record: Option<&mut Vec<SampleRecord>>,
 ) -> Evaluation {
     let period = plan.spec().step_period_s;
-    let n = settings.samples_per_step.max(1);
+    let n = settings.samples_per_step.max(1) as usize;
     let mut tot = Totals {
         min_margin: f64::INFINITY,
         ..Default::default()
@@ -474,7 +499,7 @@ fn evaluate_sample(
         bad = true;
     }
     let mut tsum = 0.0;
-    let servo = settings.servo;
+    let servo = settings.servo();
     for (j, joint) in robot.joints().iter().enumerate() {
         let l = &joint.limits;
         s.tau[j] = servo.actuator_torque(s.tau[j], smp.qdd[j]);

@@ -3,7 +3,6 @@
 
 pub mod evaluate;
 pub mod export;
-pub mod file;
 pub mod mirror;
 pub mod motion;
 pub mod plan;

@@ -29,8 +29,11 @@ use crate::model::{BaseState, Feet, IkError, ModelError, Placement, Robot, Side,
 use nalgebra::{Rotation3, Vector3};
 use std::sync::Arc;
 
-/// Step timing and geometry: the gait's inputs.
+/// Step timing and geometry: the gait's inputs. Its serde form is the `gait:` section of the
+/// params file and the `spec:` of `gait.yaml` (unknown keys are errors, a missing one takes the
+/// default).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
 pub struct GaitSpec {
     /// Forward displacement of one step, m.
     pub step_length_m: f64,
@@ -51,8 +54,7 @@ pub struct GaitSpec {
     /// set down on the footprint over the first [`SET_DOWN_RATIO`] of double support, while its
     /// share of the load is still small. Servo give and floor compliance leave the real robot
     /// lower than planned; a sole planned to meet the floor exactly meets it early, at the slow end
-    /// of its descent, and takes load in single support. Gait files without it read 0.
-    #[serde(default)]
+    /// of its descent, and takes load in single support.
     pub landing_clearance_m: f64,
 }
 
@@ -127,7 +129,7 @@ impl GaitContext {
     /// The robot standing as `params.stand` says (bent knees, nominal arms at zero).
     pub fn from_params(
         robot: Arc<Robot>,
-        params: &crate::params::Params,
+        params: &crate::app::params::Params,
     ) -> Result<Arc<GaitContext>, GaitError> {
         let nominal = vec![0.0; robot.dof()];
         let stand = StandPose::compute(&robot, &nominal, params.stand.pelvis_drop_m).map_err(

@@ -138,7 +138,8 @@ impl Walker {
                 balance: super::evaluate::Balance::Full,
                 max_pelvis_tilt_rad: std::f64::consts::PI,
                 constraint_margin: 0.0,
-                servo: super::servo::ServoModel::NONE,
+                servo_stall_error_rad: 0.0,
+                rotor_inertia_kg_m2: 0.0,
             },
             gait: None,
             next_gait: None,
@@ -163,7 +164,7 @@ impl Walker {
             };
             let mut scratch = EvalScratch::for_context(ctx);
             if diagnose(&still, &settings, &mut scratch, 0.0) {
-                settings.servo.commands(
+                settings.servo().commands(
                     &self.robot,
                     &self.stand.q,
                     scratch.torques(),
@@ -299,7 +300,7 @@ impl Walker {
             out.clone_from(&self.stand_sample);
             return;
         };
-        let servo = self.settings.servo;
+        let servo = self.settings.servo();
         // With a servo model the commands move with the load as well as with the angles: their
         // rates are the plan's plus the give's, a central difference over +-GIVE_STEP_S (two more
         // evaluations, done first so the scratch ends on the sample itself). In the first

@@ -16,7 +16,7 @@ pub mod exec;
 pub mod services;
 pub mod servo;
 
-pub use config::{ConfigError, Mapping, NodeParams, ServiceMappingParam};
+pub use config::{Mapping, NodeParams, ServiceMappingParam};
 pub use services::{GaitOptimiser, Optimised};
 pub use servo::WalkerChange;
 
@@ -51,7 +51,7 @@ const WAKE: Token = Token(3);
 pub enum NodeError {
     /// A parameter or environment variable is bad.
     #[error(transparent)]
-    Config(#[from] ConfigError),
+    Config(#[from] crate::app::params::ParamError),
     /// The recording cannot be started.
     #[error("--record: {0}")]
     Record(String),

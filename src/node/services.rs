@@ -57,6 +57,21 @@ where
     }
 }
 
+/// The library's `/optimize_gait` ([`crate::app::service`]): its plan to apply becomes a change of
+/// the walker's gait, made on the servo thread.
+impl GaitOptimiser for crate::app::service::GaitService {
+    fn optimise(&mut self, request: &OptimizeGaitRequest) -> Optimised {
+        let outcome = crate::app::service::GaitService::optimise(self, request);
+        let apply = outcome.apply.map(|plan| -> WalkerChange {
+            Box::new(move |w, t| w.apply(plan, true, t).map_err(|e| e.to_string()))
+        });
+        Optimised {
+            response: outcome.response,
+            apply,
+        }
+    }
+}
+
 /// Reject non-finite numbers, naming the field.
 pub fn check_finite(r: &OptimizeGaitRequest) -> Result<(), String> {
     for (name, v) in [

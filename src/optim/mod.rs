@@ -4,22 +4,47 @@
 //! iterations with a seeded RNG, evaluating each population on worker threads, and reports every
 //! iteration to an [`Observer`].
 
+//!
+//! This module depends on nothing else in the crate: a problem's evaluation is its own type, and
+//! the optimisers see only its [`Score`] (cost and feasibility).
+
 pub mod eda;
 pub mod pbilc;
-pub mod problem;
 
 pub use eda::{EdaError, GaussianEda, GaussianEdaSettings};
 pub use pbilc::{Pbilc, PbilcSettings};
-pub use problem::GaitProblem;
 
-use crate::gait::evaluate::Evaluation;
 use rand::SeedableRng;
 use rand::rngs::StdRng;
+
+/// What an optimiser needs of an evaluation: lower cost is better; feasible means every
+/// constraint is met.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Score {
+    /// The cost to minimise (penalties included).
+    pub cost: f64,
+    /// Whether every constraint is met.
+    pub feasible: bool,
+}
+
+/// An evaluation that can be ranked.
+pub trait Scored {
+    /// Its cost and feasibility.
+    fn score(&self) -> Score;
+}
+
+impl Scored for Score {
+    fn score(&self) -> Score {
+        *self
+    }
+}
 
 /// Something that scores candidate vectors.
 pub trait Problem: Sync {
     /// Per-thread buffers.
     type Scratch: Send;
+    /// One candidate's evaluation (whatever the problem reports beyond its score).
+    type Eval: Scored + Clone + Send;
     /// Number of variables.
     fn dim(&self) -> usize;
     /// Lower and upper bounds of each variable.
@@ -29,16 +54,26 @@ pub trait Problem: Sync {
     /// Fresh buffers.
     fn scratch(&self) -> Self::Scratch;
     /// Score one candidate.
-    fn evaluate(&self, x: &[f64], scratch: &mut Self::Scratch) -> Evaluation;
+    fn evaluate(&self, x: &[f64], scratch: &mut Self::Scratch) -> Self::Eval;
 }
 
-/// A candidate and its score.
+/// A candidate and its evaluation (for the optimisers: its [`Score`]).
 #[derive(Clone, Debug, PartialEq)]
-pub struct Candidate {
+pub struct Candidate<E = Score> {
     /// The variables.
     pub x: Vec<f64>,
     /// Its evaluation.
-    pub eval: Evaluation,
+    pub eval: E,
+}
+
+impl<E: Scored> Candidate<E> {
+    /// The candidate as the optimisers see it: its variables and its score.
+    pub fn scored(&self) -> Candidate {
+        Candidate {
+            x: self.x.clone(),
+            eval: self.eval.score(),
+        }
+    }
 }
 
 /// A population-based optimiser that keeps a probability model.
@@ -102,9 +137,9 @@ pub struct RunSettings {
 
 /// The outcome of a run.
 #[derive(Clone, Debug, PartialEq)]
-pub struct RunResult {
+pub struct RunResult<E = Score> {
     /// The best candidate found (the initial point when nothing beat it).
-    pub best: Candidate,
+    pub best: Candidate<E>,
     /// Every iteration's summary.
     pub history: Vec<IterationReport>,
     /// Cost evaluations used.
@@ -112,7 +147,11 @@ pub struct RunResult {
 }
 
 /// Evaluate `xs` on up to `threads` threads, in order.
-pub fn evaluate_all<P: Problem>(problem: &P, xs: Vec<Vec<f64>>, threads: usize) -> Vec<Candidate> {
+pub fn evaluate_all<P: Problem>(
+    problem: &P,
+    xs: Vec<Vec<f64>>,
+    threads: usize,
+) -> Vec<Candidate<P::Eval>> {
     let threads = threads.max(1).min(xs.len().max(1));
     if threads == 1 {
         let mut s = problem.scratch();
@@ -125,7 +164,7 @@ pub fn evaluate_all<P: Problem>(problem: &P, xs: Vec<Vec<f64>>, threads: usize) 
             .collect();
     }
     let chunk = xs.len().div_ceil(threads);
-    let mut out: Vec<Candidate> = Vec::with_capacity(xs.len());
+    let mut out: Vec<Candidate<P::Eval>> = Vec::with_capacity(xs.len());
     std::thread::scope(|scope| {
         let handles: Vec<_> = xs
             .chunks(chunk)
@@ -151,70 +190,13 @@ pub fn evaluate_all<P: Problem>(problem: &P, xs: Vec<Vec<f64>>, threads: usize) 
     out
 }
 
-/// The optimiser `params` choose (`optimizer.algorithm`), started at the problem's initial point
-/// with spread `initial_sigma_rad`, run with `seed` (not 0): what `re-gait optimize` and the node
-/// run.
-pub fn run_configured<P: Problem>(
-    params: &crate::params::OptimizerParams,
-    problem: &P,
-    seed: u64,
-    observer: &mut dyn Observer,
-) -> Result<RunResult, EdaError> {
-    match params.algorithm {
-        crate::params::Algorithm::Pbilc => Ok(run_pbilc(params, problem, seed, observer)),
-        crate::params::Algorithm::Eda => run_eda(params, problem, seed, observer),
-    }
-}
-
-/// The run settings `params` give.
-fn run_settings(params: &crate::params::OptimizerParams, seed: u64) -> RunSettings {
-    RunSettings {
-        iterations: params.iterations,
-        seed,
-        threads: params.threads as usize,
-        tracked: 0,
-    }
-}
-
-/// PBILc as `params` configure it (initial spread `initial_sigma_rad` around the problem's start),
-/// run with `seed` (not 0). The paper's optimiser.
-pub fn run_pbilc<P: Problem>(
-    params: &crate::params::OptimizerParams,
-    problem: &P,
-    seed: u64,
-    observer: &mut dyn Observer,
-) -> RunResult {
-    let (lo, hi) = problem.bounds();
-    let sigma = vec![params.initial_sigma_rad; problem.dim()];
-    let mut opt = Pbilc::new(params.pbilc(), problem.initial(), &sigma, lo, hi);
-    run(problem, &mut opt, &run_settings(params, seed), observer)
-}
-
-/// The eda as `params` configure it, like [`run_pbilc`]. The default optimiser.
-pub fn run_eda<P: Problem>(
-    params: &crate::params::OptimizerParams,
-    problem: &P,
-    seed: u64,
-    observer: &mut dyn Observer,
-) -> Result<RunResult, EdaError> {
-    let (lo, hi) = problem.bounds();
-    let sigma = vec![params.initial_sigma_rad; problem.dim()];
-    let mut opt = GaussianEda::new(params.eda(), problem.initial(), &sigma, lo, hi)?;
-    Ok(run(
-        problem,
-        &mut opt,
-        &run_settings(params, seed),
-        observer,
-    ))
-}
-
 /// Run `optimizer` on `problem`. Deterministic for a given seed, whatever the thread count.
 pub fn run<P: Problem, O: Optimizer + ?Sized>(
     problem: &P,
     optimizer: &mut O,
     settings: &RunSettings,
     observer: &mut dyn Observer,
-) -> RunResult {
+) -> RunResult<P::Eval> {
     let mut rng = StdRng::seed_from_u64(settings.seed);
     let mut best = evaluate_all(problem, vec![problem.initial().to_vec()], 1)
         .pop()
@@ -225,26 +207,27 @@ pub fn run<P: Problem, O: Optimizer + ?Sized>(
         let xs = optimizer.ask(&mut rng);
         let pop = evaluate_all(problem, xs, settings.threads);
         evaluations += pop.len() as u32;
-        let costs: Vec<f64> = pop.iter().map(|c| c.eval.cost).collect();
+        let scored: Vec<Candidate> = pop.iter().map(Candidate::scored).collect();
+        let costs: Vec<f64> = scored.iter().map(|c| c.eval.cost).collect();
         let gen_best = pop
             .iter()
-            .min_by(|a, b| a.eval.cost.total_cmp(&b.eval.cost))
+            .min_by(|a, b| a.eval.score().cost.total_cmp(&b.eval.score().cost))
             .cloned();
         if let Some(g) = &gen_best
-            && g.eval.cost < best.eval.cost
+            && g.eval.score().cost < best.eval.score().cost
         {
             best = g.clone();
         }
-        optimizer.tell(&pop);
+        optimizer.tell(&scored);
         let (mean, sigma) = optimizer.model();
         let k = settings.tracked.min(mean.len().saturating_sub(1));
         let report = IterationReport {
             iteration: it,
             evaluations,
-            best: gen_best.map_or(f64::NAN, |g| g.eval.cost),
+            best: gen_best.map_or(f64::NAN, |g| g.eval.score().cost),
             mean: costs.iter().sum::<f64>() / costs.len().max(1) as f64,
-            best_so_far: best.eval.cost,
-            feasible: best.eval.feasible,
+            best_so_far: best.eval.score().cost,
+            feasible: best.eval.score().feasible,
             tracked_mean: mean.get(k).copied().unwrap_or(f64::NAN),
             tracked_sigma: sigma.get(k).copied().unwrap_or(f64::NAN),
         };

@@ -1,15 +1,15 @@
-//! The optimiser behind the node's `/optimize_gait`: maps a request onto the parameters (0 or
-//! false: keep the configured value), validates it, optimises on the worker thread, checks the
-//! result over a whole walk (standing, start, steps, stop), and, with `apply`, hands the walker
-//! the new gait. An infeasible gait is reported, never applied.
+//! What the node's `/optimize_gait` does, without the node: it maps a request onto the parameters
+//! (0 or false: keep the configured value), validates it, optimises, checks the result over a
+//! whole walk (standing, start, steps, stop), and, with `apply`, hands back the plan to stream. An
+//! infeasible gait is reported, never handed back.
 
-use super::optimize::optimize;
-use re_gait::gait::walker::{CHECK_STEPS, check_walk};
-use re_gait::gait::{GaitContext, GaitPlan, KeyPoses};
-use re_gait::msgs::{OptimizeGaitRequest, OptimizeGaitResponse};
-use re_gait::node::Optimised;
-use re_gait::optim::{GaitProblem, Silent};
-use re_gait::params::{ParamError, Params};
+use super::params::{ParamError, Params};
+use super::pipeline::optimize;
+use super::problem::GaitProblem;
+use crate::gait::walker::{CHECK_STEPS, check_walk};
+use crate::gait::{GaitContext, GaitPlan, GaitSpec, KeyPoses};
+use crate::msgs::{OptimizeGaitRequest, OptimizeGaitResponse};
+use crate::optim::Silent;
 use std::sync::Arc;
 
 /// Request field for each parameter the service can set, to name it in errors.
@@ -66,45 +66,73 @@ fn rename(e: &ParamError) -> String {
     text
 }
 
-/// The service's optimiser for the walker's robot context `ctx`.
-pub fn node_optimiser(
+/// The answer to one request, and with `apply` and a feasible result the plan to stream.
+pub struct ServiceOutcome {
+    /// The answer to send (the node may turn success into failure if applying fails).
+    pub response: OptimizeGaitResponse,
+    /// The gait to put on the stream; `None` without `apply` or when nothing fit to stream.
+    pub apply: Option<Arc<GaitPlan>>,
+}
+
+impl ServiceOutcome {
+    fn answer(response: OptimizeGaitResponse) -> Self {
+        ServiceOutcome {
+            response,
+            apply: None,
+        }
+    }
+}
+
+/// The service's optimiser for one robot context: the configured parameters, and the last
+/// feasible optimum, which a request with the same step parameters starts from.
+pub struct GaitService {
     params: Params,
     ctx: Arc<GaitContext>,
-) -> impl FnMut(&OptimizeGaitRequest) -> Optimised + Send + 'static {
-    let mut current: Option<(re_gait::gait::GaitSpec, KeyPoses)> = None;
-    move |r: &OptimizeGaitRequest| {
-        let p = match request_params(&params, r) {
+    current: Option<(GaitSpec, KeyPoses)>,
+}
+
+impl GaitService {
+    /// The service for the walker's robot context `ctx`, configured by `params`.
+    pub fn new(params: Params, ctx: Arc<GaitContext>) -> GaitService {
+        GaitService {
+            params,
+            ctx,
+            current: None,
+        }
+    }
+
+    /// Answer `r`.
+    pub fn optimise(&mut self, r: &OptimizeGaitRequest) -> ServiceOutcome {
+        let p = match request_params(&self.params, r) {
             Ok(p) => p,
-            Err(m) => return Optimised::answer(OptimizeGaitResponse::refused(m)),
+            Err(m) => return ServiceOutcome::answer(OptimizeGaitResponse::refused(m)),
         };
-        let spec = p.gait.spec();
-        let start = match &current {
+        let spec = p.gait;
+        let start = match &self.current {
             Some((s, k)) if *s == spec => k.clone(),
-            _ => match KeyPoses::initial(&ctx, &spec) {
+            _ => match KeyPoses::initial(&self.ctx, &spec) {
                 Ok(k) => k,
                 Err(e) => {
-                    return Optimised::answer(OptimizeGaitResponse::refused(format!(
+                    return ServiceOutcome::answer(OptimizeGaitResponse::refused(format!(
                         "no starting gait for these step parameters: {e}"
                     )));
                 }
             },
         };
         let problem = GaitProblem::new(
-            ctx.clone(),
+            self.ctx.clone(),
             spec,
-            p.cost.settings(),
+            p.cost,
             start,
             p.optimizer.search_radius_rad,
         );
         let out = match optimize(&p, &problem, &mut Silent) {
             Ok(o) => o,
-            Err(e) => {
-                return Optimised::answer(OptimizeGaitResponse::refused(format!("{e:#}")));
-            }
+            Err(e) => return ServiceOutcome::answer(OptimizeGaitResponse::refused(e.to_string())),
         };
         let plan = Arc::new(out.plan);
         let e = &out.file.evaluation;
-        let walk = check_walk(&plan, &p.cost.settings(), CHECK_STEPS);
+        let walk = check_walk(&plan, &p.cost, CHECK_STEPS);
         let feasible = e.feasible && walk.feasible;
         let mut response = OptimizeGaitResponse {
             success: true,
@@ -117,7 +145,7 @@ pub fn node_optimiser(
             evaluations: out.file.optimizer.evaluations,
             elapsed: out.file.optimizer.elapsed_s,
             seed: out.file.optimizer.seed,
-            joint_names: ctx.robot.joint_names(),
+            joint_names: self.ctx.robot.joint_names(),
             key_poses: plan.key_poses().poses.iter().flatten().copied().collect(),
         };
         if !feasible {
@@ -130,23 +158,12 @@ pub fn node_optimiser(
                 format!("no feasible gait found ({:?}); not applied", e.violations)
             };
             response.success = !r.apply;
-            return Optimised::answer(response);
+            return ServiceOutcome::answer(response);
         }
-        current = Some((spec, plan.key_poses().clone()));
-        if !r.apply {
-            return Optimised::answer(response);
-        }
-        let change: re_gait::node::WalkerChange = Box::new(move |w, t| {
-            w.apply(plan_clone(&plan), true, t)
-                .map_err(|e| e.to_string())
-        });
-        Optimised {
+        self.current = Some((spec, plan.key_poses().clone()));
+        ServiceOutcome {
             response,
-            apply: Some(change),
+            apply: r.apply.then_some(plan),
         }
     }
-}
-
-fn plan_clone(p: &Arc<GaitPlan>) -> Arc<GaitPlan> {
-    Arc::clone(p)
 }

@@ -10,7 +10,7 @@
 //! themselves (without the margin a default run's best gait broke the torque limit by 3e-7 N m
 //! between samples and was refused).
 
-use super::Problem;
+use super::params::Params;
 use crate::gait::evaluate::{
     CostSettings, EvalScratch, Evaluation, PENALTY, Violations, constraints_at, evaluate,
 };
@@ -18,7 +18,17 @@ use crate::gait::motion::Motion;
 use crate::gait::walker::shift_duration;
 use crate::gait::{GaitContext, GaitPlan, GaitSpec, KeyPoses};
 use crate::model::Side;
+use crate::optim::{Problem, Score, Scored};
 use std::sync::Arc;
+
+impl Scored for Evaluation {
+    fn score(&self) -> Score {
+        Score {
+            cost: self.cost,
+            feasible: self.feasible,
+        }
+    }
+}
 
 /// The fraction of every bound the search keeps clear (see the module docs).
 pub const SEARCH_MARGIN: f64 = 0.01;
@@ -87,10 +97,10 @@ impl GaitProblem {
     /// The problem `params` describe, from `start` (default: the physically reasoned first guess).
     pub fn from_params(
         ctx: Arc<GaitContext>,
-        params: &crate::params::Params,
+        params: &Params,
         start: Option<KeyPoses>,
     ) -> Result<GaitProblem, crate::gait::GaitError> {
-        let spec = params.gait.spec();
+        let spec = params.gait;
         let start = match start {
             Some(k) => k,
             None => KeyPoses::initial(&ctx, &spec)?,
@@ -98,7 +108,7 @@ impl GaitProblem {
         Ok(GaitProblem::new(
             ctx,
             spec,
-            params.cost.settings(),
+            params.cost,
             start,
             params.optimizer.search_radius_rad,
         ))
@@ -150,7 +160,7 @@ impl GaitProblem {
         let start_end = shift + self.spec.single_support_s();
         let stop_start = shift + WALK_CHECK_STEPS as f64 * self.spec.step_period_s;
         let dt = WALK_CHECK_DT_S
-            .max(self.spec.step_period_s / self.settings.samples_per_step.max(1) as f64);
+            .max(self.spec.step_period_s / f64::from(self.settings.samples_per_step.max(1)));
         let span = |a: f64, b: f64| {
             let n = ((b - a) / dt).ceil().max(1.0) as usize;
             (0..=n).map(move |k| a + (b - a) * k as f64 / n as f64)
@@ -165,6 +175,7 @@ pub struct GaitScratch(Option<EvalScratch>);
 
 impl Problem for GaitProblem {
     type Scratch = GaitScratch;
+    type Eval = Evaluation;
 
     fn dim(&self) -> usize {
         self.initial.len()

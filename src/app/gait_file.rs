@@ -2,8 +2,8 @@
 //! breakdown, the optimiser settings with the seed, and the convergence history. The node and
 //! `re-gait export` start from it.
 
-use super::evaluate::Evaluation;
-use super::plan::{GaitContext, GaitSpec, KeyPoses};
+use crate::gait::evaluate::{CostSettings, Evaluation};
+use crate::gait::{GaitContext, GaitSpec, KeyPoses};
 use crate::optim::IterationReport;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -61,6 +61,11 @@ pub struct GaitFile {
     pub spec: GaitSpec,
     /// The stand's pelvis drop, m.
     pub pelvis_drop_m: f64,
+    /// The cost settings the gait was scored and checked with, the servo model among them (its
+    /// commands depend on it), so `export` reproduces the gait's outputs anywhere. Gait files
+    /// written before they were recorded have none: `export` then takes the params'.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cost: Option<CostSettings>,
     /// Actuated joints in URDF order.
     pub joint_names: Vec<String>,
     /// The three key poses of the left-stance step.
@@ -145,7 +150,7 @@ impl GaitFile {
     }
 
     /// As YAML text.
-    pub fn to_yaml(&self) -> String {
-        serde_yaml::to_string(self).unwrap_or_default()
+    pub fn to_yaml(&self) -> Result<String, GaitFileError> {
+        serde_yaml::to_string(self).map_err(|e| GaitFileError::Parse(e.to_string()))
     }
 }

@@ -1,0 +1,703 @@
+//! The parameter schema, one for the whole program: every stand, gait, cost, optimiser and node
+//! setting with its unit, default and bounds, read once from a ROS 2 params file
+//! (`re_gait: ros__parameters: {...}`; the node name may also be written `/re_gait` or `/**`, as
+//! launch files do), with unknown keys rejected, and validated once by [`Params::validate`]. The
+//! `gait` section is the gait layer's [`GaitSpec`] and the `cost` section its [`CostSettings`]
+//! themselves, so a setting is declared in one place. Errors name the field and the bound.
+
+use crate::gait::GaitSpec;
+use crate::gait::evaluate::{Balance, CostSettings};
+use crate::optim::{GaussianEdaSettings, PbilcSettings};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// A parameter outside its bounds, or a file that cannot be read.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum ParamError {
+    /// A value outside its bounds.
+    #[error("{field} = {value} is out of bounds: {bound}")]
+    Bound {
+        /// Dotted field name.
+        field: String,
+        /// The value given.
+        value: String,
+        /// The rule.
+        bound: String,
+    },
+    /// An environment variable the node reads is malformed.
+    #[error("{name}={value:?} is not valid: {expected}")]
+    Env {
+        /// The variable.
+        name: &'static str,
+        /// Its value.
+        value: String,
+        /// What it should be.
+        expected: &'static str,
+    },
+    /// The file could not be read or parsed.
+    #[error("params file {path}: {message}")]
+    File {
+        /// The file.
+        path: String,
+        /// What went wrong (serde names unknown keys and the expected ones).
+        message: String,
+    },
+}
+
+fn check(field: &str, value: f64, lo: f64, hi: f64, unit: &str) -> Result<(), ParamError> {
+    if value.is_finite() && value >= lo && value <= hi {
+        Ok(())
+    } else {
+        Err(ParamError::Bound {
+            field: field.to_string(),
+            value: format!("{value}"),
+            bound: format!("must be a finite number in [{lo}, {hi}] {unit}"),
+        })
+    }
+}
+
+fn check_open(field: &str, value: f64, lo: f64, hi: f64, unit: &str) -> Result<(), ParamError> {
+    if value.is_finite() && value > lo && value <= hi {
+        Ok(())
+    } else {
+        Err(ParamError::Bound {
+            field: field.to_string(),
+            value: format!("{value}"),
+            bound: format!("must be a finite number in ({lo}, {hi}] {unit}"),
+        })
+    }
+}
+
+fn check_int(field: &str, value: u64, lo: u64, hi: u64) -> Result<(), ParamError> {
+    if (lo..=hi).contains(&value) {
+        Ok(())
+    } else {
+        Err(ParamError::Bound {
+            field: field.to_string(),
+            value: format!("{value}"),
+            bound: format!("must be an integer in [{lo}, {hi}]"),
+        })
+    }
+}
+
+/// The standing pose.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct StandParams {
+    /// How far the pelvis is lowered from the straight-legged pose, m (bent knees).
+    pub pelvis_drop_m: f64,
+}
+
+impl Default for StandParams {
+    fn default() -> Self {
+        Self {
+            pelvis_drop_m: 0.03,
+        }
+    }
+}
+
+/// The product's step: 4 cm long, 3 cm high, 0.6 s, 20 % double support.
+impl Default for GaitSpec {
+    fn default() -> Self {
+        GaitSpec {
+            step_length_m: 0.04,
+            step_height_m: 0.03,
+            step_period_s: 0.6,
+            double_support_ratio: 0.2,
+            apex_ratio: 0.5,
+            blend_ratio: 0.25,
+            arm_swing_rad: 0.0,
+            landing_clearance_m: 0.001,
+        }
+    }
+}
+
+/// The bounds of the `gait` section.
+fn validate_gait(g: &GaitSpec) -> Result<(), ParamError> {
+    check("gait.step_length_m", g.step_length_m, 0.0, 0.12, "m")?;
+    check("gait.step_height_m", g.step_height_m, 0.005, 0.08, "m")?;
+    check("gait.step_period_s", g.step_period_s, 0.2, 5.0, "s")?;
+    check(
+        "gait.double_support_ratio",
+        g.double_support_ratio,
+        0.05,
+        0.6,
+        "",
+    )?;
+    check("gait.apex_ratio", g.apex_ratio, 0.2, 0.8, "")?;
+    check("gait.blend_ratio", g.blend_ratio, 0.05, 0.45, "")?;
+    check("gait.arm_swing_rad", g.arm_swing_rad, 0.0, 0.6, "rad")?;
+    check(
+        "gait.landing_clearance_m",
+        g.landing_clearance_m,
+        0.0,
+        0.01,
+        "m",
+    )
+}
+
+/// The bounds of the `cost` section.
+fn validate_cost(c: &CostSettings) -> Result<(), ParamError> {
+    check("cost.zmp_weight", c.zmp_weight, 0.0, 1.0, "")?;
+    check_open("cost.zmp_scale_m", c.zmp_scale_m, 0.0, 1.0, "m")?;
+    check(
+        "cost.servo_stall_error_rad",
+        c.servo_stall_error_rad,
+        0.0,
+        0.35,
+        "rad",
+    )?;
+    check(
+        "cost.max_pelvis_tilt_rad",
+        c.max_pelvis_tilt_rad,
+        0.01,
+        std::f64::consts::PI,
+        "rad",
+    )?;
+    check(
+        "cost.rotor_inertia_kg_m2",
+        c.rotor_inertia_kg_m2,
+        0.0,
+        1.0,
+        "kg m^2",
+    )?;
+    check_open("cost.torque_scale_nm", c.torque_scale_nm, 0.0, 100.0, "N m")?;
+    check_int(
+        "cost.samples_per_step",
+        c.samples_per_step.into(),
+        5,
+        10_000,
+    )?;
+    check("cost.min_zmp_margin_m", c.min_zmp_margin_m, 0.0, 0.05, "m")
+}
+
+/// Which optimiser runs.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Algorithm {
+    /// The default: the full-covariance Gaussian EDA with CMA-ES's estimation step
+    /// ([`crate::optim::GaussianEda`]).
+    #[default]
+    Eda,
+    /// The paper's univariate PBILc ([`crate::optim::Pbilc`]); the `paper` preset.
+    Pbilc,
+}
+
+impl Algorithm {
+    /// The name in params files, gait files and on the command line.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Algorithm::Eda => "eda",
+            Algorithm::Pbilc => "pbilc",
+        }
+    }
+}
+
+impl std::fmt::Display for Algorithm {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl std::str::FromStr for Algorithm {
+    type Err = ParamError;
+
+    fn from_str(s: &str) -> Result<Algorithm, ParamError> {
+        match s {
+            "eda" => Ok(Algorithm::Eda),
+            "pbilc" => Ok(Algorithm::Pbilc),
+            other => Err(ParamError::Bound {
+                field: "optimizer.algorithm".into(),
+                value: other.into(),
+                bound: "must be eda or pbilc".into(),
+            }),
+        }
+    }
+}
+
+/// The optimiser.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct OptimizerParams {
+    /// `eda` (the default) or `pbilc` (the paper's).
+    pub algorithm: Algorithm,
+    /// Population size P, in [3, 10000]; even and at least 4 for the eda (mirrored pairs).
+    pub population: u32,
+    /// Selected Q, 2 <= Q < P. PBILc: the Q best set the spread. Eda: mu, the number of best
+    /// mirrored pairs whose better half has a positive weight, also Q < P/2.
+    pub selected: u32,
+    /// PBILc's learning rate alpha in (0, 1]. Validated always, unused by the eda (its rates
+    /// follow from P, Q and the dimension).
+    pub learning_rate: f64,
+    /// Iterations, in [1, 100000].
+    pub iterations: u32,
+    /// RNG seed (0: a fresh one, reported).
+    pub seed: u64,
+    /// Each variable is searched within this distance of its start, rad, in (0, 1.5].
+    pub search_radius_rad: f64,
+    /// Initial spread of every variable, rad, in (0, 1].
+    pub initial_sigma_rad: f64,
+    /// Evaluation threads, in [1, 64].
+    pub threads: u32,
+}
+
+impl Default for OptimizerParams {
+    fn default() -> Self {
+        Self {
+            algorithm: Algorithm::Eda,
+            population: 20,
+            selected: 5,
+            learning_rate: 0.1,
+            iterations: 200,
+            seed: 1,
+            search_radius_rad: 0.3,
+            initial_sigma_rad: 0.02,
+            threads: 2,
+        }
+    }
+}
+
+impl OptimizerParams {
+    /// Check every bound.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        check_int("optimizer.population", self.population.into(), 3, 10_000)?;
+        if self.selected < 2 || self.selected >= self.population {
+            return Err(ParamError::Bound {
+                field: "optimizer.selected".into(),
+                value: self.selected.to_string(),
+                bound: format!(
+                    "must satisfy 2 <= Q < P = {} (Q selected, P population)",
+                    self.population
+                ),
+            });
+        }
+        check_open("optimizer.learning_rate", self.learning_rate, 0.0, 1.0, "")?;
+        if self.algorithm == Algorithm::Eda {
+            self.validate_eda()?;
+        }
+        check_int("optimizer.iterations", self.iterations.into(), 1, 100_000)?;
+        check_open(
+            "optimizer.search_radius_rad",
+            self.search_radius_rad,
+            0.0,
+            1.5,
+            "rad",
+        )?;
+        check_open(
+            "optimizer.initial_sigma_rad",
+            self.initial_sigma_rad,
+            0.0,
+            1.0,
+            "rad",
+        )?;
+        check_int("optimizer.threads", self.threads.into(), 1, 64)
+    }
+
+    /// The eda's extra rules: mirrored pairs need an even P, and Q counts pairs.
+    fn validate_eda(&self) -> Result<(), ParamError> {
+        if !self.population.is_multiple_of(2) {
+            return Err(ParamError::Bound {
+                field: "optimizer.population".into(),
+                value: self.population.to_string(),
+                bound: "must be even for the eda (it samples mirrored pairs)".into(),
+            });
+        }
+        if self.selected >= self.population / 2 {
+            return Err(ParamError::Bound {
+                field: "optimizer.selected".into(),
+                value: self.selected.to_string(),
+                bound: format!(
+                    "must satisfy 2 <= Q < P/2 = {} for the eda (Q of the P/2 mirrored pairs)",
+                    self.population / 2
+                ),
+            });
+        }
+        Ok(())
+    }
+
+    /// PBILc's settings.
+    pub fn pbilc(&self) -> PbilcSettings {
+        PbilcSettings {
+            population: self.population as usize,
+            selected: self.selected as usize,
+            learning_rate: self.learning_rate,
+        }
+    }
+
+    /// The eda's settings (mirrored, active, no restarts).
+    pub fn eda(&self) -> GaussianEdaSettings {
+        GaussianEdaSettings {
+            selected: self.selected as usize,
+            ..GaussianEdaSettings::new(self.population as usize)
+        }
+    }
+}
+
+/// Which ROS 2 service wire mapping the node's servers and the `call` clients use.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ServiceMappingParam {
+    /// rmw_fastrtps style (the request identity in inline QoS): the ROS 2 default RMW.
+    Enhanced,
+    /// rmw_cyclonedds style (a 16-byte request header before the body).
+    Cyclone,
+    /// Cyclone when `RMW_IMPLEMENTATION=rmw_cyclonedds_cpp`, else Enhanced.
+    #[default]
+    Auto,
+}
+
+/// The two concrete mappings (what `auto` resolves to).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Mapping {
+    /// See [`ServiceMappingParam::Enhanced`].
+    Enhanced,
+    /// See [`ServiceMappingParam::Cyclone`].
+    Cyclone,
+}
+
+impl Mapping {
+    /// Lower-case name, as in the params file.
+    pub fn name(self) -> &'static str {
+        match self {
+            Mapping::Enhanced => "enhanced",
+            Mapping::Cyclone => "cyclone",
+        }
+    }
+}
+
+impl ServiceMappingParam {
+    /// The concrete mapping, given the value of `RMW_IMPLEMENTATION` (if set).
+    pub fn resolve(self, rmw_implementation: Option<&str>) -> Mapping {
+        match self {
+            ServiceMappingParam::Enhanced => Mapping::Enhanced,
+            ServiceMappingParam::Cyclone => Mapping::Cyclone,
+            ServiceMappingParam::Auto => match rmw_implementation.map(str::trim) {
+                Some("rmw_cyclonedds_cpp") => Mapping::Cyclone,
+                _ => Mapping::Enhanced,
+            },
+        }
+    }
+
+    /// [`Self::resolve`] with this process's environment.
+    pub fn resolve_from_env(self) -> Mapping {
+        self.resolve(std::env::var("RMW_IMPLEMENTATION").ok().as_deref())
+    }
+}
+
+/// Chunk compression of a recorded bag.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Compression {
+    /// Zstandard (rosbag2's default for MCAP).
+    #[default]
+    Zstd,
+    /// LZ4 frames.
+    Lz4,
+    /// Uncompressed chunks.
+    None,
+}
+
+/// The ROS 2 node shell: the servo stream, the services' wire mapping, diagnostics, recording.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct NodeParams {
+    /// Servo loop rate, Hz: one `/joint_trajectory` and one `/zmp` message per tick.
+    /// Default 100, bounds [1, 1000].
+    pub servo_rate_hz: f64,
+    /// Points in each `/joint_trajectory` message, point k due at `(k + 1) / servo_rate_hz` s
+    /// after the stamp. Default 4: the controller keeps following the plan through three late or
+    /// lost messages instead of stopping at the end of a one-point trajectory. Bounds [1, 100].
+    pub lookahead_points: u32,
+    /// Service wire mapping: `enhanced`, `cyclone` or `auto` (default: from
+    /// `RMW_IMPLEMENTATION`).
+    pub service_mapping: ServiceMappingParam,
+    /// Period of `/diagnostics`, s. Default 1.0, bounds [0.1, 60].
+    pub diagnostics_period_s: f64,
+    /// Real-time (SCHED_FIFO) priority of the servo thread, as ros2_control's controller manager
+    /// uses for its loop; 0 keeps the normal scheduler. Default 50, bounds [0, 99]. Needs
+    /// CAP_SYS_NICE or an rtprio limit (`ulimit -r`); without either the node warns and runs at
+    /// normal priority.
+    pub servo_priority: u32,
+    /// Record `/joint_trajectory`, `/zmp` and `/diagnostics` as published into this new rosbag2
+    /// bag directory (MCAP storage); empty: do not record. `re-gait node --record DIR` sets it.
+    pub record_dir: String,
+    /// Chunk compression of the recording: `zstd` (default), `lz4` or `none`.
+    pub record_compression: Compression,
+    /// Target uncompressed size of a recording's chunks, KiB. Default 1024, bounds [16, 65536].
+    /// A chunk is also written out at least once a second.
+    pub record_chunk_kib: u32,
+}
+
+impl Default for NodeParams {
+    fn default() -> Self {
+        NodeParams {
+            servo_rate_hz: 100.0,
+            lookahead_points: 4,
+            service_mapping: ServiceMappingParam::Auto,
+            diagnostics_period_s: 1.0,
+            servo_priority: 50,
+            record_dir: String::new(),
+            record_compression: Compression::Zstd,
+            record_chunk_kib: 1024,
+        }
+    }
+}
+
+impl NodeParams {
+    /// Check every bound.
+    fn validate(&self) -> Result<(), ParamError> {
+        check("node.servo_rate_hz", self.servo_rate_hz, 1.0, 1000.0, "Hz")?;
+        check_int(
+            "node.lookahead_points",
+            self.lookahead_points.into(),
+            1,
+            100,
+        )?;
+        check_int("node.servo_priority", self.servo_priority.into(), 0, 99)?;
+        check_int(
+            "node.record_chunk_kib",
+            self.record_chunk_kib.into(),
+            16,
+            65_536,
+        )?;
+        check(
+            "node.diagnostics_period_s",
+            self.diagnostics_period_s,
+            0.1,
+            60.0,
+            "s",
+        )
+    }
+}
+
+/// Everything under `re_gait: ros__parameters:`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct Params {
+    /// The URDF file; empty: the embedded Robo-Erectus.
+    pub urdf: String,
+    /// The standing pose.
+    pub stand: StandParams,
+    /// Step timing and geometry.
+    pub gait: GaitSpec,
+    /// The cost, the balance constraint and the servo model.
+    pub cost: CostSettings,
+    /// The optimiser.
+    pub optimizer: OptimizerParams,
+    /// The node's own settings (servo rate, look-ahead, service mapping, recording).
+    pub node: NodeParams,
+}
+
+#[derive(Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+struct Inner {
+    #[serde(rename = "ros__parameters")]
+    ros_parameters: Params,
+}
+
+/// The file: the node's section under its name, written as ROS 2 accepts it (`re_gait`,
+/// `/re_gait`, or the wildcard `/**`).
+#[derive(Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+struct File {
+    #[serde(alias = "/re_gait", alias = "/**")]
+    re_gait: Inner,
+}
+
+impl Params {
+    /// Check every bound.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        check(
+            "stand.pelvis_drop_m",
+            self.stand.pelvis_drop_m,
+            0.0,
+            0.15,
+            "m",
+        )?;
+        validate_gait(&self.gait)?;
+        validate_cost(&self.cost)?;
+        self.optimizer.validate()?;
+        self.node.validate()
+    }
+
+    /// Parse params-file text and validate it.
+    pub fn from_yaml(text: &str, origin: &str) -> Result<Params, ParamError> {
+        let f: File = serde_yaml::from_str(text).map_err(|e| ParamError::File {
+            path: origin.to_string(),
+            message: e.to_string(),
+        })?;
+        f.re_gait.ros_parameters.validate()?;
+        Ok(f.re_gait.ros_parameters)
+    }
+
+    /// Read and validate a params file.
+    pub fn from_file(path: &Path) -> Result<Params, ParamError> {
+        let text = std::fs::read_to_string(path).map_err(|e| ParamError::File {
+            path: path.display().to_string(),
+            message: e.to_string(),
+        })?;
+        Params::from_yaml(&text, &path.display().to_string())
+    }
+
+    /// As params-file text.
+    pub fn to_yaml(&self) -> Result<String, ParamError> {
+        let f = File {
+            re_gait: Inner {
+                ros_parameters: self.clone(),
+            },
+        };
+        serde_yaml::to_string(&f).map_err(|e| ParamError::File {
+            path: "(params being written)".into(),
+            message: e.to_string(),
+        })
+    }
+
+    /// The paper's reproduction setting: the 7-link model, PBILc with P = 40, Q = 20,
+    /// alpha = 0.01, 200 iterations, s_n = 10 samples per gait (5 per step), sagittal balance,
+    /// and the paper's idealisations: no servo model, no posture bound, no landing clearance.
+    pub fn paper() -> Params {
+        let mut p = Params {
+            urdf: "urdf/re_sagittal7.urdf".into(),
+            ..Default::default()
+        };
+        p.optimizer.algorithm = Algorithm::Pbilc;
+        p.optimizer.population = 40;
+        p.optimizer.selected = 20;
+        p.optimizer.learning_rate = 0.01;
+        p.optimizer.iterations = 200;
+        p.cost.samples_per_step = 5;
+        p.cost.balance = Balance::Sagittal;
+        p.gait.step_period_s = 0.8;
+        p.gait.step_length_m = 0.03;
+        p.gait.step_height_m = 0.02;
+        // The paper's model: ideal actuators, no posture bound, feet planned to meet the floor.
+        p.cost.servo_stall_error_rad = 0.0;
+        p.cost.rotor_inertia_kg_m2 = 0.0;
+        p.cost.max_pelvis_tilt_rad = std::f64::consts::PI;
+        p.gait.landing_clearance_m = 0.0;
+        p
+    }
+}
+
+/// The DDS domain from the value of `ROS_DOMAIN_ID` (unset or empty: 0), as ROS 2 reads it.
+pub fn domain_id(value: Option<&str>) -> Result<u16, ParamError> {
+    let v = match value.map(str::trim) {
+        None | Some("") => return Ok(0),
+        Some(v) => v,
+    };
+    match v.parse::<u16>() {
+        Ok(d) if d <= 232 => Ok(d),
+        _ => Err(ParamError::Env {
+            name: "ROS_DOMAIN_ID",
+            value: v.to_string(),
+            expected: "an integer in [0, 232]",
+        }),
+    }
+}
+
+/// [`domain_id`] from this process's environment.
+pub fn domain_id_from_env() -> Result<u16, ParamError> {
+    domain_id(std::env::var("ROS_DOMAIN_ID").ok().as_deref())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(text: &str) -> Result<Params, ParamError> {
+        Params::from_yaml(text, "test")
+    }
+
+    #[test]
+    fn defaults_are_valid() {
+        Params::default().validate().expect("valid defaults");
+    }
+
+    #[test]
+    fn reads_the_node_section_beside_the_others() {
+        let p = parse(
+            "re_gait:\n  ros__parameters:\n    gait: {step_length_m: 0.05}\n    node:\n      \
+             servo_rate_hz: 1000\n      service_mapping: cyclone\n",
+        )
+        .expect("parses");
+        assert_eq!(p.node.servo_rate_hz, 1000.0);
+        assert_eq!(p.node.service_mapping, ServiceMappingParam::Cyclone);
+        assert_eq!(p.node.lookahead_points, 4);
+        assert_eq!(p.gait.step_length_m, 0.05);
+    }
+
+    #[test]
+    fn every_node_name_ros_accepts() {
+        for key in ["re_gait", "/re_gait", "/**"] {
+            let p = parse(&format!(
+                "{key}:\n  ros__parameters:\n    node: {{servo_rate_hz: 250}}\n"
+            ))
+            .unwrap_or_else(|e| panic!("{key}: {e}"));
+            assert_eq!(p.node.servo_rate_hz, 250.0, "{key}");
+        }
+        assert_eq!(
+            parse("/re_gait:\n  ros__parameters: {}\n").expect("parses"),
+            Params::default()
+        );
+    }
+
+    #[test]
+    fn unknown_key_is_named() {
+        let e = parse("re_gait:\n  ros__parameters:\n    node:\n      servo_rate: 100\n")
+            .expect_err("unknown key")
+            .to_string();
+        assert!(e.contains("node") && e.contains("servo_rate"), "{e}");
+    }
+
+    #[test]
+    fn wrong_shape_is_explained() {
+        for text in ["- 1\n- 2\n", "other_node:\n  ros__parameters: {}\n"] {
+            let e = parse(text).expect_err("no re_gait section").to_string();
+            assert!(e.contains("re_gait"), "{e}");
+        }
+        assert!(parse("re_gait: [").is_err());
+    }
+
+    #[test]
+    fn node_bounds_name_field_and_range() {
+        let with = |f: fn(&mut NodeParams)| {
+            let mut p = Params::default();
+            f(&mut p.node);
+            p.validate().expect_err("out of range").to_string()
+        };
+        for (msg, field) in [
+            (with(|n| n.servo_rate_hz = 1500.0), "node.servo_rate_hz"),
+            (with(|n| n.servo_rate_hz = f64::NAN), "node.servo_rate_hz"),
+            (with(|n| n.lookahead_points = 0), "node.lookahead_points"),
+            (
+                with(|n| n.diagnostics_period_s = 0.0),
+                "node.diagnostics_period_s",
+            ),
+            (with(|n| n.servo_priority = 100), "node.servo_priority"),
+            (with(|n| n.record_chunk_kib = 8), "node.record_chunk_kib"),
+        ] {
+            assert!(msg.contains(field) && msg.contains('['), "{msg}");
+        }
+    }
+
+    #[test]
+    fn mapping_follows_rmw_implementation_when_auto() {
+        let auto = ServiceMappingParam::Auto;
+        assert_eq!(auto.resolve(None), Mapping::Enhanced);
+        assert_eq!(auto.resolve(Some("rmw_fastrtps_cpp")), Mapping::Enhanced);
+        assert_eq!(auto.resolve(Some("rmw_cyclonedds_cpp")), Mapping::Cyclone);
+        assert_eq!(
+            ServiceMappingParam::Enhanced.resolve(Some("rmw_cyclonedds_cpp")),
+            Mapping::Enhanced
+        );
+    }
+
+    #[test]
+    fn domain_id_as_ros_reads_it() {
+        assert_eq!(domain_id(None).expect("unset"), 0);
+        assert_eq!(domain_id(Some("")).expect("empty"), 0);
+        assert_eq!(domain_id(Some("42")).expect("42"), 42);
+        assert!(domain_id(Some("233")).is_err());
+        assert!(domain_id(Some("x")).is_err());
+    }
+}
