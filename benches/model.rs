@@ -25,8 +25,8 @@ use nalgebra::{Point2, UnitQuaternion, Vector3};
 use rand::rngs::StdRng;
 use rand::{RngExt, SeedableRng};
 use re_gait::model::{
-    BaseState, ExternalWrench, Feet, GRAVITY, Motion, Placement, Robot, Side, split_min_norm,
-    zmp_from_wrench,
+    BaseState, ExternalWrench, Feet, GRAVITY, JointState, Motion, Placement, Robot, Side,
+    split_min_norm, zmp_from_wrench,
 };
 use std::hint::black_box;
 use std::path::Path;
@@ -81,7 +81,13 @@ fn full_evaluation(
     s: &Sample,
     tau: &mut [f64],
 ) -> f64 {
-    let total = robot.required_contact_wrench(ws, &s.base, &s.q, &s.qd, &s.qdd, GRAVITY, tau);
+    let total = robot.required_contact_wrench(
+        ws,
+        &s.base,
+        JointState::new(&s.q, &s.qd, &s.qdd),
+        GRAVITY,
+        tau,
+    );
     let com = robot.center_of_mass(ws);
     let zmp = zmp_from_wrench(&total).unwrap_or(Point2::new(com.x, com.y));
     let left = feet.get(Side::Left);
@@ -99,7 +105,14 @@ fn full_evaluation(
             wrench: wr.about_origin(),
         },
     ];
-    robot.rnea(ws, &s.base, &s.q, &s.qd, &s.qdd, &ext, GRAVITY, tau);
+    robot.rnea(
+        ws,
+        &s.base,
+        JointState::new(&s.q, &s.qd, &s.qdd),
+        &ext,
+        GRAVITY,
+        tau,
+    );
     margin + com.z
 }
 
@@ -120,9 +133,7 @@ fn bench_model(c: &mut Criterion) {
             let w = robot.rnea(
                 &mut ws,
                 &s.base,
-                &s.q,
-                &s.qd,
-                &s.qdd,
+                JointState::new(&s.q, &s.qd, &s.qdd),
                 &[],
                 GRAVITY,
                 &mut tau,

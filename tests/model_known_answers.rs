@@ -19,7 +19,7 @@ use nalgebra::{Matrix3, Matrix6, Point3, Rotation3, Vector3, Vector6};
 use rand::rngs::StdRng;
 use rand::{RngExt, SeedableRng};
 use re_gait::model::{
-    BaseState, ExternalWrench, GRAVITY, Motion, Placement, Robot, Workspace, Wrench,
+    BaseState, ExternalWrench, GRAVITY, JointState, Motion, Placement, Robot, Workspace, Wrench,
     zmp_from_wrench,
 };
 use std::path::Path;
@@ -84,7 +84,14 @@ fn rnea(
 ) -> (Vec<f64>, Wrench) {
     let mut ws = robot.workspace();
     let mut tau = vec![0.0; robot.dof()];
-    let w = robot.rnea(&mut ws, base, q, qd, qdd, ext, gravity, &mut tau);
+    let w = robot.rnea(
+        &mut ws,
+        base,
+        JointState::new(q, qd, qdd),
+        ext,
+        gravity,
+        &mut tau,
+    );
     (tau, w)
 }
 
@@ -251,9 +258,7 @@ fn static_torques_standing_on_a_sole_equal_the_gradient_of_the_potential() {
             let ground = robot.required_contact_wrench(
                 &mut ws,
                 &base,
-                &q,
-                &zeros,
-                &zeros,
+                JointState::new(&q, &zeros, &zeros),
                 GRAVITY,
                 &mut scratch,
             );
@@ -291,9 +296,7 @@ fn static_zmp_is_the_centre_of_mass_on_the_floor() {
             let w = robot.required_contact_wrench(
                 &mut ws,
                 &base,
-                &q,
-                &zeros,
-                &zeros,
+                JointState::new(&q, &zeros, &zeros),
                 GRAVITY,
                 &mut scratch,
             );
@@ -457,7 +460,14 @@ fn momentum(robot: &Robot, motion: &JointMotion, t: f64, s: &Floating) -> Vector
     };
     let mut ws = robot.workspace();
     let mut tau = vec![0.0; robot.dof()];
-    robot.rnea(&mut ws, &base, &q, &qd, &qdd, &[], 0.0, &mut tau);
+    robot.rnea(
+        &mut ws,
+        &base,
+        JointState::new(&q, &qd, &qdd),
+        &[],
+        0.0,
+        &mut tau,
+    );
     wrench_vec(&robot.momentum_world(&ws))
 }
 
@@ -550,7 +560,14 @@ fn base_for_fixed_link_keeps_the_link_still() {
                 let p = ws.link_placement(link);
                 assert!((p.pos - target.pos).amax() < 1e-12 && (p.rot - target.rot).amax() < 1e-12);
                 let mut tau = vec![0.0; n];
-                robot.rnea(&mut ws, &b0, &q, &qd, &qdd, &[], 0.0, &mut tau);
+                robot.rnea(
+                    &mut ws,
+                    &b0,
+                    JointState::new(&q, &qd, &qdd),
+                    &[],
+                    0.0,
+                    &mut tau,
+                );
                 let tw = ws.link_twist(link);
                 assert!(
                     tw.angular.amax() < 1e-12 && tw.linear.amax() < 1e-12,

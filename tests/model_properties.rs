@@ -18,8 +18,8 @@
 use nalgebra::{DMatrix, DVector, Matrix3, Point2, Point3, Rotation3, Vector3};
 use proptest::prelude::*;
 use re_gait::model::{
-    BaseState, Chain, ConvexPolygon, GRAVITY, Motion, Placement, Robot, Wrench, split_min_norm,
-    split_weighted,
+    BaseState, Chain, ConvexPolygon, GRAVITY, JointState, Motion, Placement, Robot, Wrench,
+    split_min_norm, split_weighted,
 };
 use std::path::Path;
 use std::sync::LazyLock;
@@ -171,9 +171,7 @@ fn rnea(robot: &Robot, s: &State, gravity: f64) -> (Vec<f64>, Wrench) {
     let w = robot.rnea(
         &mut ws,
         &s.base,
-        &s.q,
-        &s.qd,
-        &s.qdd,
+        JointState::new(&s.q, &s.qd, &s.qdd),
         &[],
         gravity,
         &mut tau,
@@ -462,7 +460,13 @@ fn momentum_rate(robot: &Robot, st: &State) -> Checked {
     let mut ws = robot.workspace();
     let mut scratch = vec![0.0; n];
     let (base, q, qd, qdd) = (&st.base, &st.q, &st.qd, &st.qdd);
-    let needed = robot.required_contact_wrench(&mut ws, base, q, qd, qdd, GRAVITY, &mut scratch);
+    let needed = robot.required_contact_wrench(
+        &mut ws,
+        base,
+        JointState::new(q, qd, qdd),
+        GRAVITY,
+        &mut scratch,
+    );
     let com = robot.center_of_mass(&ws);
     let momentum_at = |t: f64| {
         let sx = st.at(t);
@@ -471,9 +475,7 @@ fn momentum_rate(robot: &Robot, st: &State) -> Checked {
         robot.rnea(
             &mut ws,
             &sx.base,
-            &sx.q,
-            &sx.qd,
-            &sx.qdd,
+            JointState::new(&sx.q, &sx.qd, &sx.qdd),
             &[],
             0.0,
             &mut tau,

@@ -16,7 +16,8 @@ use nalgebra::{Point3, UnitQuaternion, Vector3};
 use rand::rngs::StdRng;
 use rand::{RngExt, SeedableRng};
 use re_gait::model::{
-    BaseState, ExternalWrench, GRAVITY, Motion, Placement, Robot, Wrench, zmp_from_wrench,
+    BaseState, ExternalWrench, GRAVITY, JointState, Motion, Placement, Robot, Wrench,
+    zmp_from_wrench,
 };
 use serde_json::{Value, json};
 use std::f64::consts::PI;
@@ -164,9 +165,7 @@ fn evaluate(robot: &Robot, soles: &[usize; 2], case: &Case) -> Ours {
     let base_wrench = robot.rnea(
         &mut ws,
         &c.base,
-        &c.q,
-        &c.qd,
-        &c.qdd,
+        JointState::new(&c.q, &c.qd, &c.qdd),
         &c.external,
         GRAVITY,
         &mut tau,
@@ -174,8 +173,13 @@ fn evaluate(robot: &Robot, soles: &[usize; 2], case: &Case) -> Ours {
     let com = robot.center_of_mass(&ws);
     let soles = soles.map(|s| *ws.link_placement(s));
     let mut scratch = vec![0.0; robot.dof()];
-    let ground =
-        robot.required_contact_wrench(&mut ws, &c.base, &c.q, &c.qd, &c.qdd, GRAVITY, &mut scratch);
+    let ground = robot.required_contact_wrench(
+        &mut ws,
+        &c.base,
+        JointState::new(&c.q, &c.qd, &c.qdd),
+        GRAVITY,
+        &mut scratch,
+    );
     Ours {
         com,
         soles,

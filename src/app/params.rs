@@ -495,6 +495,9 @@ struct Inner {
     ros_parameters: Params,
 }
 
+/// The keys the node's section may have at the top of the file.
+const NODE_KEYS: [&str; 3] = ["re_gait", "/re_gait", "/**"];
+
 /// The file: the node's section under its name, written as ROS 2 accepts it (`re_gait`,
 /// `/re_gait`, or the wildcard `/**`).
 #[derive(Deserialize, Serialize)]
@@ -522,10 +525,24 @@ impl Params {
 
     /// Parse params-file text and validate it.
     pub fn from_yaml(text: &str, origin: &str) -> Result<Params, ParamError> {
-        let f: File = serde_yaml::from_str(text).map_err(|e| ParamError::File {
+        let error = |message: String| ParamError::File {
             path: origin.to_string(),
-            message: e.to_string(),
-        })?;
+            message,
+        };
+        let doc: serde_yaml::Value =
+            serde_yaml::from_str(text).map_err(|e| error(e.to_string()))?;
+        let named = doc
+            .as_mapping()
+            .is_some_and(|m| NODE_KEYS.iter().any(|k| m.contains_key(*k)));
+        if !named {
+            return Err(error(
+                "expected the node's section at the top: `re_gait:` (or `/re_gait:`, `/**:`) \
+                 with `ros__parameters:` under it"
+                    .into(),
+            ));
+        }
+        // Parsed again from the text, so errors keep their line and column.
+        let f: File = serde_yaml::from_str(text).map_err(|e| error(e.to_string()))?;
         f.re_gait.ros_parameters.validate()?;
         Ok(f.re_gait.ros_parameters)
     }

@@ -22,7 +22,12 @@
 use super::motion::Motion;
 use super::plan::{GaitContext, GaitPlan, GaitSample, SampleScratch};
 use super::servo::ServoModel;
-use crate::model::IkError;
+use super::setpoint::Phase;
+use crate::model::{
+    ExternalWrench, GRAVITY, IkError, JointState, Side, Wrench, contact::at_point, split_weighted,
+    zmp_from_wrench,
+};
+use nalgebra::{Point2, Point3};
 use std::sync::Arc;
 
 /// Anything that gives full kinematic samples of a robot's motion over time.
@@ -61,11 +66,6 @@ impl Sampler for Motion {
         self.sample(t, out, s)
     }
 }
-use super::setpoint::Phase;
-use crate::model::{
-    ExternalWrench, GRAVITY, Side, Wrench, contact::at_point, split_weighted, zmp_from_wrench,
-};
-use nalgebra::{Point2, Point3};
 
 /// Added to the cost of an infeasible gait, times (1 + its normalised violation).
 pub const PENALTY: f64 = 1e3;
@@ -436,7 +436,11 @@ fn evaluate_sample(
     let smp = &s.sample;
     let ws = &mut s.sampling.ws;
     let total = robot.required_contact_wrench(
-        ws, &smp.base, &smp.q, &smp.qd, &smp.qdd, GRAVITY, &mut s.tau,
+        ws,
+        &smp.base,
+        JointState::new(&smp.q, &smp.qd, &smp.qdd),
+        GRAVITY,
+        &mut s.tau,
     );
     let mut bad = false;
     let stance = smp.stance;
@@ -480,15 +484,18 @@ fn evaluate_sample(
 
     // Joint torques with the contact wrench applied at the sole(s).
     let share = load_share(&stance_c, &swing_c, &desired);
-    let ext = contact_wrenches(
-        &total, double, stance, &stance_c, &swing_c, share, ctx, tot, &mut bad,
-    );
+    let support = Support {
+        double,
+        stance,
+        stance_c: &stance_c,
+        swing_c: &swing_c,
+        share,
+    };
+    let ext = contact_wrenches(&total, &support, ctx, tot, &mut bad);
     robot.rnea(
         ws,
         &smp.base,
-        &smp.q,
-        &smp.qd,
-        &smp.qdd,
+        JointState::new(&smp.q, &smp.qd, &smp.qdd),
         &ext[..if double { 2 } else { 1 }],
         GRAVITY,
         &mut s.tau,
@@ -556,18 +563,32 @@ fn evaluate_sample(
     }
 }
 
-#[allow(clippy::too_many_arguments)]
-fn contact_wrenches(
-    total: &Wrench,
+/// Where a sample's contact wrench acts: the stance sole's centre, and in double support also the
+/// other sole's, with the stance foot's share of the load.
+struct Support<'a> {
     double: bool,
     stance: Side,
-    stance_c: &Point3<f64>,
-    swing_c: &Point3<f64>,
+    stance_c: &'a Point3<f64>,
+    swing_c: &'a Point3<f64>,
     share: f64,
-    ctx: &super::plan::GaitContext,
+}
+
+/// The feet's wrenches (FC2); a foot that would have to pull on the floor adds its pull to the
+/// violations and marks the sample bad.
+fn contact_wrenches(
+    total: &Wrench,
+    support: &Support<'_>,
+    ctx: &GaitContext,
     tot: &mut Totals,
     bad: &mut bool,
 ) -> [ExternalWrench; 2] {
+    let &Support {
+        double,
+        stance,
+        stance_c,
+        swing_c,
+        share,
+    } = support;
     let stance_link = ctx.feet.get(stance).sole;
     let swing_link = ctx.feet.get(stance.other()).sole;
     if !double {

@@ -14,7 +14,7 @@ use super::motion::{Motion, Stage};
 use super::plan::{GaitContext, GaitPlan, GaitSample, SampleScratch};
 use super::setpoint::{Phase, Setpoint};
 use super::stand::StandPose;
-use crate::model::{Feet, Robot, Side, zmp_from_wrench};
+use crate::model::{Feet, JointState, Robot, Side, zmp_from_wrench};
 use nalgebra::Point2;
 use std::cell::RefCell;
 use std::sync::Arc;
@@ -389,9 +389,7 @@ fn static_sample(robot: &Robot, stand: &StandPose) -> Setpoint {
     let w = robot.required_contact_wrench(
         &mut ws,
         &base,
-        &stand.q,
-        &zeros,
-        &zeros,
+        JointState::new(&stand.q, &zeros, &zeros),
         crate::model::GRAVITY,
         &mut tau,
     );

@@ -46,22 +46,38 @@ pub struct ExternalWrench {
     pub wrench: Wrench,
 }
 
+/// The joints' positions (rad), velocities (rad/s) and accelerations (rad/s^2), in URDF order.
+#[derive(Clone, Copy, Debug)]
+pub struct JointState<'a> {
+    /// Positions.
+    pub q: &'a [f64],
+    /// Velocities.
+    pub qd: &'a [f64],
+    /// Accelerations.
+    pub qdd: &'a [f64],
+}
+
+impl<'a> JointState<'a> {
+    /// The state from its three vectors.
+    pub fn new(q: &'a [f64], qd: &'a [f64], qdd: &'a [f64]) -> JointState<'a> {
+        JointState { q, qd, qdd }
+    }
+}
+
 impl Robot {
     /// Recursive Newton-Euler: writes joint torques (N m, URDF order) into `tau` and returns the
     /// wrench that must act on the base, in the base frame about its origin. Leaves every link's
     /// pose (world), twist and acceleration in `ws`. `gravity` is the magnitude along -z.
-    #[allow(clippy::too_many_arguments)]
     pub fn rnea(
         &self,
         ws: &mut Workspace,
         base: &BaseState,
-        q: &[f64],
-        qd: &[f64],
-        qdd: &[f64],
+        joints: JointState<'_>,
         external: &[ExternalWrench],
         gravity: f64,
         tau: &mut [f64],
     ) -> Wrench {
+        let JointState { q, qd, qdd } = joints;
         self.forward_kinematics(ws, &base.pose, q);
         let g_world = Motion::new(Vector3::zeros(), Vector3::new(0.0, 0.0, gravity));
         // Fold gravity in as an upward acceleration of the base (Featherstone 5.3).
@@ -125,18 +141,15 @@ impl Robot {
     /// The wrench the environment must apply for the given motion, in the world frame about the
     /// world origin: the base wrench of [`Robot::rnea`] with no external wrenches, moved to the
     /// world. This is the paper's FC1 total foot force (eq. 6), moments included.
-    #[allow(clippy::too_many_arguments)]
     pub fn required_contact_wrench(
         &self,
         ws: &mut Workspace,
         base: &BaseState,
-        q: &[f64],
-        qd: &[f64],
-        qdd: &[f64],
+        joints: JointState<'_>,
         gravity: f64,
         tau_scratch: &mut [f64],
     ) -> Wrench {
-        let f0 = self.rnea(ws, base, q, qd, qdd, &[], gravity, tau_scratch);
+        let f0 = self.rnea(ws, base, joints, &[], gravity, tau_scratch);
         base.pose.wrench_to_parent(&f0)
     }
 

@@ -15,7 +15,7 @@ pub mod urdf;
 pub mod zmp;
 
 pub use contact::{FootWrench, split_min_norm, split_weighted};
-pub use dynamics::{BaseState, ExternalWrench, GRAVITY};
+pub use dynamics::{BaseState, ExternalWrench, GRAVITY, JointState};
 pub use error::ModelError;
 pub use feet::{Feet, Foot, Side};
 pub use ik::{Chain, IkError};
