@@ -6,60 +6,24 @@
 //! (`tests/peers/pin_check.py`) of the same instants of `walk.csv`. Both run in the peers' venv:
 //!
 //! ```text
-//! RE_GAIT_PYTHON="$(tests/peers/setup_venv.sh | tail -n1)" cargo test --test animation
+//! RE_GAIT_PYTHON="$(tests/peers/setup_venv.sh | tail -n1)" cargo test --test animation -- --include-ignored
 //! ```
+//!
+//! (a plain `cargo test` ignores these tests).
 
+mod common;
+
+use common::{BIN, TempDir, checked_in_urdf, output_ok, pin_check, run_peer};
 use re_gait::gait::file::GaitFile;
 use serde_json::{Value, json};
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::OnceLock;
 
-const BIN: &str = env!("CARGO_BIN_EXE_re-gait");
 /// Steps of the walk in walk.csv (`WALK_STEPS` of the binary).
 const STEPS: f64 = 10.0;
 /// Rounding to 0.1 px plus float noise.
 const PX_TOL: f64 = 0.11;
-
-fn python() -> String {
-    std::env::var("RE_GAIT_PYTHON").unwrap_or_else(|_| {
-        panic!(
-            "RE_GAIT_PYTHON is not set. This test reads the animation with Python's XML parser \
-             and compares it with Pinocchio, and needs the peers' venv: run\n\n    \
-             RE_GAIT_PYTHON=\"$(tests/peers/setup_venv.sh | tail -n1)\" cargo test\n\n(the test \
-             command in the README), or point RE_GAIT_PYTHON at a Python with pin 4.1.0 installed."
-        )
-    })
-}
-
-fn root() -> &'static Path {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn temp_dir(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("re_gait_anim_{}_{tag}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).expect("temp dir");
-    d
-}
-
-/// A peer script `tests/peers/<script>` run with `args`; panics with its stderr on failure.
-fn run_python(script: &str, args: &[&Path]) {
-    let py = python();
-    let out = Command::new(&py)
-        .arg(root().join("tests/peers").join(script))
-        .args(args)
-        .current_dir(root())
-        .output()
-        .unwrap_or_else(|e| panic!("cannot run RE_GAIT_PYTHON={py}: {e}"));
-    assert!(
-        out.status.success(),
-        "{script} failed ({}):\n{}",
-        out.status,
-        String::from_utf8_lossy(&out.stderr)
-    );
-}
 
 /// One drawn element, as the Python reader saw it.
 struct Element {
@@ -112,7 +76,7 @@ fn num(s: &str) -> f64 {
 
 /// What `re-gait optimize` wrote, and the animation as read back.
 struct Run {
-    dir: PathBuf,
+    dir: TempDir,
     svg_bytes: usize,
     root: BTreeMap<String, String>,
     elements: Vec<Element>,
@@ -203,23 +167,19 @@ impl Run {
 fn run() -> &'static Run {
     static RUN: OnceLock<Run> = OnceLock::new();
     RUN.get_or_init(|| {
-        let dir = temp_dir("opt");
-        let out = Command::new(BIN)
-            .args(["optimize", "--iterations", "2", "--quiet", "--out"])
-            .arg(&dir)
-            .output()
-            .expect("run re-gait");
-        assert!(
-            out.status.success(),
-            "optimize failed: {}",
-            String::from_utf8_lossy(&out.stderr)
+        let dir = TempDir::new("opt");
+        output_ok(
+            Command::new(BIN)
+                .args(["optimize", "--iterations", "2", "--quiet", "--out"])
+                .arg(dir.path()),
+            "optimize",
         );
         let svg = dir.join("animation.svg");
         let svg_bytes = std::fs::metadata(&svg)
             .unwrap_or_else(|e| panic!("optimize wrote no animation.svg: {e}"))
             .len() as usize;
         let dump = dir.join("animation.json");
-        run_python("svg_dump.py", &[&svg, &dump]);
+        run_peer("svg_dump.py", &[&svg, &dump]);
         let v: Value = serde_json::from_str(&std::fs::read_to_string(&dump).expect("dump"))
             .expect("svg_dump.py wrote invalid JSON");
         let map = |v: &Value| -> BTreeMap<String, String> {
@@ -270,6 +230,7 @@ fn run() -> &'static Run {
 }
 
 #[test]
+#[ignore = "needs the peers: bash tests/run_all.sh"]
 fn one_frame_per_25th_of_a_second_of_the_whole_walk_in_one_shared_duration() {
     let r = run();
     assert!(
@@ -353,6 +314,7 @@ fn travel(shape: &[Vec<(f64, f64)>], frames: &[usize]) -> f64 {
 }
 
 #[test]
+#[ignore = "needs the peers: bash tests/run_all.sh"]
 fn the_stance_sole_stays_put_while_the_swing_sole_moves() {
     let r = run();
     let phases = r.phases();
@@ -421,16 +383,11 @@ fn pinocchio(r: &Run, frames: &[usize], links: &[String]) -> Vec<BTreeMap<String
         })
         .collect();
     let request = json!({
-        "urdf": root().join("urdf/robo_erectus.urdf"),
+        "urdf": checked_in_urdf("robo_erectus.urdf"),
         "frames": links,
         "states": states,
     });
-    let req = r.dir.join("pin_request.json");
-    let resp = r.dir.join("pin_response.json");
-    std::fs::write(&req, request.to_string()).expect("write request");
-    run_python("pin_check.py", &[&req, &resp]);
-    let v: Value = serde_json::from_str(&std::fs::read_to_string(&resp).expect("response"))
-        .expect("pin_check.py wrote invalid JSON");
+    let v = pin_check(&request, r.dir.path(), "pin");
     v["results"]
         .as_array()
         .expect("results")
@@ -449,6 +406,7 @@ fn pinocchio(r: &Run, frames: &[usize], links: &[String]) -> Vec<BTreeMap<String
 }
 
 #[test]
+#[ignore = "needs the peers: bash tests/run_all.sh"]
 fn every_drawn_joint_is_where_pinocchio_puts_that_link() {
     let r = run();
     let n = r.frames();
@@ -507,6 +465,7 @@ fn every_drawn_joint_is_where_pinocchio_puts_that_link() {
 }
 
 #[test]
+#[ignore = "needs the peers: bash tests/run_all.sh"]
 fn the_figure_advances_by_the_walk_length() {
     let r = run();
     let (s, _, _) = r.panel("side");
@@ -535,20 +494,17 @@ fn the_figure_advances_by_the_walk_length() {
 }
 
 #[test]
+#[ignore = "needs the peers: bash tests/run_all.sh"]
 fn export_writes_the_same_animation() {
     let r = run();
-    let dir = temp_dir("export");
-    let out = Command::new(BIN)
-        .arg("export")
-        .arg(r.dir.join("gait.yaml"))
-        .arg("--out")
-        .arg(&dir)
-        .output()
-        .expect("run export");
-    assert!(
-        out.status.success(),
-        "export failed: {}",
-        String::from_utf8_lossy(&out.stderr)
+    let dir = TempDir::new("export");
+    output_ok(
+        Command::new(BIN)
+            .arg("export")
+            .arg(r.dir.join("gait.yaml"))
+            .arg("--out")
+            .arg(dir.path()),
+        "export",
     );
     let a = std::fs::read(r.dir.join("animation.svg")).expect("optimize's animation");
     let b = std::fs::read(dir.join("animation.svg")).expect("export wrote no animation.svg");

@@ -4,177 +4,42 @@
 //! (`tests/peers/bag_chunks.py`) says which chunks of a cut-off file are complete.
 //!
 //! Needs the peers' venv: `RE_GAIT_PYTHON=$(bash tests/peers/setup_venv.sh | tail -n1) cargo
-//! test --test bag`. Tests run one at a time (they start DDS participants on a small machine).
+//! test --test bag -- --include-ignored` (a plain `cargo test` ignores them). Tests run one at a
+//! time (they start DDS participants on a small machine).
 
+mod common;
+
+use common::{
+    BAG_DOMAINS, BIN, Proc, ROOT, TempDir, free_domain, node_command, node_params, output_ok, peer,
+    peer_json, serial,
+};
 use serde_json::Value;
 use std::collections::BTreeMap;
 use std::fs;
-use std::hash::{BuildHasher, Hasher};
-use std::net::UdpSocket;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Output, Stdio};
-use std::sync::{Mutex, MutexGuard, PoisonError};
+use std::process::{Command, Output};
 use std::time::{Duration, Instant};
-
-const BIN: &str = env!("CARGO_BIN_EXE_re-gait");
-const ROOT: &str = env!("CARGO_MANIFEST_DIR");
-
-static SERIAL: Mutex<()> = Mutex::new(());
-
-fn serial() -> MutexGuard<'static, ()> {
-    SERIAL.lock().unwrap_or_else(PoisonError::into_inner)
-}
-
-fn random() -> u64 {
-    let mut h = std::collections::hash_map::RandomState::new().build_hasher();
-    h.write_u128(
-        std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .unwrap_or_default()
-            .as_nanos(),
-    );
-    h.finish()
-}
-
-/// A domain in 101..=200 (tests/node_dds.rs uses 1..=100) whose first ports are free.
-fn free_domain() -> u16 {
-    for _ in 0..200 {
-        let d = (random() % 100 + 101) as u16;
-        let base = 7400 + 250 * u32::from(d);
-        if [base + 10, base + 11]
-            .iter()
-            .all(|p| UdpSocket::bind(("0.0.0.0", *p as u16)).is_ok())
-        {
-            return d;
-        }
-    }
-    panic!("no free ROS_DOMAIN_ID");
-}
-
-struct TempDir(PathBuf);
-
-impl TempDir {
-    fn new(tag: &str) -> TempDir {
-        let p = std::env::temp_dir().join(format!(
-            "re_gait_bag_{}_{tag}_{}",
-            std::process::id(),
-            random() % 1_000_000
-        ));
-        fs::create_dir_all(&p).expect("temp dir");
-        TempDir(p)
-    }
-    fn path(&self, name: &str) -> PathBuf {
-        self.0.join(name)
-    }
-}
-
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = fs::remove_dir_all(&self.0);
-    }
-}
-
-/// A child killed on drop; output in files.
-struct Proc {
-    child: Option<Child>,
-    out: PathBuf,
-    err: PathBuf,
-}
-
-impl Proc {
-    fn spawn(mut cmd: Command, dir: &TempDir, name: &str) -> Proc {
-        let out = dir.path(&format!("{name}.out"));
-        let err = dir.path(&format!("{name}.err"));
-        cmd.stdin(Stdio::null())
-            .stdout(fs::File::create(&out).expect("stdout"))
-            .stderr(fs::File::create(&err).expect("stderr"));
-        let child = cmd.spawn().unwrap_or_else(|e| panic!("start {name}: {e}"));
-        Proc {
-            child: Some(child),
-            out,
-            err,
-        }
-    }
-    fn signal(&self, sig: libc::c_int) {
-        if let Some(c) = &self.child {
-            // SAFETY: kill(2) on our own child.
-            unsafe {
-                libc::kill(c.id() as libc::pid_t, sig);
-            }
-        }
-    }
-    fn wait(&mut self, limit: Duration) -> Option<i32> {
-        let t0 = Instant::now();
-        let c = self.child.as_mut()?;
-        loop {
-            if let Some(st) = c.try_wait().expect("try_wait") {
-                self.child = None;
-                return st.code();
-            }
-            assert!(t0.elapsed() < limit, "process did not end within {limit:?}");
-            std::thread::sleep(Duration::from_millis(10));
-        }
-    }
-    fn stdout(&self) -> String {
-        fs::read_to_string(&self.out).unwrap_or_default()
-    }
-    fn stderr(&self) -> String {
-        fs::read_to_string(&self.err).unwrap_or_default()
-    }
-}
-
-impl Drop for Proc {
-    fn drop(&mut self) {
-        if let Some(mut c) = self.child.take() {
-            let _ = c.kill();
-            let _ = c.wait();
-        }
-    }
-}
-
-fn python() -> PathBuf {
-    match std::env::var_os("RE_GAIT_PYTHON") {
-        Some(p) => PathBuf::from(p),
-        None => panic!(
-            "RE_GAIT_PYTHON is not set: these tests need the peers' venv (rosbags, cyclonedds); \
-             run RE_GAIT_PYTHON=$(bash tests/peers/setup_venv.sh | tail -n1) cargo test --test bag"
-        ),
-    }
-}
-
-fn peer_cmd(script: &str) -> Command {
-    let mut c = Command::new(python());
-    c.arg(Path::new(ROOT).join("tests/peers").join(script))
-        .current_dir(Path::new(ROOT).join("tests/peers"))
-        .env(
-            "CYCLONEDDS_URI",
-            format!("file://{ROOT}/tests/peers/cyclone_lo.xml"),
-        );
-    c
-}
-
-/// Run a peer to completion and parse its JSON.
-fn peer_json(script: &str, args: &[&str]) -> Value {
-    let out = peer_cmd(script).args(args).output().expect("run peer");
-    let text = String::from_utf8_lossy(&out.stdout);
-    let v: Value = serde_json::from_str(text.trim()).unwrap_or_else(|e| {
-        panic!(
-            "{script} {args:?}: {e}\nstdout: {text}\nstderr: {}",
-            String::from_utf8_lossy(&out.stderr)
-        )
-    });
-    assert!(v.get("error").is_none(), "{script} {args:?}: {v}");
-    v
-}
 
 fn re_gait(args: &[&str]) -> Output {
     Command::new(BIN).args(args).output().expect("run re-gait")
 }
 
+/// `re-gait bag recover <bag> --out <out>`, which must succeed.
+fn recover(bag: &Path, out: &Path) {
+    output_ok(
+        Command::new(BIN)
+            .args(["bag", "recover"])
+            .arg(bag)
+            .arg("--out")
+            .arg(out),
+        "re-gait bag recover",
+    );
+}
+
 /// A listener that has its readers up.
 fn listener(domain: u16, dir: &TempDir, idle: f64) -> Proc {
-    let ready = dir.path("listen.ready");
-    let mut cmd = peer_cmd("bag_listen.py");
+    let ready = dir.join("listen.ready");
+    let mut cmd = peer("bag_listen.py");
     cmd.args(["--domain", &domain.to_string(), "--idle", &idle.to_string()])
         .arg("--ready-file")
         .arg(&ready);
@@ -187,34 +52,19 @@ fn listener(domain: u16, dir: &TempDir, idle: f64) -> Proc {
     p
 }
 
-fn listened(mut p: Proc) -> Value {
-    let code = p.wait(Duration::from_secs(60));
-    assert_eq!(code, Some(0), "listener: {}", p.stderr());
-    serde_json::from_str(p.stdout().trim()).expect("listener JSON")
-}
-
 fn params(dir: &TempDir, rate: f64, chunk_kib: u32) -> PathBuf {
-    let p = dir.path("params.yaml");
-    fs::write(
-        &p,
-        format!(
-            "re_gait:\n  ros__parameters:\n    node:\n      servo_rate_hz: {rate}\n      \
-             servo_priority: 0\n      record_chunk_kib: {chunk_kib}\n"
-        ),
+    dir.file(
+        "params.yaml",
+        &node_params(&format!(
+            "      servo_rate_hz: {rate}\n      servo_priority: 0\n      record_chunk_kib: \
+             {chunk_kib}\n"
+        )),
     )
-    .expect("params");
-    p
 }
 
 fn node(domain: u16, params: &Path, bag: &Path, dir: &TempDir) -> Proc {
-    let mut cmd = Command::new(BIN);
-    cmd.arg("node")
-        .arg("--params")
-        .arg(params)
-        .arg("--record")
-        .arg(bag)
-        .env("ROS_DOMAIN_ID", domain.to_string())
-        .env_remove("RMW_IMPLEMENTATION");
+    let mut cmd = node_command(domain, params);
+    cmd.arg("--record").arg(bag);
     Proc::spawn(cmd, dir, "node")
 }
 
@@ -233,22 +83,28 @@ fn stamps(v: &Value) -> Vec<u64> {
 }
 
 #[test]
+#[ignore = "needs the peers: bash tests/run_all.sh"]
 fn node_bag_opens_with_rosbags_and_matches_a_subscriber_then_survives_a_cut() {
     let _g = serial();
     let dir = TempDir::new("record");
-    let domain = free_domain();
-    let bag = dir.path("run");
-    let listen = listener(domain, &dir, 2.0);
+    let domain = free_domain(BAG_DOMAINS);
+    let bag = dir.join("run");
+    let mut listen = listener(domain, &dir, 2.0);
     let mut n = node(domain, &params(&dir, 200.0, 64), &bag, &dir);
     std::thread::sleep(Duration::from_millis(4000));
     n.signal(libc::SIGINT);
-    assert_eq!(n.wait(Duration::from_secs(5)), Some(0), "{}", n.stderr());
+    assert_eq!(
+        n.wait_exit(Duration::from_secs(5)),
+        Some(0),
+        "{}",
+        n.stderr()
+    );
     let log = n.stderr();
     assert!(
         log.contains(" 0 dropped"),
         "the recorder dropped messages: {log}"
     );
-    let heard = listened(listen);
+    let heard = listen.json(Duration::from_secs(60), None);
 
     let v = peer_json("bag_read.py", &[bag.to_str().expect("utf-8")]);
     let topics = &v["topics"];
@@ -324,7 +180,7 @@ fn node_bag_opens_with_rosbags_and_matches_a_subscriber_then_survives_a_cut() {
     );
 
     // Cut the file in the middle, as a SIGKILL mid-chunk would leave it.
-    let cut = dir.path("cut");
+    let cut = dir.join("cut");
     fs::create_dir_all(&cut).expect("cut dir");
     let file = mcap_of(&bag);
     let bytes = fs::read(&file).expect("mcap");
@@ -346,19 +202,8 @@ fn node_bag_opens_with_rosbags_and_matches_a_subscriber_then_survives_a_cut() {
         text.contains(&format!("Messages:          {expect}\n")),
         "{text}"
     );
-    let rec = dir.path("recovered");
-    let out = re_gait(&[
-        "bag",
-        "recover",
-        cut.to_str().expect("utf-8"),
-        "--out",
-        rec.to_str().expect("utf-8"),
-    ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let rec = dir.join("recovered");
+    recover(&cut, &rec);
     let back = peer_json("bag_read.py", &["--raw", rec.to_str().expect("utf-8")]);
     assert_eq!(back["message_count"].as_u64(), Some(expect));
     // Same bytes, in the same order per topic, as the complete chunks hold.
@@ -393,33 +238,27 @@ fn node_bag_opens_with_rosbags_and_matches_a_subscriber_then_survives_a_cut() {
 }
 
 #[test]
+#[ignore = "needs the peers: bash tests/run_all.sh"]
 fn sigkill_leaves_every_complete_chunk_recoverable() {
     let _g = serial();
     let dir = TempDir::new("kill");
-    let domain = free_domain();
-    let bag = dir.path("killed");
+    let domain = free_domain(BAG_DOMAINS);
+    let bag = dir.join("killed");
     let mut n = node(domain, &params(&dir, 200.0, 64), &bag, &dir);
     std::thread::sleep(Duration::from_millis(3000));
     n.signal(libc::SIGKILL);
-    assert_eq!(n.wait(Duration::from_secs(5)), None, "killed by a signal");
+    assert_eq!(
+        n.wait_exit(Duration::from_secs(5)),
+        None,
+        "killed by a signal"
+    );
     let file = mcap_of(&bag);
     let chunks = peer_json("bag_chunks.py", &[file.to_str().expect("utf-8")]);
     let expect = chunks["messages"].as_u64().expect("messages");
     assert_eq!(chunks["footer"], false, "a killed recorder wrote no footer");
     assert!(expect > 0, "no complete chunk after 3 s: {chunks}");
-    let rec = dir.path("rec");
-    let out = re_gait(&[
-        "bag",
-        "recover",
-        bag.to_str().expect("utf-8"),
-        "--out",
-        rec.to_str().expect("utf-8"),
-    ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let rec = dir.join("rec");
+    recover(&bag, &rec);
     let v = peer_json("bag_read.py", &[rec.to_str().expect("utf-8")]);
     assert_eq!(v["message_count"].as_u64(), Some(expect), "{}", v["topics"]);
     for t in v["topics"].as_object().expect("topics").values() {
@@ -451,8 +290,8 @@ fn timing_errors(schedule: &[u64], arrivals: &[u64]) -> Vec<f64> {
 
 fn replay_storage(storage: &str) {
     let dir = TempDir::new(storage);
-    let domain = free_domain();
-    let bag = dir.path(&format!("rosbags_{storage}"));
+    let domain = free_domain(BAG_DOMAINS);
+    let bag = dir.join(&format!("rosbags_{storage}"));
     let zmp_msg = format!("{ROOT}/msgs/msg/ZmpState.msg");
     let written = peer_json(
         "bag_write.py",
@@ -466,7 +305,7 @@ fn replay_storage(storage: &str) {
             "300",
         ],
     );
-    let listen = listener(domain, &dir, 1.5);
+    let mut listen = listener(domain, &dir, 1.5);
     let out = Command::new(BIN)
         .args(["replay"])
         .arg(&bag)
@@ -476,7 +315,7 @@ fn replay_storage(storage: &str) {
         .expect("replay");
     let report = String::from_utf8_lossy(&out.stderr).into_owned();
     assert!(out.status.success(), "{report}");
-    let heard = listened(listen);
+    let heard = listen.json(Duration::from_secs(60), None);
     let schedule = written["schedule"].as_array().expect("schedule");
     let mut all_sched = Vec::new();
     let mut all_taken = Vec::new();
@@ -533,6 +372,7 @@ fn replay_storage(storage: &str) {
 }
 
 #[test]
+#[ignore = "needs the peers: bash tests/run_all.sh"]
 fn rosbags_mcap_and_sqlite3_bags_replay_message_for_message() {
     let _g = serial();
     replay_storage("mcap");
@@ -549,18 +389,19 @@ fn refused(args: &[&str], expect: &str) {
 }
 
 #[test]
+#[ignore = "needs the peers: bash tests/run_all.sh"]
 fn bad_bags_get_clear_errors() {
     let _g = serial();
     let dir = TempDir::new("bad");
     let s = |p: &PathBuf| p.to_str().expect("utf-8").to_string();
     // No metadata.yaml.
-    let empty_dir = dir.path("nometa");
+    let empty_dir = dir.join("nometa");
     fs::create_dir_all(&empty_dir).expect("dir");
     refused(&["bag", "info", &s(&empty_dir)], "no metadata.yaml");
     refused(&["replay", &s(&empty_dir)], "no metadata.yaml");
-    refused(&["bag", "info", &s(&dir.path("absent"))], "not a directory");
+    refused(&["bag", "info", &s(&dir.join("absent"))], "not a directory");
     // A bag written by rosbags, then damaged in turn.
-    let good = dir.path("good");
+    let good = dir.join("good");
     peer_json(
         "bag_write.py",
         &[
@@ -576,14 +417,14 @@ fn bad_bags_get_clear_errors() {
     let mcap = mcap_of(&good);
     let meta = fs::read_to_string(good.join("metadata.yaml")).expect("metadata");
     // Truncated MCAP: only part of the magic.
-    let trunc = dir.path("trunc");
+    let trunc = dir.join("trunc");
     fs::create_dir_all(&trunc).expect("dir");
     fs::write(trunc.join(mcap.file_name().expect("name")), b"\x89MC").expect("file");
     fs::write(trunc.join("metadata.yaml"), &meta).expect("meta");
     refused(&["bag", "info", &s(&trunc)], "not an MCAP file");
     refused(&["replay", &s(&trunc)], "not an MCAP file");
     // Unknown type.
-    let unknown = dir.path("unknown");
+    let unknown = dir.join("unknown");
     fs::create_dir_all(&unknown).expect("dir");
     fs::copy(&mcap, unknown.join(mcap.file_name().expect("name"))).expect("copy");
     fs::write(
@@ -596,7 +437,7 @@ fn bad_bags_get_clear_errors() {
         "unknown message type \"ZmpState\"",
     );
     // Malformed metadata.
-    let broken = dir.path("broken");
+    let broken = dir.join("broken");
     fs::create_dir_all(&broken).expect("dir");
     fs::write(
         broken.join("metadata.yaml"),
@@ -605,7 +446,7 @@ fn bad_bags_get_clear_errors() {
     .expect("meta");
     refused(&["bag", "info", &s(&broken)], "metadata.yaml");
     // An empty bag: info says so, replay refuses.
-    let empty = dir.path("empty");
+    let empty = dir.join("empty");
     peer_json(
         "bag_write.py",
         &[

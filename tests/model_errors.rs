@@ -1,8 +1,10 @@
 //! Bad robot descriptions are refused with an error that names the file, link or joint and the
 //! rule it breaks, never with a panic. Each bad URDF is the small valid one below with one edit.
 
+mod common;
+
+use common::TempDir;
 use re_gait::model::{Feet, ModelError, Robot};
-use std::path::PathBuf;
 
 /// A valid robot: a base, a thigh on a revolute hip, a shank on a revolute knee, and a massless
 /// sole frame on a fixed joint. Every bad case is this text with one targeted replacement.
@@ -74,14 +76,6 @@ fn assert_mentions(shown: &str, parts: &[&str]) {
     }
 }
 
-/// A file path in the temp directory unique to this process and test.
-fn temp_path(name: &str) -> PathBuf {
-    std::env::temp_dir().join(format!(
-        "re_gait_model_errors_{}_{name}",
-        std::process::id()
-    ))
-}
-
 #[test]
 fn the_base_urdf_is_valid() {
     let robot = Robot::from_urdf_str(VALID).expect("the base URDF of these tests must load");
@@ -92,7 +86,8 @@ fn the_base_urdf_is_valid() {
 
 #[test]
 fn missing_file() {
-    let path = temp_path("does_not_exist.urdf");
+    let dir = TempDir::new("missing");
+    let path = dir.join("does_not_exist.urdf");
     let err = Robot::from_urdf_file(&path).expect_err("a missing file must be refused");
     assert!(matches!(err, ModelError::Read { .. }), "{err:?}");
     assert_mentions(
@@ -113,11 +108,12 @@ fn malformed_xml_from_a_string() {
 
 #[test]
 fn malformed_xml_from_a_file_names_the_file() {
-    let path = temp_path("malformed.urdf");
-    std::fs::write(&path, "<robot name=\"x\"><link name=\"a\"></robot>").expect("write temp file");
-    let result = Robot::from_urdf_file(&path);
-    let _ = std::fs::remove_file(&path);
-    let err = result.expect_err("malformed XML must be refused");
+    let dir = TempDir::new("malformed");
+    let path = dir.file(
+        "malformed.urdf",
+        "<robot name=\"x\"><link name=\"a\"></robot>",
+    );
+    let err = Robot::from_urdf_file(&path).expect_err("malformed XML must be refused");
     assert!(
         matches!(
             err,

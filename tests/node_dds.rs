@@ -1,256 +1,38 @@
 //! The real node binary against an independent DDS participant (Eclipse Cyclone DDS from PyPI,
 //! the peers in `tests/peers/`), on loopback, on a random free ROS_DOMAIN_ID.
 //!
-//! Needs the peers' venv: `RE_GAIT_PYTHON=$(bash tests/peers/setup_venv.sh | tail -n1) cargo
-//! test --test node_dds`. The tests take a lock so that only one node runs at a time (they measure
-//! rates on a small machine); every child process is killed when its guard drops, and every test
-//! runs under a timeout that kills what it started.
+//! The tests with a peer need the peers' venv: `RE_GAIT_PYTHON=$(bash tests/peers/setup_venv.sh |
+//! tail -n1) cargo test --test node_dds -- --include-ignored`. The tests take a lock so that only
+//! one node runs at a time (they measure rates on a small machine); every child process is killed
+//! when its guard drops, and every test runs under a timeout that kills what it started.
 
+mod common;
+
+use common::{
+    BIN, NO_GAIT, NODE_DOMAINS, Proc, TempDir, checked_in_urdf, free_domain, node_command,
+    node_params, peer, serial, urdf_joint_names, with_timeout,
+};
 use serde_json::Value;
-use std::collections::BTreeSet;
 use std::fs;
-use std::hash::{BuildHasher, Hasher};
-use std::net::UdpSocket;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
-use std::sync::mpsc;
-use std::sync::{Mutex, MutexGuard, PoisonError};
+use std::process::Command;
 use std::time::{Duration, Instant};
 
-const BIN: &str = env!("CARGO_BIN_EXE_re-gait");
-const ROOT: &str = env!("CARGO_MANIFEST_DIR");
-const NO_GAIT: &str = "no gait to walk with: call /optimize_gait with apply = true first";
-
-static SERIAL: Mutex<()> = Mutex::new(());
-static CHILDREN: Mutex<Vec<u32>> = Mutex::new(Vec::new());
-static DOMAINS: Mutex<BTreeSet<u16>> = Mutex::new(BTreeSet::new());
-
-fn serial() -> MutexGuard<'static, ()> {
-    SERIAL.lock().unwrap_or_else(PoisonError::into_inner)
-}
-
-fn signal(pid: u32, sig: libc::c_int) {
-    // SAFETY: kill(2) on a child we started; no memory is shared.
-    unsafe {
-        libc::kill(pid as libc::pid_t, sig);
-    }
-}
-
-/// Run `body` with a deadline; on timeout kill every child still registered and fail.
-fn with_timeout(limit: Duration, body: impl FnOnce() + Send + 'static) {
-    let (tx, rx) = mpsc::channel();
-    let h = std::thread::spawn(move || {
-        body();
-        let _ = tx.send(());
-    });
-    match rx.recv_timeout(limit) {
-        Ok(()) => h.join().expect("test body"),
-        Err(mpsc::RecvTimeoutError::Disconnected) => {
-            // The body panicked: re-raise its panic.
-            if let Err(p) = h.join() {
-                std::panic::resume_unwind(p);
-            }
-        }
-        Err(mpsc::RecvTimeoutError::Timeout) => {
-            for pid in CHILDREN
-                .lock()
-                .unwrap_or_else(PoisonError::into_inner)
-                .drain(..)
-            {
-                signal(pid, libc::SIGKILL);
-            }
-            panic!("test timed out after {limit:?}");
-        }
-    }
-}
-
-/// A temporary directory removed on drop.
-struct TempDir(PathBuf);
-
-impl TempDir {
-    fn new(tag: &str) -> TempDir {
-        let p = std::env::temp_dir().join(format!(
-            "re_gait_node_dds_{}_{tag}_{}",
-            std::process::id(),
-            random() % 1_000_000
-        ));
-        fs::create_dir_all(&p).expect("temp dir");
-        TempDir(p)
-    }
-    fn file(&self, name: &str, text: &str) -> PathBuf {
-        let p = self.0.join(name);
-        fs::write(&p, text).expect("temp file");
-        p
-    }
-}
-
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = fs::remove_dir_all(&self.0);
-    }
-}
-
-/// A child process, killed on drop; its stdout and stderr go to files.
-struct Proc {
-    child: Option<Child>,
-    out: PathBuf,
-    err: PathBuf,
-}
-
-impl Proc {
-    fn spawn(mut cmd: Command, dir: &TempDir, name: &str) -> Proc {
-        let out = dir.0.join(format!("{name}.out"));
-        let err = dir.0.join(format!("{name}.err"));
-        cmd.stdin(Stdio::null())
-            .stdout(fs::File::create(&out).expect("stdout file"))
-            .stderr(fs::File::create(&err).expect("stderr file"));
-        let child = cmd
-            .spawn()
-            .unwrap_or_else(|e| panic!("cannot start {name}: {e}"));
-        CHILDREN
-            .lock()
-            .unwrap_or_else(PoisonError::into_inner)
-            .push(child.id());
-        Proc {
-            child: Some(child),
-            out,
-            err,
-        }
-    }
-
-    fn pid(&self) -> u32 {
-        self.child.as_ref().expect("running").id()
-    }
-
-    /// Wait up to `limit`; the exit code (None: killed by a signal), or None on timeout.
-    fn wait(&mut self, limit: Duration) -> Option<Option<i32>> {
-        let t0 = Instant::now();
-        let child = self.child.as_mut()?;
-        loop {
-            if let Some(st) = child.try_wait().expect("try_wait") {
-                self.child = None;
-                return Some(st.code());
-            }
-            if t0.elapsed() > limit {
-                return None;
-            }
-            std::thread::sleep(Duration::from_millis(5));
-        }
-    }
-
-    fn stdout(&self) -> String {
-        fs::read_to_string(&self.out).unwrap_or_default()
-    }
-
-    fn stderr(&self) -> String {
-        fs::read_to_string(&self.err).unwrap_or_default()
-    }
-}
-
-impl Drop for Proc {
-    fn drop(&mut self) {
-        if let Some(mut c) = self.child.take() {
-            let _ = c.kill();
-            let _ = c.wait();
-        }
-    }
-}
-
-fn random() -> u64 {
-    let mut h = std::collections::hash_map::RandomState::new().build_hasher();
-    let now = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .unwrap_or_default();
-    h.write_u128(now.as_nanos());
-    h.write_u32(std::process::id());
-    h.finish()
-}
-
-/// A domain in 1..=100 that nobody here uses: participant 0's unicast ports are free.
-fn free_domain() -> u16 {
-    let mut used = DOMAINS.lock().unwrap_or_else(PoisonError::into_inner);
-    for _ in 0..200 {
-        let d = (random() % 100 + 1) as u16;
-        if used.contains(&d) {
-            continue;
-        }
-        let base = 7400 + 250 * u32::from(d);
-        let free = [base + 10, base + 11]
-            .iter()
-            .all(|p| UdpSocket::bind(("0.0.0.0", *p as u16)).is_ok());
-        if free {
-            used.insert(d);
-            return d;
-        }
-    }
-    panic!("no free ROS_DOMAIN_ID in 1..=100");
-}
-
-fn python() -> PathBuf {
-    match std::env::var_os("RE_GAIT_PYTHON") {
-        Some(p) => PathBuf::from(p),
-        None => panic!(
-            "RE_GAIT_PYTHON is not set: these tests need the Cyclone DDS peer's venv; run \
-             RE_GAIT_PYTHON=$(bash tests/peers/setup_venv.sh | tail -n1) cargo test --test node_dds"
-        ),
-    }
-}
-
 fn node(domain: u16, params: &Path, dir: &TempDir) -> Proc {
-    let mut cmd = Command::new(BIN);
-    cmd.args(["node", "--params"])
-        .arg(params)
-        .env("ROS_DOMAIN_ID", domain.to_string())
-        .env_remove("RMW_IMPLEMENTATION");
-    Proc::spawn(cmd, dir, "node")
+    Proc::spawn(node_command(domain, params), dir, "node")
 }
 
-fn peer(script: &str, domain: u16, args: &[&str], dir: &TempDir, name: &str) -> Proc {
-    let mut cmd = Command::new(python());
-    cmd.arg(Path::new(ROOT).join("tests/peers").join(script))
-        .arg("--domain")
-        .arg(domain.to_string())
-        .args(args)
-        .env(
-            "CYCLONEDDS_URI",
-            format!("file://{ROOT}/tests/peers/cyclone_lo.xml"),
-        );
+/// A peer on `domain`, its output in `dir`.
+fn dds_peer(script: &str, domain: u16, args: &[&str], dir: &TempDir, name: &str) -> Proc {
+    let mut cmd = peer(script);
+    cmd.arg("--domain").arg(domain.to_string()).args(args);
     Proc::spawn(cmd, dir, name)
 }
 
-/// Wait for a peer and parse the JSON it printed.
-fn result(mut p: Proc, limit: Duration, node: &Proc) -> Value {
-    let code = p.wait(limit);
-    let out = p.stdout();
-    let parsed = serde_json::from_str::<Value>(out.trim());
-    match (code, parsed) {
-        (Some(Some(0)), Ok(v)) => v,
-        (code, _) => panic!(
-            "peer failed ({code:?}).\nstdout: {out}\nstderr: {}\nnode stderr: {}",
-            p.stderr(),
-            node.stderr()
-        ),
-    }
-}
-
-fn urdf_joint_names() -> Vec<String> {
-    let text = fs::read_to_string(Path::new(ROOT).join("urdf/robo_erectus.urdf")).expect("urdf");
-    text.lines()
-        .filter(|l| l.contains("<joint ") && !l.contains("type=\"fixed\""))
-        .filter_map(|l| {
-            l.split("name=\"")
-                .nth(1)?
-                .split('"')
-                .next()
-                .map(String::from)
-        })
-        .collect()
-}
-
 fn listen(domain: u16, rate: f64, dir: &TempDir) -> Proc {
-    let urdf = format!("{ROOT}/urdf/robo_erectus.urdf");
+    let urdf = checked_in_urdf("robo_erectus.urdf").display().to_string();
     let rate = rate.to_string();
-    peer(
+    dds_peer(
         "dds_listen.py",
         domain,
         &[
@@ -364,7 +146,7 @@ fn check_rates(v: &Value, rate: f64, node_log: &str) {
 /// Signal the node and check it exits 0 within 1 s without a panic.
 fn stop(mut node: Proc, sig: libc::c_int) -> String {
     let t0 = Instant::now();
-    signal(node.pid(), sig);
+    node.signal(sig);
     let code = node.wait(Duration::from_secs(3));
     let took = t0.elapsed();
     assert_eq!(
@@ -390,11 +172,8 @@ fn sigint_and_sigterm_exit_zero_within_a_second() {
     with_timeout(Duration::from_secs(60), || {
         for (tag, sig) in [("int", libc::SIGINT), ("term", libc::SIGTERM)] {
             let dir = TempDir::new(tag);
-            let params = dir.file(
-                "params.yaml",
-                "re_gait:\n  ros__parameters:\n    node:\n      servo_rate_hz: 1000\n",
-            );
-            let domain = free_domain();
+            let params = dir.file("params.yaml", &node_params("      servo_rate_hz: 1000\n"));
+            let domain = free_domain(NODE_DOMAINS);
             let node = node(domain, &params, &dir);
             std::thread::sleep(Duration::from_secs(2));
             let log = stop(node, sig);
@@ -411,22 +190,18 @@ fn stream_at_100_hz_with_cyclone_services_then_sigterm() {
         let dir = TempDir::new("100");
         let params = dir.file(
             "params.yaml",
-            "re_gait:\n  ros__parameters:\n    node:\n      servo_rate_hz: 100\n      \
-             service_mapping: cyclone\n",
+            &node_params("      servo_rate_hz: 100\n      service_mapping: cyclone\n"),
         );
-        let domain = free_domain();
+        let domain = free_domain(NODE_DOMAINS);
         let node = node(domain, &params, &dir);
-        let listener = listen(domain, 100.0, &dir);
+        let mut listener = listen(domain, 100.0, &dir);
         // Inside the measured window: the services must not disturb the stream.
         std::thread::sleep(Duration::from_secs(3));
         let call = |args: &[&str], name: &str| {
             let mut a = vec!["--timeout", "15"];
             a.extend_from_slice(args);
-            result(
-                peer("dds_call.py", domain, &a, &dir, name),
-                Duration::from_secs(30),
-                &node,
-            )
+            dds_peer("dds_call.py", domain, &a, &dir, name)
+                .json(Duration::from_secs(30), Some(&node))
         };
         let walk = call(&["walk", "true"], "walk_true");
         assert_eq!(walk["answered"], true, "{walk}");
@@ -434,7 +209,7 @@ fn stream_at_100_hz_with_cyclone_services_then_sigterm() {
         assert_eq!(walk["response"]["message"], NO_GAIT);
         let stand = call(&["walk", "false"], "walk_false");
         assert_eq!(stand["response"]["success"], true, "{stand}");
-        let report = result(listener, Duration::from_secs(40), &node);
+        let report = listener.json(Duration::from_secs(40), Some(&node));
         check_content(&report, 4);
         // The node logs each /walk on /rosout as well as on the terminal.
         let logged = report["rosout"]
@@ -461,12 +236,11 @@ fn stream_at_1_khz_then_enhanced_call_then_sigint() {
         let dir = TempDir::new("1k");
         let params = dir.file(
             "params.yaml",
-            "re_gait:\n  ros__parameters:\n    node:\n      servo_rate_hz: 1000\n      \
-             lookahead_points: 2\n",
+            &node_params("      servo_rate_hz: 1000\n      lookahead_points: 2\n"),
         );
-        let domain = free_domain();
+        let domain = free_domain(NODE_DOMAINS);
         let node = node(domain, &params, &dir);
-        let report = result(listen(domain, 1000.0, &dir), Duration::from_secs(40), &node);
+        let report = listen(domain, 1000.0, &dir).json(Duration::from_secs(40), Some(&node));
         check_content(&report, 2);
         let call = |data: &str, name: &str| {
             let mut cmd = Command::new(BIN);
@@ -540,13 +314,11 @@ fn bad_input_exits_non_zero_with_one_clear_line() {
     let _one = serial();
     with_timeout(Duration::from_secs(60), || {
         let dir = TempDir::new("bad");
-        let section = |body: &str| format!("re_gait:\n  ros__parameters:\n    node:\n{body}");
-        let unknown = dir.file("unknown.yaml", &section("      servo_rate: 100\n"));
-        let range = dir.file("range.yaml", &section("      servo_rate_hz: 5000\n"));
+        let unknown = dir.file("unknown.yaml", &node_params("      servo_rate: 100\n"));
+        let range = dir.file("range.yaml", &node_params("      servo_rate_hz: 5000\n"));
         let malformed = dir.file("malformed.yaml", "re_gait: [\n");
-        let typed = dir.file("typed.yaml", &section("      lookahead_points: many\n"));
-        let urdf =
-            fs::read_to_string(Path::new(ROOT).join("urdf/robo_erectus.urdf")).expect("urdf");
+        let typed = dir.file("typed.yaml", &node_params("      lookahead_points: many\n"));
+        let urdf = fs::read_to_string(checked_in_urdf("robo_erectus.urdf")).expect("urdf");
         let no_ankle = dir.file(
             "no_ankle.urdf",
             &urdf.replace(

@@ -3,229 +3,40 @@
 //! loopback, on a random free ROS_DOMAIN_ID.
 //!
 //! Needs the peers' venv: `RE_GAIT_PYTHON=$(bash tests/peers/setup_venv.sh | tail -n1) cargo
-//! test --test node_walk`. One node at a time (a lock); every child is killed when its guard drops
-//! and every test runs under a timeout that kills what it started.
+//! test --test node_walk -- --include-ignored` (a plain `cargo test` ignores the tests with the
+//! peer). One node at a time (a lock); every child is killed when its guard drops and every test
+//! runs under a timeout that kills what it started.
 //!
 //! Nothing here asserts on rates or gaps between messages: this machine wakes sleeping threads
 //! 10-40 ms late at random. Time differences come from the node's own sample clock (`gait_time`
 //! on /zmp) wherever it exists; see [`no_jump`].
 
+mod common;
+
+use common::{
+    NO_GAIT, NODE_DOMAINS, Proc, TempDir, checked_in_urdf, free_domain, node_command, node_params,
+    peer, serial, urdf_joint_names, with_timeout,
+};
 use serde_json::{Value, json};
 use std::collections::BTreeSet;
 use std::fs;
-use std::hash::{BuildHasher, Hasher};
-use std::net::UdpSocket;
-use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
-use std::sync::mpsc;
-use std::sync::{Mutex, MutexGuard, PoisonError};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
-const BIN: &str = env!("CARGO_BIN_EXE_re-gait");
-const ROOT: &str = env!("CARGO_MANIFEST_DIR");
-const NO_GAIT: &str = "no gait to walk with: call /optimize_gait with apply = true first";
 /// The servo rate of every node here, Hz, and its period, s.
 const RATE: f64 = 100.0;
 const PERIOD: f64 = 1.0 / RATE;
-
-static SERIAL: Mutex<()> = Mutex::new(());
-static CHILDREN: Mutex<Vec<u32>> = Mutex::new(Vec::new());
-static DOMAINS: Mutex<BTreeSet<u16>> = Mutex::new(BTreeSet::new());
-
-fn serial() -> MutexGuard<'static, ()> {
-    SERIAL.lock().unwrap_or_else(PoisonError::into_inner)
-}
-
-fn kill(pid: u32) {
-    // SAFETY: kill(2) on a child we started; no memory is shared.
-    unsafe {
-        libc::kill(pid as libc::pid_t, libc::SIGKILL);
-    }
-}
-
-/// Run `body` with a deadline; on timeout kill every child still registered and fail.
-fn with_timeout(limit: Duration, body: impl FnOnce() + Send + 'static) {
-    let (tx, rx) = mpsc::channel();
-    let h = std::thread::spawn(move || {
-        body();
-        let _ = tx.send(());
-    });
-    match rx.recv_timeout(limit) {
-        Ok(()) => h.join().expect("test body"),
-        Err(mpsc::RecvTimeoutError::Disconnected) => {
-            if let Err(p) = h.join() {
-                std::panic::resume_unwind(p);
-            }
-        }
-        Err(mpsc::RecvTimeoutError::Timeout) => {
-            for pid in CHILDREN
-                .lock()
-                .unwrap_or_else(PoisonError::into_inner)
-                .drain(..)
-            {
-                kill(pid);
-            }
-            panic!("test timed out after {limit:?}");
-        }
-    }
-}
-
-fn random() -> u64 {
-    let mut h = std::collections::hash_map::RandomState::new().build_hasher();
-    let now = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .unwrap_or_default();
-    h.write_u128(now.as_nanos());
-    h.write_u32(std::process::id());
-    h.finish()
-}
-
-/// A temporary directory removed on drop.
-struct TempDir(PathBuf);
-
-impl TempDir {
-    fn new(tag: &str) -> TempDir {
-        let p = std::env::temp_dir().join(format!(
-            "re_gait_node_walk_{}_{tag}_{}",
-            std::process::id(),
-            random() % 1_000_000
-        ));
-        fs::create_dir_all(&p).expect("temp dir");
-        TempDir(p)
-    }
-    fn file(&self, name: &str, text: &str) -> PathBuf {
-        let p = self.0.join(name);
-        fs::write(&p, text).expect("temp file");
-        p
-    }
-}
-
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = fs::remove_dir_all(&self.0);
-    }
-}
-
-/// A child process, killed on drop; its stdout and stderr go to files.
-struct Proc {
-    child: Option<Child>,
-    out: PathBuf,
-    err: PathBuf,
-}
-
-impl Proc {
-    fn spawn(mut cmd: Command, dir: &TempDir, name: &str) -> Proc {
-        let out = dir.0.join(format!("{name}.out"));
-        let err = dir.0.join(format!("{name}.err"));
-        cmd.stdin(Stdio::null())
-            .stdout(fs::File::create(&out).expect("stdout file"))
-            .stderr(fs::File::create(&err).expect("stderr file"));
-        let child = cmd
-            .spawn()
-            .unwrap_or_else(|e| panic!("cannot start {name}: {e}"));
-        CHILDREN
-            .lock()
-            .unwrap_or_else(PoisonError::into_inner)
-            .push(child.id());
-        Proc {
-            child: Some(child),
-            out,
-            err,
-        }
-    }
-
-    /// Wait up to `limit`; the exit code (None: killed by a signal), or None on timeout.
-    fn wait(&mut self, limit: Duration) -> Option<Option<i32>> {
-        let t0 = Instant::now();
-        let child = self.child.as_mut()?;
-        loop {
-            if let Some(st) = child.try_wait().expect("try_wait") {
-                self.child = None;
-                return Some(st.code());
-            }
-            if t0.elapsed() > limit {
-                return None;
-            }
-            std::thread::sleep(Duration::from_millis(5));
-        }
-    }
-
-    fn stdout(&self) -> String {
-        fs::read_to_string(&self.out).unwrap_or_default()
-    }
-
-    fn stderr(&self) -> String {
-        fs::read_to_string(&self.err).unwrap_or_default()
-    }
-}
-
-impl Drop for Proc {
-    fn drop(&mut self) {
-        if let Some(mut c) = self.child.take() {
-            let _ = c.kill();
-            let _ = c.wait();
-        }
-    }
-}
-
-/// A domain in 1..=100 that nobody here uses: participant 0's unicast ports are free.
-fn free_domain() -> u16 {
-    let mut used = DOMAINS.lock().unwrap_or_else(PoisonError::into_inner);
-    for _ in 0..200 {
-        let d = (random() % 100 + 1) as u16;
-        if used.contains(&d) {
-            continue;
-        }
-        let base = 7400 + 250 * u32::from(d);
-        let free = [base + 10, base + 11]
-            .iter()
-            .all(|p| UdpSocket::bind(("0.0.0.0", *p as u16)).is_ok());
-        if free {
-            used.insert(d);
-            return d;
-        }
-    }
-    panic!("no free ROS_DOMAIN_ID in 1..=100");
-}
-
-fn python() -> PathBuf {
-    match std::env::var_os("RE_GAIT_PYTHON") {
-        Some(p) => PathBuf::from(p),
-        None => panic!(
-            "RE_GAIT_PYTHON is not set: these tests need the Cyclone DDS peer's venv; run \
-             RE_GAIT_PYTHON=$(bash tests/peers/setup_venv.sh | tail -n1) cargo test --test node_walk"
-        ),
-    }
-}
-
-fn urdf_joint_names() -> Vec<String> {
-    let text = fs::read_to_string(Path::new(ROOT).join("urdf/robo_erectus.urdf")).expect("urdf");
-    text.lines()
-        .filter(|l| l.contains("<joint ") && !l.contains("type=\"fixed\""))
-        .filter_map(|l| {
-            l.split("name=\"")
-                .nth(1)?
-                .split('"')
-                .next()
-                .map(String::from)
-        })
-        .collect()
-}
 
 /// The node at 100 Hz with the Cyclone service mapping, from a params file.
 fn start_node(dir: &TempDir) -> (Proc, u16) {
     let params = dir.file(
         "params.yaml",
-        "re_gait:\n  ros__parameters:\n    node:\n      servo_rate_hz: 100\n      \
-         service_mapping: cyclone\n",
+        &node_params("      servo_rate_hz: 100\n      service_mapping: cyclone\n"),
     );
-    let domain = free_domain();
-    let mut cmd = Command::new(BIN);
-    cmd.args(["node", "--params"])
-        .arg(&params)
-        .env("ROS_DOMAIN_ID", domain.to_string())
-        .env_remove("RMW_IMPLEMENTATION");
-    (Proc::spawn(cmd, dir, "node"), domain)
+    let domain = free_domain(NODE_DOMAINS);
+    (
+        Proc::spawn(node_command(domain, &params), dir, "node"),
+        domain,
+    )
 }
 
 /// One setpoint as the peer recorded it: point 0 of a trajectory message joined with the /zmp
@@ -265,32 +76,17 @@ impl Session {
 /// Run the peer with `script` against the node on `domain`; fail with the logs if it fails.
 fn session(domain: u16, script: &Value, node: &Proc, dir: &TempDir, limit: Duration) -> Session {
     let script_path = dir.file("script.json", &script.to_string());
-    let stream = dir.0.join("stream.jsonl");
-    let mut cmd = Command::new(python());
-    cmd.arg(Path::new(ROOT).join("tests/peers/dds_walk_session.py"))
-        .arg("--domain")
+    let stream = dir.join("stream.jsonl");
+    let mut cmd = peer("dds_walk_session.py");
+    cmd.arg("--domain")
         .arg(domain.to_string())
         .arg("--urdf")
-        .arg(Path::new(ROOT).join("urdf/robo_erectus.urdf"))
+        .arg(checked_in_urdf("robo_erectus.urdf"))
         .arg("--script")
         .arg(&script_path)
         .arg("--stream")
-        .arg(&stream)
-        .env(
-            "CYCLONEDDS_URI",
-            format!("file://{ROOT}/tests/peers/cyclone_lo.xml"),
-        );
-    let mut p = Proc::spawn(cmd, dir, "session");
-    let code = p.wait(limit);
-    let out = p.stdout();
-    let report = match (code, serde_json::from_str::<Value>(out.trim())) {
-        (Some(Some(0)), Ok(v)) => v,
-        (code, _) => panic!(
-            "peer failed ({code:?}).\nstdout: {out}\nstderr: {}\nnode stderr: {}",
-            p.stderr(),
-            node.stderr()
-        ),
-    };
+        .arg(&stream);
+    let report = Proc::spawn(cmd, dir, "session").json(limit, Some(node));
     let text = fs::read_to_string(&stream).expect("stream file");
     let floats = |v: &Value| -> Vec<f64> {
         v.as_array()
@@ -433,6 +229,7 @@ fn no_jump(samples: &[Sample]) -> Result<(usize, f64, String), String> {
 }
 
 #[test]
+#[ignore = "needs the peers: bash tests/run_all.sh"]
 fn optimize_apply_walks_smoothly() {
     let _one = serial();
     with_timeout(Duration::from_secs(100), || {
@@ -573,6 +370,7 @@ fn bound(field: &str, param: &str, value: &str, rule: &str) -> Vec<String> {
 }
 
 #[test]
+#[ignore = "needs the peers: bash tests/run_all.sh"]
 fn bad_requests_are_refused_and_nothing_changes() {
     let _one = serial();
     with_timeout(Duration::from_secs(80), || {
@@ -739,6 +537,7 @@ fn bad_requests_are_refused_and_nothing_changes() {
 /// current (DESIGN.md section 3): before that, and after an optimisation without `apply`, it is
 /// refused with the NoGait message; after `/walk false` and a stand, `/walk true` walks again.
 #[test]
+#[ignore = "needs the peers: bash tests/run_all.sh"]
 fn walk_without_gait_then_after_gait() {
     let _one = serial();
     with_timeout(Duration::from_secs(110), || {

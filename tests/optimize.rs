@@ -8,11 +8,12 @@ use re_gait::gait::walker::{CHECK_STEPS, check_walk};
 use re_gait::model::Robot;
 use re_gait::optim::{GaitProblem, Problem, RunResult, Silent, run_configured};
 use re_gait::params::Params;
-use std::path::PathBuf;
 use std::process::{Command, Stdio};
 use std::sync::Arc;
 
-const BIN: &str = env!("CARGO_BIN_EXE_re-gait");
+mod common;
+
+use common::{BIN, TempDir, output_ok};
 
 fn problem(params: &Params) -> GaitProblem {
     let rel = if params.urdf.is_empty() {
@@ -33,13 +34,6 @@ fn optimise(params: &Params, problem: &GaitProblem, iterations: u32, threads: us
     o.iterations = iterations;
     o.threads = threads as u32;
     run_configured(&o, problem, o.seed, &mut Silent).expect("valid optimiser settings")
-}
-
-fn temp_dir(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("re_gait_test_{}_{tag}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).expect("temp dir");
-    d
 }
 
 #[test]
@@ -217,16 +211,12 @@ fn csv_header_expected(names: &[String]) -> Vec<String> {
 
 #[test]
 fn binary_optimize_export_and_evaluate() {
-    let dir = temp_dir("opt");
-    let out = Command::new(BIN)
-        .args(["optimize", "--iterations", "3", "--quiet", "--out"])
-        .arg(&dir)
-        .output()
-        .expect("run re-gait");
-    assert!(
-        out.status.success(),
-        "optimize failed: {}",
-        String::from_utf8_lossy(&out.stderr)
+    let dir = TempDir::new("opt");
+    output_ok(
+        Command::new(BIN)
+            .args(["optimize", "--iterations", "3", "--quiet", "--out"])
+            .arg(dir.path()),
+        "optimize",
     );
     let gait = std::fs::read_to_string(dir.join("gait.yaml")).expect("gait.yaml");
     let file = GaitFile::from_yaml(&gait).expect("gait.yaml parses");
@@ -295,18 +285,14 @@ fn binary_optimize_export_and_evaluate() {
     }
 
     // Export reproduces the trajectory.
-    let dir2 = temp_dir("export");
-    let out = Command::new(BIN)
-        .arg("export")
-        .arg(dir.join("gait.yaml"))
-        .arg("--out")
-        .arg(&dir2)
-        .output()
-        .expect("run export");
-    assert!(
-        out.status.success(),
-        "export failed: {}",
-        String::from_utf8_lossy(&out.stderr)
+    let dir2 = TempDir::new("export");
+    output_ok(
+        Command::new(BIN)
+            .arg("export")
+            .arg(dir.join("gait.yaml"))
+            .arg("--out")
+            .arg(dir2.path()),
+        "export",
     );
     let csv2 = std::fs::read_to_string(dir2.join("trajectory.csv")).expect("exported csv");
     assert!(
@@ -372,9 +358,6 @@ fn binary_optimize_export_and_evaluate() {
         p.dim()
     );
     assert!(!err.contains("panicked"), "{err}");
-
-    let _ = std::fs::remove_dir_all(&dir);
-    let _ = std::fs::remove_dir_all(&dir2);
 }
 
 fn evaluate_stdin(input: &str) -> (bool, String, String) {

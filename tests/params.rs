@@ -1,10 +1,11 @@
 //! Parameter validation: bad values are refused with the field and the bound named, through the
 //! library and through the binary, and valid files round-trip.
 
+mod common;
+
+use common::{BIN, TempDir};
 use re_gait::params::{Algorithm, ParamError, Params};
 use std::process::Command;
-
-const BIN: &str = env!("CARGO_BIN_EXE_re-gait");
 
 fn yaml(section: &str, key: &str, value: &str) -> String {
     format!("re_gait:\n  ros__parameters:\n    {section}:\n      {key}: {value}\n")
@@ -199,7 +200,9 @@ fn run_fail(args: &[&str]) -> String {
 
 #[test]
 fn binary_refuses_bad_values() {
-    let out = std::env::temp_dir().join(format!("re_gait_params_{}", std::process::id()));
+    let tmp = TempDir::new("files");
+    // Not created: a refused run must not write it.
+    let out = tmp.join("out");
     let o = out.to_str().unwrap();
     let cases: [(&[&str], &[&str]); 7] = [
         (&["--step-period", "0"], &["gait.step_period_s", "[0.2, 5]"]),
@@ -237,10 +240,7 @@ fn binary_refuses_bad_values() {
     );
 
     // A params file with an unknown key, and one with a bad value.
-    let dir = std::env::temp_dir().join(format!("re_gait_params_files_{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let unknown = dir.join("unknown.yaml");
-    std::fs::write(&unknown, yaml("gait", "stride_m", "0.04")).unwrap();
+    let unknown = tmp.file("unknown.yaml", &yaml("gait", "stride_m", "0.04"));
     let err = run_fail(&[
         "optimize",
         "--params",
@@ -252,12 +252,10 @@ fn binary_refuses_bad_values() {
         err.contains("stride_m"),
         "stderr does not name the key: {err}"
     );
-    let bad = dir.join("bad.yaml");
-    std::fs::write(&bad, yaml("cost", "zmp_weight", "1.5")).unwrap();
+    let bad = tmp.file("bad.yaml", &yaml("cost", "zmp_weight", "1.5"));
     let err = run_fail(&["evaluate", "--describe", "--params", bad.to_str().unwrap()]);
     assert!(
         err.contains("cost.zmp_weight") && err.contains("[0, 1]"),
         "{err}"
     );
-    let _ = std::fs::remove_dir_all(&dir);
 }

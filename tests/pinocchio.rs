@@ -9,9 +9,14 @@
 //! The Python side runs in the peers' venv: set `RE_GAIT_PYTHON` to its interpreter, e.g.
 //!
 //! ```text
-//! RE_GAIT_PYTHON="$(tests/peers/setup_venv.sh | tail -n1)" cargo test --test pinocchio
+//! RE_GAIT_PYTHON="$(tests/peers/setup_venv.sh | tail -n1)" cargo test --test pinocchio -- --include-ignored
 //! ```
+//!
+//! (a plain `cargo test` ignores these tests).
 
+mod common;
+
+use common::{checked_in_urdf, pin_check};
 use nalgebra::{Point3, UnitQuaternion, Vector3};
 use rand::rngs::StdRng;
 use rand::{RngExt, SeedableRng};
@@ -21,8 +26,7 @@ use re_gait::model::{
 use serde_json::{Value, json};
 use std::f64::consts::PI;
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::path::Path;
 
 const STATES: usize = 128;
 /// Fewest states whose ZMP is compared (those where the floor pushes up with at least
@@ -235,46 +239,6 @@ fn rot_rows(p: &Placement) -> Vec<f64> {
         .collect()
 }
 
-fn python() -> String {
-    std::env::var("RE_GAIT_PYTHON").unwrap_or_else(|_| {
-        panic!(
-            "RE_GAIT_PYTHON is not set. This test compares the model with Pinocchio and needs \
-             the peers' venv: run\n\n    RE_GAIT_PYTHON=\"$(tests/peers/setup_venv.sh | tail -n1)\" \
-             cargo test\n\n(the test command in the README), or point RE_GAIT_PYTHON at a Python \
-             with pin 4.1.0 installed."
-        )
-    })
-}
-
-fn run_peer(request: &Value, dir: &Path, stem: &str) -> Value {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let req = dir.join(format!("{stem}_request.json"));
-    let resp = dir.join(format!("{stem}_response.json"));
-    std::fs::write(
-        &req,
-        serde_json::to_string(request).expect("serialise request"),
-    )
-    .unwrap_or_else(|e| panic!("writing {}: {e}", req.display()));
-    let _ = std::fs::remove_file(&resp);
-    let py = python();
-    let out = Command::new(&py)
-        .arg(root.join("tests/peers/pin_check.py"))
-        .arg(&req)
-        .arg(&resp)
-        .current_dir(root)
-        .output()
-        .unwrap_or_else(|e| panic!("cannot run RE_GAIT_PYTHON={py}: {e}"));
-    assert!(
-        out.status.success(),
-        "pin_check.py failed ({}):\n{}",
-        out.status,
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let text = std::fs::read_to_string(&resp)
-        .unwrap_or_else(|e| panic!("reading {}: {e}", resp.display()));
-    serde_json::from_str(&text).expect("pin_check.py wrote invalid JSON")
-}
-
 /// The quantities compared, in report order.
 const QUANTITIES: [&str; 8] = [
     "com (m)",
@@ -363,7 +327,7 @@ fn check_urdf(path: &Path, seed: u64) {
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("pinocchio");
     std::fs::create_dir_all(&dir).expect("temp dir");
     let stem = file.trim_end_matches(".urdf");
-    let response = run_peer(&request, &dir, stem);
+    let response = pin_check(&request, &dir, stem);
     let ours: Vec<Ours> = cases.iter().map(|c| evaluate(&robot, &soles, c)).collect();
     let worst = compare(&robot, &cases, &ours, &response);
     let version = response["pinocchio_version"].as_str().unwrap_or("?");
@@ -384,20 +348,16 @@ fn check_urdf(path: &Path, seed: u64) {
     }
 }
 
-fn checked_in(file: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("urdf")
-        .join(file)
-}
-
 #[test]
+#[ignore = "needs the peers: bash tests/run_all.sh"]
 fn robo_erectus_agrees_with_pinocchio() {
-    check_urdf(&checked_in("robo_erectus.urdf"), 0x5eed_0023);
+    check_urdf(&checked_in_urdf("robo_erectus.urdf"), 0x5eed_0023);
 }
 
 #[test]
+#[ignore = "needs the peers: bash tests/run_all.sh"]
 fn sagittal_model_agrees_with_pinocchio() {
-    check_urdf(&checked_in("re_sagittal7.urdf"), 0x5eed_0006);
+    check_urdf(&checked_in_urdf("re_sagittal7.urdf"), 0x5eed_0006);
 }
 
 /// The checked-in URDFs have only pure-translation joint origins, axis-aligned joint axes and
@@ -472,6 +432,7 @@ const TWISTED: &str = r#"<?xml version="1.0"?>
 "#;
 
 #[test]
+#[ignore = "needs the peers: bash tests/run_all.sh"]
 fn twisted_model_agrees_with_pinocchio() {
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("pinocchio");
     std::fs::create_dir_all(&dir).expect("temp dir");

@@ -16,59 +16,35 @@
 //! optimiser already uses every core of a 2-core machine and parallel runs would only contend.
 //!
 //! Needs the peers' venv: `RE_GAIT_PYTHON=$(bash tests/peers/setup_venv.sh | tail -n1) cargo
-//! test --test simulate -- --nocapture`.
+//! test --test simulate -- --include-ignored --nocapture` (a plain `cargo test` ignores them).
 
+mod common;
+
+use common::{BIN, TempDir, checked_in_urdf, output_ok, python, root, run_peer, serial};
 use serde_json::Value;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
-use std::sync::Mutex;
 
 const STEPS: f64 = 10.0;
 const PROGRESS_RATIO: f64 = 0.7;
 const COP_TOLERANCE_M: f64 = 0.0;
 
-static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
-
-fn python() -> PathBuf {
-    match std::env::var_os("RE_GAIT_PYTHON") {
-        Some(p) if !p.is_empty() => PathBuf::from(p),
-        _ => panic!(
-            "RE_GAIT_PYTHON is not set: the simulator test needs the MuJoCo peer's venv; run \
-             RE_GAIT_PYTHON=$(bash tests/peers/setup_venv.sh | tail -n1) cargo test --test simulate"
-        ),
-    }
-}
-
-fn repo() -> &'static Path {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-}
-
 fn simulate(step_length: f64) {
-    let py = python();
-    let _guard = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
-    let dir = std::env::temp_dir().join(format!(
-        "re_gait_simulate_{}_{}",
-        std::process::id(),
-        (step_length * 1000.0).round() as u32
-    ));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
+    python(); // before the lock: without the peers, fail at once
+    let _guard = serial();
+    let tmp = TempDir::new(&((step_length * 1000.0).round() as u32).to_string());
+    let dir = tmp.path();
 
-    let out = Command::new(env!("CARGO_BIN_EXE_re-gait"))
-        .arg("optimize")
-        .arg("--step-length")
-        .arg(step_length.to_string())
-        .arg("--out")
-        .arg(&dir)
-        .arg("--quiet")
-        .current_dir(repo())
-        .output()
-        .expect("run re-gait optimize");
-    assert!(
-        out.status.success(),
-        "re-gait optimize --step-length {step_length} failed: {}{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
+    output_ok(
+        Command::new(BIN)
+            .arg("optimize")
+            .arg("--step-length")
+            .arg(step_length.to_string())
+            .arg("--out")
+            .arg(dir)
+            .arg("--quiet")
+            .current_dir(root()),
+        &format!("re-gait optimize --step-length {step_length}"),
     );
     let walk = dir.join("walk.csv");
     assert!(
@@ -78,22 +54,18 @@ fn simulate(step_length: f64) {
     );
 
     let json = dir.join("simulation.json");
-    let out = Command::new(&py)
-        .arg(repo().join("tests/peers/mujoco_walk.py"))
-        .arg(&walk)
-        .arg(repo().join("urdf/robo_erectus.urdf"))
-        .arg("--json")
-        .arg(&json)
-        .arg("--step-length")
-        .arg(step_length.to_string())
-        .arg("--trace")
-        .arg(dir.join("simulation_trace.csv"))
-        .output()
-        .unwrap_or_else(|e| panic!("run {}: {e}", py.display()));
-    assert!(
-        out.status.success(),
-        "mujoco_walk.py failed: {}",
-        String::from_utf8_lossy(&out.stderr)
+    run_peer(
+        "mujoco_walk.py",
+        &[
+            walk.as_os_str(),
+            checked_in_urdf("robo_erectus.urdf").as_os_str(),
+            "--json".as_ref(),
+            json.as_os_str(),
+            "--step-length".as_ref(),
+            step_length.to_string().as_ref(),
+            "--trace".as_ref(),
+            dir.join("simulation_trace.csv").as_os_str(),
+        ],
     );
     let s: Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
     let f = |k: &str| s[k].as_f64().unwrap_or(f64::NAN);
@@ -168,20 +140,22 @@ fn simulate(step_length: f64) {
         "step length {step_length} m fails the simulator's pass rule: {}",
         failures.join("; ")
     );
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
+#[ignore = "needs the peers: bash tests/run_all.sh"]
 fn step_0_02_walks_in_mujoco() {
     simulate(0.02);
 }
 
 #[test]
+#[ignore = "needs the peers: bash tests/run_all.sh"]
 fn step_0_04_walks_in_mujoco() {
     simulate(0.04);
 }
 
 #[test]
+#[ignore = "needs the peers: bash tests/run_all.sh"]
 fn step_0_06_walks_in_mujoco() {
     simulate(0.06);
 }

@@ -8,38 +8,31 @@ Prints one JSON object: per topic, a list of [stamp_ns, taken_ns, source_ns].
 Run with CYCLONEDDS_URI pointing at tests/peers/cyclone_lo.xml on loopback.
 """
 
-import argparse
 import json
 import sys
 import time
 
-from cyclonedds.core import InstanceState, Policy, Qos, ReadCondition, SampleState, ViewState, WaitSet
 from cyclonedds.domain import DomainParticipant
-from cyclonedds.sub import DataReader
-from cyclonedds.topic import Topic
 from cyclonedds.util import duration
 
-from dds_listen import DiagnosticArray, JointTrajectory, ZmpState
+from ddslib import DiagnosticArray, JointTrajectory, ZmpState, argument_parser, reader, reliable, wait_set
+from peerlib import stamp_ns
 
 
 def main():
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--domain", type=int, required=True)
+    ap = argument_parser(__doc__)
     ap.add_argument("--idle", type=float, default=2.0)
     ap.add_argument("--timeout", type=float, default=30.0)
     ap.add_argument("--ready-file", help="written once the readers exist")
     args = ap.parse_args()
     dp = DomainParticipant(args.domain)
-    qos = Qos(Policy.Reliability.Reliable(duration(seconds=1)), Policy.Durability.Volatile,
-              Policy.History.KeepLast(10000))
+    qos = reliable(10000)
     readers = {
-        "/joint_trajectory": DataReader(dp, Topic(dp, "rt/joint_trajectory", JointTrajectory), qos=qos),
-        "/zmp": DataReader(dp, Topic(dp, "rt/zmp", ZmpState), qos=qos),
-        "/diagnostics": DataReader(dp, Topic(dp, "rt/diagnostics", DiagnosticArray), qos=qos),
+        "/joint_trajectory": reader(dp, "rt/joint_trajectory", JointTrajectory, qos),
+        "/zmp": reader(dp, "rt/zmp", ZmpState, qos),
+        "/diagnostics": reader(dp, "rt/diagnostics", DiagnosticArray, qos),
     }
-    ws = WaitSet(dp)
-    for r in readers.values():
-        ws.attach(ReadCondition(r, SampleState.Any | ViewState.Any | InstanceState.Any))
+    ws = wait_set(dp, readers.values())
     if args.ready_file:
         open(args.ready_file, "w").write("ready\n")
     got = {k: [] for k in readers}
@@ -57,7 +50,7 @@ def main():
                 taken = time.time_ns()
                 if not hasattr(s, "header"):
                     continue
-                st = s.header.stamp.sec * 1_000_000_000 + s.header.stamp.nanosec
+                st = stamp_ns(s.header)
                 src = getattr(getattr(s, "sample_info", None), "source_timestamp", 0) or 0
                 got[topic].append([st, taken, int(src)])
                 last = time.monotonic()

@@ -15,6 +15,8 @@ from pathlib import Path
 
 from rosbags.highlevel import AnyReader
 
+from peerlib import stamp_ns
+
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -39,7 +41,7 @@ def main():
                 t["count"] += 1
                 msg = reader.deserialize(raw, conn.msgtype)
                 t["decoded"] += 1
-                st = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+                st = stamp_ns(msg.header)
                 if t["stamps"] and st <= t["stamps"][-1]:
                     t["stamps_increase"] = False
                 if conn.topic in last_log and log_time < last_log[conn.topic]:

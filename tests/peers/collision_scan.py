@@ -29,24 +29,18 @@ reported too as a cross-check. Prints one JSON summary on stdout; exit status 1 
 """
 
 import argparse
-import json
-import re
 import sys
 
 import mujoco
 import numpy as np
 
+from peerlib import mujoco_urdf, print_summary, read_walk_csv
+
 DISTMAX = 0.05  # m: pairs farther apart than this are reported as >= DISTMAX
 
 
 def build_model(urdf_text):
-    text = re.sub(
-        r"(<robot\b[^>]*>)",
-        r'\1<mujoco><compiler fusestatic="false" discardvisual="true"/></mujoco>',
-        urdf_text,
-        count=1,
-    )
-    spec = mujoco.MjSpec.from_string(text)
+    spec = mujoco.MjSpec.from_string(mujoco_urdf(urdf_text))
     root = spec.worldbody.first_body()  # the URDF's root link (pelvis; torso in re_sagittal7)
     if root is None:
         sys.exit("no links in the URDF")
@@ -153,9 +147,7 @@ def main():
     out = {"urdf": args.urdf, "collidable_pairs": len(pairs), "one_chain_pairs": len(chain_pairs)}
     out["zero"] = scan([(None, np.zeros(len(hinges)))])
     if args.walk_csv:
-        with open(args.walk_csv) as f:
-            header = f.readline().strip().split(",")
-        rows = np.loadtxt(args.walk_csv, delimiter=",", skiprows=1, ndmin=2)
+        header, rows = read_walk_csv(args.walk_csv)
         col = {c: i for i, c in enumerate(header)}
         missing = [j for j in jname if j not in col]
         if missing:
@@ -175,11 +167,7 @@ def main():
         out["sweep"] = scan(((None, s) for s in samples), chain_pairs)
         out["sweep"]["ranges_rad"] = {j: [round(float(a), 3), round(float(b), 3)]
                                       for j, a, b, f in zip(jname, qmin, qmax, fixed) if not f}
-    text = json.dumps(out, indent=1)
-    print(text)
-    if args.json:
-        with open(args.json, "w") as f:
-            f.write(text + "\n")
+    print_summary(out, args.json)
     sets = [out[k] for k in ("zero", "stand", "walk", "sweep") if k in out]
     return 1 if any(s["touching_pairs"] for s in sets) else 0
 

@@ -12,126 +12,16 @@ time_from_start of point k equal to (k + 1) / --rate. Prints one JSON object on 
 Run with CYCLONEDDS_URI pointing at tests/peers/cyclone_lo.xml on loopback.
 """
 
-import argparse
 import json
 import math
 import sys
 import time
-import xml.etree.ElementTree as ET
-from dataclasses import dataclass
 
-from cyclonedds.core import Policy, Qos, ReadCondition, SampleState, ViewState, InstanceState, WaitSet
 from cyclonedds.domain import DomainParticipant
-from cyclonedds.idl import IdlStruct
-from cyclonedds.idl.types import float64, int32, sequence, uint8, uint32
-from cyclonedds.sub import DataReader
-from cyclonedds.topic import Topic
 from cyclonedds.util import duration
 
-
-# --- the wire types, as rosidl maps them to DDS -------------------------------------------------
-
-@dataclass
-class Time(IdlStruct, typename="builtin_interfaces::msg::dds_::Time_"):
-    sec: int32
-    nanosec: uint32
-
-
-@dataclass
-class Duration(IdlStruct, typename="builtin_interfaces::msg::dds_::Duration_"):
-    sec: int32
-    nanosec: uint32
-
-
-@dataclass
-class Header(IdlStruct, typename="std_msgs::msg::dds_::Header_"):
-    stamp: Time
-    frame_id: str
-
-
-@dataclass
-class JointTrajectoryPoint(IdlStruct, typename="trajectory_msgs::msg::dds_::JointTrajectoryPoint_"):
-    positions: sequence[float64]
-    velocities: sequence[float64]
-    accelerations: sequence[float64]
-    effort: sequence[float64]
-    time_from_start: Duration
-
-
-@dataclass
-class JointTrajectory(IdlStruct, typename="trajectory_msgs::msg::dds_::JointTrajectory_"):
-    header: Header
-    joint_names: sequence[str]
-    points: sequence[JointTrajectoryPoint]
-
-
-@dataclass
-class ZmpState(IdlStruct, typename="re_gait_msgs::msg::dds_::ZmpState_"):
-    header: Header
-    zmp_x: float64
-    zmp_y: float64
-    desired_x: float64
-    desired_y: float64
-    com_x: float64
-    com_y: float64
-    com_z: float64
-    margin: float64
-    phase: uint8
-    gait_time: float64
-
-
-@dataclass
-class KeyValue(IdlStruct, typename="diagnostic_msgs::msg::dds_::KeyValue_"):
-    key: str
-    value: str
-
-
-@dataclass
-class DiagnosticStatus(IdlStruct, typename="diagnostic_msgs::msg::dds_::DiagnosticStatus_"):
-    level: uint8
-    name: str
-    message: str
-    hardware_id: str
-    values: sequence[KeyValue]
-
-
-@dataclass
-class DiagnosticArray(IdlStruct, typename="diagnostic_msgs::msg::dds_::DiagnosticArray_"):
-    header: Header
-    status: sequence[DiagnosticStatus]
-
-
-@dataclass
-class Log(IdlStruct, typename="rcl_interfaces::msg::dds_::Log_"):
-    stamp: Time
-    level: uint8
-    name: str
-    msg: str
-    file: str
-    function: str
-    line: uint32
-
-
-# --- the URDF, read independently ---------------------------------------------------------------
-
-def urdf_joints(path):
-    """Actuated joints in file order: (name, lower, upper, velocity)."""
-    out = []
-    for j in ET.parse(path).getroot().findall("joint"):
-        if j.get("type") not in ("revolute", "prismatic", "continuous"):
-            continue
-        lim = j.find("limit")
-        lower = float(lim.get("lower", "-inf")) if lim is not None else -math.inf
-        upper = float(lim.get("upper", "inf")) if lim is not None else math.inf
-        vel = float(lim.get("velocity", "inf")) if lim is not None else math.inf
-        if j.get("type") == "continuous":
-            lower, upper = -math.inf, math.inf
-        out.append((j.get("name"), lower, upper, vel))
-    return out
-
-
-def stamp_ns(h):
-    return h.stamp.sec * 1_000_000_000 + h.stamp.nanosec
+from ddslib import DiagnosticArray, JointTrajectory, Log, ZmpState, argument_parser, reader, reliable, wait_set
+from peerlib import stamp_ns, urdf_joints
 
 
 def stats_ms(values):
@@ -192,8 +82,7 @@ class Checker:
 
 
 def main():
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--domain", type=int, required=True)
+    ap = argument_parser(__doc__)
     ap.add_argument("--urdf", required=True)
     ap.add_argument("--rate", type=float, required=True, help="expected servo rate, Hz")
     ap.add_argument("--duration", type=float, default=5.0, help="measurement window, s")
@@ -203,20 +92,14 @@ def main():
 
     checker = Checker(urdf_joints(args.urdf), args.rate)
     dp = DomainParticipant(args.domain)
-    qos = Qos(
-        Policy.Reliability.Reliable(duration(seconds=1)),
-        Policy.Durability.Volatile,
-        Policy.History.KeepLast(4000),
-    )
+    qos = reliable(4000)
     readers = {
-        "trajectory": DataReader(dp, Topic(dp, "rt/joint_trajectory", JointTrajectory), qos=qos),
-        "zmp": DataReader(dp, Topic(dp, "rt/zmp", ZmpState), qos=qos),
-        "diagnostics": DataReader(dp, Topic(dp, "rt/diagnostics", DiagnosticArray), qos=qos),
-        "rosout": DataReader(dp, Topic(dp, "rt/rosout", Log), qos=qos),
+        "trajectory": reader(dp, "rt/joint_trajectory", JointTrajectory, qos),
+        "zmp": reader(dp, "rt/zmp", ZmpState, qos),
+        "diagnostics": reader(dp, "rt/diagnostics", DiagnosticArray, qos),
+        "rosout": reader(dp, "rt/rosout", Log, qos),
     }
-    ws = WaitSet(dp)
-    for r in readers.values():
-        ws.attach(ReadCondition(r, SampleState.Any | ViewState.Any | InstanceState.Any))
+    ws = wait_set(dp, readers.values())
 
     t_begin = time.monotonic()
     first = None          # arrival of the first trajectory

@@ -20,153 +20,17 @@ index of the step running when it arrived. Positions and velocities are checked 
 limit problems. Non-float numbers in requests: "nan", "inf", "-inf" as strings.
 """
 
-import argparse
 import json
 import math
-import random
 import sys
 import time
-import xml.etree.ElementTree as ET
-from dataclasses import asdict, dataclass
 
-from cyclonedds.core import Policy, Qos, ReadCondition, SampleState, ViewState, InstanceState, WaitSet
 from cyclonedds.domain import DomainParticipant
-from cyclonedds.idl import IdlStruct
-from cyclonedds.idl.types import float64, int32, int64, sequence, uint8, uint32, uint64
-from cyclonedds.pub import DataWriter
-from cyclonedds.sub import DataReader
-from cyclonedds.topic import Topic
 from cyclonedds.util import duration
 
-
-@dataclass
-class Time(IdlStruct, typename="builtin_interfaces::msg::dds_::Time_"):
-    sec: int32
-    nanosec: uint32
-
-
-@dataclass
-class Duration(IdlStruct, typename="builtin_interfaces::msg::dds_::Duration_"):
-    sec: int32
-    nanosec: uint32
-
-
-@dataclass
-class Header(IdlStruct, typename="std_msgs::msg::dds_::Header_"):
-    stamp: Time
-    frame_id: str
-
-
-@dataclass
-class JointTrajectoryPoint(IdlStruct, typename="trajectory_msgs::msg::dds_::JointTrajectoryPoint_"):
-    positions: sequence[float64]
-    velocities: sequence[float64]
-    accelerations: sequence[float64]
-    effort: sequence[float64]
-    time_from_start: Duration
-
-
-@dataclass
-class JointTrajectory(IdlStruct, typename="trajectory_msgs::msg::dds_::JointTrajectory_"):
-    header: Header
-    joint_names: sequence[str]
-    points: sequence[JointTrajectoryPoint]
-
-
-@dataclass
-class ZmpState(IdlStruct, typename="re_gait_msgs::msg::dds_::ZmpState_"):
-    header: Header
-    zmp_x: float64
-    zmp_y: float64
-    desired_x: float64
-    desired_y: float64
-    com_x: float64
-    com_y: float64
-    com_z: float64
-    margin: float64
-    phase: uint8
-    gait_time: float64
-
-
-@dataclass
-class SetBoolRequest(IdlStruct, typename="std_srvs::srv::dds_::SetBool_Request_"):
-    client_id: uint64
-    sequence: int64
-    data: bool
-
-
-@dataclass
-class SetBoolResponse(IdlStruct, typename="std_srvs::srv::dds_::SetBool_Response_"):
-    client_id: uint64
-    sequence: int64
-    success: bool
-    message: str
-
-
-@dataclass
-class OptimizeGaitRequest(IdlStruct, typename="re_gait_msgs::srv::dds_::OptimizeGait_Request_"):
-    client_id: uint64
-    sequence: int64
-    step_length: float64
-    step_height: float64
-    step_period: float64
-    zmp_weight: float64
-    population: uint32
-    selected: uint32
-    learning_rate: float64
-    iterations: uint32
-    seed: uint64
-    apply: bool
-
-
-@dataclass
-class OptimizeGaitResponse(IdlStruct, typename="re_gait_msgs::srv::dds_::OptimizeGait_Response_"):
-    client_id: uint64
-    sequence: int64
-    success: bool
-    message: str
-    feasible: bool
-    cost: float64
-    zmp_cost: float64
-    torque_cost: float64
-    iterations: uint32
-    evaluations: uint32
-    elapsed: float64
-    seed: uint64
-    joint_names: sequence[str]
-    key_poses: sequence[float64]
-
-
-FLOATS = ("step_length", "step_height", "step_period", "zmp_weight", "learning_rate")
-INTS = ("population", "selected", "iterations", "seed")
-
-
-def gait_request(client_id, seq, fields):
-    unknown = set(fields) - set(FLOATS) - set(INTS) - {"apply"}
-    if unknown:
-        raise SystemExit(f"unknown request fields {sorted(unknown)}")
-    f = {k: float(fields.get(k, 0.0)) for k in FLOATS}  # float("nan"), float("-inf") work
-    i = {k: int(fields.get(k, 0)) for k in INTS}
-    return OptimizeGaitRequest(client_id, seq, f["step_length"], f["step_height"],
-                               f["step_period"], f["zmp_weight"], i["population"], i["selected"],
-                               f["learning_rate"], i["iterations"], i["seed"],
-                               bool(fields.get("apply", False)))
-
-
-def urdf_joints(path):
-    """Actuated joints in file order: (name, lower, upper, velocity)."""
-    out = []
-    for j in ET.parse(path).getroot().findall("joint"):
-        kind = j.get("type")
-        if kind not in ("revolute", "prismatic", "continuous"):
-            continue
-        lim = j.find("limit")
-        get = lambda k, d: float(lim.get(k, d)) if lim is not None else float(d)
-        lo, hi = get("lower", "-inf"), get("upper", "inf")
-        if kind == "continuous":
-            lo, hi = -math.inf, math.inf
-        out.append((j.get("name"), lo, hi, get("velocity", "inf")))
-    return out
+from ddslib import (SERVICES, JointTrajectory, SetBoolRequest, ZmpState, argument_parser, gait_request,
+                    new_client_id, reader, reliable, response_body, service_endpoints, wait_set)
+from peerlib import stamp_ns, urdf_joints
 
 
 def jsonable(x):
@@ -181,8 +45,7 @@ def jsonable(x):
 
 
 def main():
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--domain", type=int, required=True)
+    ap = argument_parser(__doc__)
     ap.add_argument("--urdf", required=True)
     ap.add_argument("--script", required=True, help="JSON file with the steps")
     ap.add_argument("--stream", required=True, help="JSON-lines output of every setpoint")
@@ -194,25 +57,16 @@ def main():
     names = [j[0] for j in joints]
 
     dp = DomainParticipant(args.domain)
-    stream_qos = Qos(Policy.Reliability.Reliable(duration(seconds=1)), Policy.Durability.Volatile,
-                     Policy.History.KeepLast(4000))
-    srv_qos = Qos(Policy.Reliability.Reliable(duration(seconds=1)), Policy.Durability.Volatile,
-                  Policy.History.KeepLast(10))
-    traj_r = DataReader(dp, Topic(dp, "rt/joint_trajectory", JointTrajectory), qos=stream_qos)
-    zmp_r = DataReader(dp, Topic(dp, "rt/zmp", ZmpState), qos=stream_qos)
-    services = {
-        "optimize_gait": (OptimizeGaitRequest, OptimizeGaitResponse),
-        "walk": (SetBoolRequest, SetBoolResponse),
-    }
+    stream_qos = reliable(4000)
+    srv_qos = reliable(10)
+    traj_r = reader(dp, "rt/joint_trajectory", JointTrajectory, stream_qos)
+    zmp_r = reader(dp, "rt/zmp", ZmpState, stream_qos)
     writers, readers = {}, {}
-    for s, (rq, rr) in services.items():
-        writers[s] = DataWriter(dp, Topic(dp, f"rq/{s}Request", rq), qos=srv_qos)
-        readers[s] = DataReader(dp, Topic(dp, f"rr/{s}Reply", rr), qos=srv_qos)
-    ws = WaitSet(dp)
-    for r in [traj_r, zmp_r] + list(readers.values()):
-        ws.attach(ReadCondition(r, SampleState.Any | ViewState.Any | InstanceState.Any))
+    for s in SERVICES:
+        writers[s], readers[s] = service_endpoints(dp, s, srv_qos)
+    ws = wait_set(dp, [traj_r, zmp_r] + list(readers.values()))
 
-    client_id = random.getrandbits(63) | 1
+    client_id = new_client_id()
     seq = 0
     traj = []        # (step, arrival, stamp_ns, q, v, a, joint_names ok)
     zmp = {}         # stamp_ns -> (phase, gait_time)
@@ -228,7 +82,7 @@ def main():
         for m in traj_r.take(N=1000):
             if not hasattr(m, "header"):
                 continue  # an invalid sample: a writer left
-            st = m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
+            st = stamp_ns(m.header)
             p = m.points[0]
             ok = list(m.joint_names) == names
             for (n, lo, hi, vmax), q, v in zip(joints, p.positions, p.velocities):
@@ -247,14 +101,11 @@ def main():
                          list(p.accelerations), ok))
         for m in zmp_r.take(N=1000):
             if hasattr(m, "header"):
-                st = m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
-                zmp[st] = (int(m.phase), m.gait_time)
+                zmp[stamp_ns(m.header)] = (int(m.phase), m.gait_time)
         for s, r in readers.items():
             for m in r.take(N=10):
                 if getattr(m, "client_id", None) == client_id:
-                    d = asdict(m)
-                    del d["client_id"], d["sequence"]
-                    answers[(s, m.sequence)] = (now, d)
+                    answers[(s, m.sequence)] = (now, response_body(m))
 
     def fail(msg):
         print(json.dumps({"error": msg}))

@@ -62,13 +62,14 @@ air), and where the soles end up against the plan.
 """
 
 import argparse
-import json
 import math
 import re
 import sys
 
 import mujoco
 import numpy as np
+
+from peerlib import mujoco_urdf, print_summary, read_walk_csv
 
 DT = 1e-3
 SETTLE_S = 0.5
@@ -83,24 +84,9 @@ MIN_AIR_S = 0.05
 SOLES = ("left", "right")  # phase 0 = left stance, 1 = right stance, 2 = double
 
 
-def read_csv(path):
-    with open(path) as f:
-        header = f.readline().strip().split(",")
-    data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
-    if data.shape[1] != len(header):
-        sys.exit(f"{path}: {data.shape[1]} columns but {len(header)} names in the header")
-    return header, data
-
-
 def build_model(urdf_text, joint_names, kp_scale=1.0, effort_scale=1.0):
     """The MJCF: URDF + free base + floor + light + servos. Returns (model, spec info)."""
-    text = re.sub(
-        r"(<robot\b[^>]*>)",
-        r'\1<mujoco><compiler fusestatic="false" discardvisual="true"/></mujoco>',
-        urdf_text,
-        count=1,
-    )
-    spec = mujoco.MjSpec.from_string(text)
+    spec = mujoco.MjSpec.from_string(mujoco_urdf(urdf_text))
     spec.option.timestep = DT
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
@@ -233,7 +219,7 @@ def main():
     diag.add_argument("--effort-scale", type=float, default=1.0, help="multiply the servo force range")
     args = ap.parse_args()
 
-    header, rows = read_csv(args.walk_csv)
+    header, rows = read_walk_csv(args.walk_csv)
     col = {n: i for i, n in enumerate(header)}
     for n in ("t", "phase", "base_x", "base_z", "base_qw", "zmp_x", "zmp_y"):
         if n not in col:
@@ -603,11 +589,7 @@ def main():
             f.write(",".join(names) + "\n")
             for r in trace:
                 f.write(",".join(x if isinstance(x, str) else f"{x:.6g}" for x in r) + "\n")
-    text = json.dumps(summary, indent=1)
-    if args.json:
-        with open(args.json, "w") as f:
-            f.write(text + "\n")
-    print(text)
+    print_summary(summary, args.json)
 
 
 if __name__ == "__main__":
