@@ -9,11 +9,12 @@ use re_gait::gait::evaluate::{Evaluation, record};
 use re_gait::gait::walker::{CHECK_STEPS, check_walk};
 use re_gait::model::Robot;
 use re_gait::optim::{Problem, RunResult, Silent};
-use std::path::PathBuf;
 use std::process::{Command, Stdio};
 use std::sync::Arc;
 
-const BIN: &str = env!("CARGO_BIN_EXE_re-gait");
+mod common;
+
+use common::{BIN, TempDir, output_ok};
 
 /// The problem as `re-gait optimize` builds it, with the URDF the params name read from the
 /// checked-in file.
@@ -40,13 +41,6 @@ fn optimise(
     o.iterations = iterations;
     o.threads = threads as u32;
     run_configured(&o, problem, o.seed, &mut Silent).expect("valid optimiser settings")
-}
-
-fn temp_dir(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("re_gait_test_{}_{tag}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).expect("temp dir");
-    d
 }
 
 #[test]
@@ -220,16 +214,12 @@ fn csv_header_expected(names: &[String]) -> Vec<String> {
 
 #[test]
 fn binary_optimize_export_and_evaluate() {
-    let dir = temp_dir("opt");
-    let out = Command::new(BIN)
-        .args(["optimize", "--iterations", "3", "--quiet", "--out"])
-        .arg(&dir)
-        .output()
-        .expect("run re-gait");
-    assert!(
-        out.status.success(),
-        "optimize failed: {}",
-        String::from_utf8_lossy(&out.stderr)
+    let dir = TempDir::new("opt");
+    output_ok(
+        Command::new(BIN)
+            .args(["optimize", "--iterations", "3", "--quiet", "--out"])
+            .arg(dir.path()),
+        "optimize",
     );
     let gait = std::fs::read_to_string(dir.join("gait.yaml")).expect("gait.yaml");
     let file = GaitFile::from_yaml(&gait).expect("gait.yaml parses");
@@ -298,18 +288,14 @@ fn binary_optimize_export_and_evaluate() {
     }
 
     // Export reproduces the trajectory.
-    let dir2 = temp_dir("export");
-    let out = Command::new(BIN)
-        .arg("export")
-        .arg(dir.join("gait.yaml"))
-        .arg("--out")
-        .arg(&dir2)
-        .output()
-        .expect("run export");
-    assert!(
-        out.status.success(),
-        "export failed: {}",
-        String::from_utf8_lossy(&out.stderr)
+    let dir2 = TempDir::new("export");
+    output_ok(
+        Command::new(BIN)
+            .arg("export")
+            .arg(dir.join("gait.yaml"))
+            .arg("--out")
+            .arg(dir2.path()),
+        "export",
     );
     let csv2 = std::fs::read_to_string(dir2.join("trajectory.csv")).expect("exported csv");
     assert!(
@@ -375,9 +361,6 @@ fn binary_optimize_export_and_evaluate() {
         p.dim()
     );
     assert!(!err.contains("panicked"), "{err}");
-
-    let _ = std::fs::remove_dir_all(&dir);
-    let _ = std::fs::remove_dir_all(&dir2);
 }
 
 fn evaluate_stdin(input: &str) -> (bool, String, String) {
