@@ -29,7 +29,7 @@ fn problem() -> GaitProblem {
     let params = Params::default();
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("urdf/robo_erectus.urdf");
     let robot = Arc::new(Robot::from_urdf_file(path).expect("the checked-in URDF loads"));
-    let ctx = GaitContext::from_params(robot, &params).expect("context");
+    let ctx = Arc::new(GaitContext::standing(robot, params.stand.pelvis_drop_m).expect("context"));
     GaitProblem::from_params(ctx, &params, None).expect("problem")
 }
 

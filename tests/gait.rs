@@ -3,9 +3,10 @@
 //! stance sole, swing clearance, apex and landing, and left/right mirror symmetry.
 
 use proptest::prelude::*;
-use re_gait::gait::plan::{GaitSample, PoseSample};
 use re_gait::gait::spline::{PeriodicSpline, SplineError};
-use re_gait::gait::{GaitContext, GaitPlan, KeyPoses, StandPose};
+use re_gait::gait::{
+    GaitContext, GaitPlan, GaitSample, KeyPoses, PoseSample, SampleScratch, StandPose,
+};
 use re_gait::model::{Placement, Robot, Side};
 use re_gait::params::Params;
 use std::sync::Arc;
@@ -37,7 +38,7 @@ fn presets() -> Vec<(&'static str, GaitPlan)> {
 }
 
 fn sample(plan: &GaitPlan, t: f64) -> GaitSample {
-    let mut s = plan.scratch();
+    let mut s = SampleScratch::new(plan.context());
     let mut out = GaitSample::new(plan.context().robot.dof());
     plan.sample(t, &mut out, &mut s)
         .unwrap_or_else(|e| panic!("sample at t = {t}: {e}"));

@@ -22,7 +22,7 @@ fn problem(params: &Params) -> GaitProblem {
     };
     let path = format!("{}/{}", env!("CARGO_MANIFEST_DIR"), rel);
     let robot = Arc::new(Robot::from_urdf_file(path).expect("urdf"));
-    let ctx = GaitContext::from_params(robot, params).expect("context");
+    let ctx = Arc::new(GaitContext::standing(robot, params.stand.pelvis_drop_m).expect("context"));
     GaitProblem::from_params(ctx, params, None).expect("problem")
 }
 

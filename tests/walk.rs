@@ -4,12 +4,11 @@
 
 use re_gait::gait::evaluate::{Balance, CostSettings, record};
 use re_gait::gait::motion::{Motion, Stage};
-use re_gait::gait::plan::SET_DOWN_RATIO;
-use re_gait::gait::plan::SampleScratch;
 use re_gait::gait::servo::ServoModel;
 use re_gait::gait::walker::{CHECK_STEPS, WalkError, check_walk, shift_duration};
 use re_gait::gait::{GaitContext, GaitPlan, GaitSample, KeyPoses, Setpoint, StandPose, Walker};
 use re_gait::gait::{Phase, WalkState};
+use re_gait::gait::{SET_DOWN_RATIO, SampleScratch};
 use re_gait::model::{Placement, Robot, Side};
 use re_gait::params::Params;
 use std::path::Path;

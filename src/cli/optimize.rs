@@ -125,10 +125,10 @@ pub fn robot_for(params: &Params) -> Result<Robot> {
 
 /// The robot context for `params`.
 pub fn context_for(params: &Params) -> Result<Arc<GaitContext>> {
-    Ok(GaitContext::from_params(
+    Ok(Arc::new(GaitContext::standing(
         Arc::new(robot_for(params)?),
-        params,
-    )?)
+        params.stand.pelvis_drop_m,
+    )?))
 }
 
 /// The problem for `params`, warm-started from `warm` when given.

@@ -19,8 +19,10 @@
 //! compare across runs. An infeasible gait costs `PENALTY * (1 + violation)` more, so every
 //! feasible gait ranks above every infeasible one and less violation ranks above more.
 
+use super::context::GaitContext;
 use super::motion::Motion;
-use super::plan::{GaitContext, GaitPlan, GaitSample, SampleScratch};
+use super::plan::GaitPlan;
+use super::sampling::{GaitSample, SampleScratch};
 use super::servo::ServoModel;
 use crate::model::IkError;
 use std::sync::Arc;
@@ -272,13 +274,7 @@ impl EvalScratch {
 
     /// Buffers for `plan`'s robot.
     pub fn new(plan: &GaitPlan) -> Self {
-        let dof = plan.context().robot.dof();
-        Self {
-            sample: GaitSample::new(dof),
-            sampling: plan.scratch(),
-            tau: vec![0.0; dof],
-            last: SampleDiagnostics::default(),
-        }
+        Self::for_context(plan.context())
     }
 }
 
@@ -539,7 +535,7 @@ fn contact_wrenches(
     stance_c: &Point3<f64>,
     swing_c: &Point3<f64>,
     share: f64,
-    ctx: &super::plan::GaitContext,
+    ctx: &GaitContext,
     tot: &mut Totals,
     bad: &mut bool,
 ) -> [ExternalWrench; 2] {
@@ -610,7 +606,7 @@ fn margin_of(poly: &crate::model::ConvexPolygon, z: &Point2<f64>, balance: Balan
 
 /// GC1 in single support: the swing sole stays above the floor and clear of the stance foot.
 fn swing_geometry(
-    ctx: &super::plan::GaitContext,
+    ctx: &GaitContext,
     ws: &crate::model::Workspace,
     stance: Side,
     tot: &mut Totals,

@@ -3,7 +3,7 @@
 //! `re-gait export` start from it.
 
 use super::evaluate::Evaluation;
-use super::plan::{GaitContext, GaitSpec, KeyPoses};
+use super::{GaitContext, GaitSpec, KeyPoses};
 use crate::optim::IterationReport;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;

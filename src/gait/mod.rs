@@ -1,19 +1,31 @@
 //! The gait: key poses joined by C2 cubic splines, the standing pose, and the walker that turns
 //! them into the stream of setpoints.
 
+pub mod context;
+pub mod error;
 pub mod evaluate;
 pub mod export;
 pub mod file;
+pub mod footsteps;
+pub mod key_poses;
 pub mod mirror;
 pub mod motion;
 pub mod plan;
+pub mod sampling;
 pub mod servo;
 pub mod setpoint;
+pub mod spec;
 pub mod spline;
 pub mod stand;
 pub mod walker;
 
-pub use plan::{GaitContext, GaitError, GaitPlan, GaitSample, GaitSpec, KeyPoses};
+pub use context::GaitContext;
+pub use error::GaitError;
+pub use footsteps::{SET_DOWN_RATIO, StepFrame, SwingPath};
+pub use key_poses::KeyPoses;
+pub use plan::GaitPlan;
+pub use sampling::{GaitSample, PoseSample, SampleScratch};
 pub use setpoint::{Phase, Setpoint};
+pub use spec::GaitSpec;
 pub use stand::{Legs, StandPose};
 pub use walker::{WalkState, Walker};

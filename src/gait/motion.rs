@@ -13,21 +13,19 @@
 //!   quintic onto the stand at rest over the new footprints.
 //!
 //! Joint velocities and accelerations are central differences in time, as in
-//! [`super::plan::GaitPlan::sample`]; the base motion follows from the stance sole being fixed.
+//! [`super::plan::GaitPlan::sample`] (both by [`super::sampling`]); the base motion follows from
+//! the stance sole being fixed.
 
-use super::plan::{
-    GaitContext, GaitPlan, GaitSample, PoseSample, SampleScratch, StepFrame, SwingPath, set_down,
-    sole_center, support_phase, swing_arc,
-};
+use super::context::GaitContext;
+use super::footsteps::{StepFrame, SwingPath, set_down, sole_center, support_phase, swing_arc};
+use super::plan::GaitPlan;
+use super::sampling::{DIFF_STEP_S, GaitSample, PoseSample, SampleScratch, central_differences};
 use super::setpoint::Phase;
 use super::spline::smoother_step;
 use crate::model::spatial::rotation_log;
 use crate::model::{IkError, Placement, Side};
 use nalgebra::{Rotation3, Vector3};
 use std::sync::Arc;
-
-/// Time step of the central differences, s (as in the gait plan).
-const H: f64 = 5e-4;
 
 /// A quintic Hermite segment: value, velocity and acceleration given at both ends.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -399,28 +397,8 @@ impl Motion {
         out: &mut GaitSample,
         s: &mut SampleScratch,
     ) -> Result<(), IkError> {
-        let ctx = self.plan.context().clone();
-        let mut mid = PoseSample {
-            q: std::mem::take(&mut out.q),
-            base: Placement::identity(),
-        };
-        let r = self.pose_at(u, &mut mid, s.tmp_mut());
-        out.q = mid.q;
-        let (stance, sole) = r?;
-        {
-            let (minus, plus, tmp) = s.pair_mut();
-            self.pose_at(u - H, minus, tmp)?;
-            self.pose_at(u + H, plus, tmp)?;
-        }
-        s.differences(&out.q, &mut out.qd, &mut out.qdd, H);
-        out.base = ctx.robot.base_for_fixed_link(
-            s.workspace_mut(),
-            ctx.feet.get(stance).sole,
-            &sole,
-            &out.q,
-            &out.qd,
-            &out.qdd,
-        );
+        let (stance, sole) = s.joint_motion(u, out, |u, pose, tmp| self.pose_at(u, pose, tmp))?;
+        s.base_motion(self.plan.context(), stance, &sole, out);
         out.t = u;
         out.stance = stance;
         let (phase, desired) = self.phase_at(u, stance);
@@ -536,24 +514,18 @@ fn gait_boundary(plan: &GaitPlan, g: f64, x: f64) -> Result<Boundary, IkError> {
         })
         .collect();
     let mut tmp = vec![0.0; n];
-    for (k, dt) in [-H, 0.0, H].iter().enumerate() {
+    for (k, dt) in [-DIFF_STEP_S, 0.0, DIFF_STEP_S].iter().enumerate() {
         plan.pose_at(g + dt, &mut poses[k], &mut tmp)?;
         poses[k].base.pos.x += x;
     }
     let c: Vec<[f64; 6]> = poses.iter().map(|p| coords(&reference, &p.base)).collect();
-    let d1 = |a: f64, c: f64| (c - a) / (2.0 * H);
-    let d2 = |a: f64, b: f64, c: f64| (c - 2.0 * b + a) / (H * H);
-    let q = [
-        poses[1].q.clone(),
-        (0..n).map(|j| d1(poses[0].q[j], poses[2].q[j])).collect(),
-        (0..n)
-            .map(|j| d2(poses[0].q[j], poses[1].q[j], poses[2].q[j]))
-            .collect(),
-    ];
-    let base = [
-        c[1],
-        std::array::from_fn(|k| d1(c[0][k], c[2][k])),
-        std::array::from_fn(|k| d2(c[0][k], c[1][k], c[2][k])),
-    ];
-    Ok(Boundary { q, base })
+    let (qd, qdd) = (0..n)
+        .map(|j| central_differences(poses[0].q[j], poses[1].q[j], poses[2].q[j]))
+        .unzip();
+    let base_d: [(f64, f64); 6] =
+        std::array::from_fn(|k| central_differences(c[0][k], c[1][k], c[2][k]));
+    Ok(Boundary {
+        q: [poses[1].q.clone(), qd, qdd],
+        base: [c[1], base_d.map(|(v, _)| v), base_d.map(|(_, a)| a)],
+    })
 }

@@ -9,9 +9,11 @@
 //! stop and a fresh start (both smooth), never in the middle of a step. Every gait is checked over
 //! a whole walk (start, steps, stop) before it is accepted: an infeasible gait is never applied.
 
+use super::context::GaitContext;
 use super::evaluate::{CostSettings, EvalScratch, Evaluation, Sampler, diagnose, record};
 use super::motion::{Motion, Stage};
-use super::plan::{GaitContext, GaitPlan, GaitSample, SampleScratch};
+use super::plan::GaitPlan;
+use super::sampling::{GaitSample, SampleScratch};
 use super::setpoint::{Phase, Setpoint};
 use super::stand::StandPose;
 use crate::model::{Feet, Robot, Side, zmp_from_wrench};

@@ -28,8 +28,8 @@
 mod figure;
 
 use super::svg::{escape, fmt_sig};
+use crate::gait::GaitPlan;
 use crate::gait::evaluate::SampleRecord;
-use crate::gait::plan::GaitPlan;
 use crate::gait::setpoint::Phase;
 use crate::model::{Placement, Robot};
 use figure::{Limb, Sole, Stroke, WorldFrame, world_frames};
