@@ -86,30 +86,17 @@ struct Transition {
 
 impl Transition {
     fn new(from: &Boundary, to: &Boundary, reference: Placement, d: f64) -> Transition {
+        // From (position, velocity, acceleration) `a` to `b`.
+        let join = |a: [f64; 3], b: [f64; 3]| Quintic::new(a[0], a[1], a[2], b[0], b[1], b[2], d);
         let joints = (0..from.q[0].len())
             .map(|j| {
-                Quintic::new(
-                    from.q[0][j],
-                    from.q[1][j],
-                    from.q[2][j],
-                    to.q[0][j],
-                    to.q[1][j],
-                    to.q[2][j],
-                    d,
+                join(
+                    from.q.each_ref().map(|v| v[j]),
+                    to.q.each_ref().map(|v| v[j]),
                 )
             })
             .collect();
-        let base = std::array::from_fn(|k| {
-            Quintic::new(
-                from.base[0][k],
-                from.base[1][k],
-                from.base[2][k],
-                to.base[0][k],
-                to.base[1][k],
-                to.base[2][k],
-                d,
-            )
-        });
+        let base = std::array::from_fn(|k| join(from.base.map(|v| v[k]), to.base.map(|v| v[k])));
         Transition {
             joints,
             base,
