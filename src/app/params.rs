@@ -96,22 +96,6 @@ impl Default for StandParams {
     }
 }
 
-/// The product's step: 4 cm long, 3 cm high, 0.6 s, 20 % double support.
-impl Default for GaitSpec {
-    fn default() -> Self {
-        GaitSpec {
-            step_length_m: 0.04,
-            step_height_m: 0.03,
-            step_period_s: 0.6,
-            double_support_ratio: 0.2,
-            apex_ratio: 0.5,
-            blend_ratio: 0.25,
-            arm_swing_rad: 0.0,
-            landing_clearance_m: 0.001,
-        }
-    }
-}
-
 /// The bounds of the `gait` section.
 fn validate_gait(g: &GaitSpec) -> Result<(), ParamError> {
     check("gait.step_length_m", g.step_length_m, 0.0, 0.12, "m")?;
