@@ -96,55 +96,68 @@ impl Default for StandParams {
     }
 }
 
-/// The bounds of the `gait` section.
+/// The bounds of the `gait` section: field, value, closed range, unit.
 fn validate_gait(g: &GaitSpec) -> Result<(), ParamError> {
-    check("gait.step_length_m", g.step_length_m, 0.0, 0.12, "m")?;
-    check("gait.step_height_m", g.step_height_m, 0.005, 0.08, "m")?;
-    check("gait.step_period_s", g.step_period_s, 0.2, 5.0, "s")?;
-    check(
-        "gait.double_support_ratio",
-        g.double_support_ratio,
-        0.05,
-        0.6,
-        "",
-    )?;
-    check("gait.apex_ratio", g.apex_ratio, 0.2, 0.8, "")?;
-    check("gait.blend_ratio", g.blend_ratio, 0.05, 0.45, "")?;
-    check("gait.arm_swing_rad", g.arm_swing_rad, 0.0, 0.6, "rad")?;
-    check(
-        "gait.landing_clearance_m",
-        g.landing_clearance_m,
-        0.0,
-        0.01,
-        "m",
-    )
+    let rules = [
+        ("gait.step_length_m", g.step_length_m, 0.0, 0.12, "m"),
+        ("gait.step_height_m", g.step_height_m, 0.005, 0.08, "m"),
+        ("gait.step_period_s", g.step_period_s, 0.2, 5.0, "s"),
+        (
+            "gait.double_support_ratio",
+            g.double_support_ratio,
+            0.05,
+            0.6,
+            "",
+        ),
+        ("gait.apex_ratio", g.apex_ratio, 0.2, 0.8, ""),
+        ("gait.blend_ratio", g.blend_ratio, 0.05, 0.45, ""),
+        ("gait.arm_swing_rad", g.arm_swing_rad, 0.0, 0.6, "rad"),
+        (
+            "gait.landing_clearance_m",
+            g.landing_clearance_m,
+            0.0,
+            0.01,
+            "m",
+        ),
+    ];
+    for (field, value, lo, hi, unit) in rules {
+        check(field, value, lo, hi, unit)?;
+    }
+    Ok(())
 }
 
-/// The bounds of the `cost` section.
+/// The bounds of the `cost` section (in the order the fields were checked before: the first
+/// broken one is named).
 fn validate_cost(c: &CostSettings) -> Result<(), ParamError> {
     check("cost.zmp_weight", c.zmp_weight, 0.0, 1.0, "")?;
     check_open("cost.zmp_scale_m", c.zmp_scale_m, 0.0, 1.0, "m")?;
-    check(
-        "cost.servo_stall_error_rad",
-        c.servo_stall_error_rad,
-        0.0,
-        0.35,
-        "rad",
-    )?;
-    check(
-        "cost.max_pelvis_tilt_rad",
-        c.max_pelvis_tilt_rad,
-        0.01,
-        std::f64::consts::PI,
-        "rad",
-    )?;
-    check(
-        "cost.rotor_inertia_kg_m2",
-        c.rotor_inertia_kg_m2,
-        0.0,
-        1.0,
-        "kg m^2",
-    )?;
+    let pi = std::f64::consts::PI;
+    let closed = [
+        (
+            "cost.servo_stall_error_rad",
+            c.servo_stall_error_rad,
+            0.0,
+            0.35,
+            "rad",
+        ),
+        (
+            "cost.max_pelvis_tilt_rad",
+            c.max_pelvis_tilt_rad,
+            0.01,
+            pi,
+            "rad",
+        ),
+        (
+            "cost.rotor_inertia_kg_m2",
+            c.rotor_inertia_kg_m2,
+            0.0,
+            1.0,
+            "kg m^2",
+        ),
+    ];
+    for (field, value, lo, hi, unit) in closed {
+        check(field, value, lo, hi, unit)?;
+    }
     check_open("cost.torque_scale_nm", c.torque_scale_nm, 0.0, 100.0, "N m")?;
     check_int(
         "cost.samples_per_step",
