@@ -34,7 +34,15 @@ pub enum ParamError {
         /// What it should be.
         expected: &'static str,
     },
-    /// The file could not be read or parsed.
+    /// The file could not be read.
+    #[error("cannot read params file {path}: {message}")]
+    Read {
+        /// The file.
+        path: String,
+        /// Why.
+        message: String,
+    },
+    /// The file could not be parsed.
     #[error("params file {path}: {message}")]
     File {
         /// The file.
@@ -546,7 +554,7 @@ impl Params {
 
     /// Read and validate a params file.
     pub fn from_file(path: &Path) -> Result<Params, ParamError> {
-        let text = std::fs::read_to_string(path).map_err(|e| ParamError::File {
+        let text = std::fs::read_to_string(path).map_err(|e| ParamError::Read {
             path: path.display().to_string(),
             message: e.to_string(),
         })?;
