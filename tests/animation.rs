@@ -1,9 +1,9 @@
 //! The stick-figure animation (`animation.svg`) that `re-gait optimize --out` and `re-gait export`
 //! write: read back by independent programs and checked against the walk it shows.
 //!
-//! The SVG is parsed by Python's `xml.etree.ElementTree` (`tests/peers/svg_dump.py`), so it must
-//! be well-formed XML; the drawn link positions are compared with Pinocchio's forward kinematics
-//! (`tests/peers/pin_check.py`) of the same instants of `walk.csv`. Both run in the peers' venv:
+//! The SVG is parsed by an XML parser (`roxmltree`), so it must be well-formed XML; the drawn link
+//! positions are compared with Pinocchio's forward kinematics (`tests/peers/pin_check.py`) of the
+//! same instants of `walk.csv`, run in the peers' venv:
 //!
 //! ```text
 //! RE_GAIT_PYTHON="$(tests/peers/setup_venv.sh | tail -n1)" cargo test --test animation
@@ -25,8 +25,8 @@ const PX_TOL: f64 = 0.11;
 fn python() -> String {
     std::env::var("RE_GAIT_PYTHON").unwrap_or_else(|_| {
         panic!(
-            "RE_GAIT_PYTHON is not set. This test reads the animation with Python's XML parser \
-             and compares it with Pinocchio, and needs the peers' venv: run\n\n    \
+            "RE_GAIT_PYTHON is not set. This test compares the animation with Pinocchio, and \
+             needs the peers' venv: run\n\n    \
              RE_GAIT_PYTHON=\"$(tests/peers/setup_venv.sh | tail -n1)\" cargo test\n\n(the test \
              command in the README), or point RE_GAIT_PYTHON at a Python with pin 4.1.0 installed."
         )
@@ -61,7 +61,7 @@ fn run_python(script: &str, args: &[&Path]) {
     );
 }
 
-/// One drawn element, as the Python reader saw it.
+/// One drawn element, as the XML reader saw it.
 struct Element {
     tag: String,
     id: String,
@@ -200,6 +200,45 @@ impl Run {
     }
 }
 
+/// The `<svg>` element's attributes, and every element with an id, `data-phase` or `data-frame`
+/// with its `<animate>` children; panics if the document is not well-formed SVG.
+fn read_svg(text: &str) -> (BTreeMap<String, String>, Vec<Element>) {
+    let doc = roxmltree::Document::parse(text)
+        .unwrap_or_else(|e| panic!("animation.svg is not well-formed XML: {e}"));
+    let root = doc.root_element();
+    assert!(
+        root.has_tag_name(("http://www.w3.org/2000/svg", "svg")),
+        "root element is {:?}, not an SVG <svg>",
+        root.tag_name()
+    );
+    let attrs = |n: roxmltree::Node| -> BTreeMap<String, String> {
+        n.attributes()
+            .map(|a| (a.name().to_string(), a.value().to_string()))
+            .collect()
+    };
+    let elements = root
+        .descendants()
+        .filter(|n| {
+            n.is_element()
+                && ["id", "data-phase", "data-frame"]
+                    .iter()
+                    .any(|a| n.has_attribute(*a))
+        })
+        .map(|n| Element {
+            tag: n.tag_name().name().to_string(),
+            id: n.attribute("id").unwrap_or_default().to_string(),
+            attrs: attrs(n),
+            text: n.text().unwrap_or_default().trim().to_string(),
+            animations: n
+                .children()
+                .filter(|c| c.has_tag_name("animate"))
+                .map(attrs)
+                .collect(),
+        })
+        .collect();
+    (attrs(root), elements)
+}
+
 fn run() -> &'static Run {
     static RUN: OnceLock<Run> = OnceLock::new();
     RUN.get_or_init(|| {
@@ -218,34 +257,8 @@ fn run() -> &'static Run {
         let svg_bytes = std::fs::metadata(&svg)
             .unwrap_or_else(|e| panic!("optimize wrote no animation.svg: {e}"))
             .len() as usize;
-        let dump = dir.join("animation.json");
-        run_python("svg_dump.py", &[&svg, &dump]);
-        let v: Value = serde_json::from_str(&std::fs::read_to_string(&dump).expect("dump"))
-            .expect("svg_dump.py wrote invalid JSON");
-        let map = |v: &Value| -> BTreeMap<String, String> {
-            v.as_object()
-                .expect("object")
-                .iter()
-                .map(|(k, v)| (k.clone(), v.as_str().unwrap_or_default().to_string()))
-                .collect()
-        };
-        let elements = v["elements"]
-            .as_array()
-            .expect("elements")
-            .iter()
-            .map(|e| Element {
-                tag: e["tag"].as_str().unwrap_or_default().into(),
-                id: e["id"].as_str().unwrap_or_default().into(),
-                attrs: map(&e["attrs"]),
-                text: e["text"].as_str().unwrap_or_default().into(),
-                animations: e["animations"]
-                    .as_array()
-                    .expect("animations")
-                    .iter()
-                    .map(map)
-                    .collect(),
-            })
-            .collect();
+        let text = std::fs::read_to_string(&svg).expect("animation.svg");
+        let (root, elements) = read_svg(&text);
         let csv = std::fs::read_to_string(dir.join("walk.csv")).expect("walk.csv");
         let mut lines = csv.lines();
         let header = lines
@@ -260,7 +273,7 @@ fn run() -> &'static Run {
         Run {
             dir,
             svg_bytes,
-            root: map(&v["root"]),
+            root,
             elements,
             header,
             rows,

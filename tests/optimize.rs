@@ -286,11 +286,13 @@ fn binary_optimize_export_and_evaluate() {
         "zmp.svg",
     ] {
         let text = std::fs::read_to_string(dir.join(svg)).unwrap_or_else(|_| panic!("{svg}"));
-        let t = text.trim_start();
+        let doc = roxmltree::Document::parse(&text)
+            .unwrap_or_else(|e| panic!("{svg} is not well-formed XML: {e}"));
         assert!(
-            t.starts_with("<svg") || t.starts_with("<?xml"),
-            "{svg} starts {:?}",
-            &t[..t.len().min(40)]
+            doc.root_element()
+                .has_tag_name(("http://www.w3.org/2000/svg", "svg")),
+            "{svg}: root {:?}",
+            doc.root_element().tag_name()
         );
     }
 

@@ -30,12 +30,12 @@ impl Limb {
         }
     }
 
-    pub(super) fn colour(self) -> &'static str {
-        match self {
+    pub(super) fn colour(self) -> String {
+        crate::report::common::hex(match self {
             Limb::Left => super::LEFT_COLOUR,
             Limb::Centre => super::CENTRE_COLOUR,
             Limb::Right => super::RIGHT_COLOUR,
-        }
+        })
     }
 
     pub(super) fn name(self) -> &'static str {

@@ -27,13 +27,14 @@
 
 mod figure;
 
-use super::svg::{escape, fmt_sig};
+use super::common::{GREY, PALETTE, escape, finite_bounds, fmt_px as px, fmt_sig, hex, text_width};
 use crate::gait::evaluate::SampleRecord;
 use crate::gait::plan::GaitPlan;
 use crate::gait::setpoint::Phase;
 use crate::model::{Placement, Robot};
 use figure::{Limb, Sole, Stroke, WorldFrame, world_frames};
 use nalgebra::Point3;
+use plotters::style::RGBColor;
 use std::fmt::Write as _;
 
 /// Frames per second of the animation unless told otherwise.
@@ -54,11 +55,12 @@ const BOTTOM: f64 = 72.0;
 /// Length of the scale bar, m.
 const SCALE_BAR_M: f64 = 0.1;
 
-const LEFT_COLOUR: &str = "#1f77b4";
-const RIGHT_COLOUR: &str = "#d62728";
-const CENTRE_COLOUR: &str = "#555555";
-const ZMP_COLOUR: &str = "#2ca02c";
-const COM_COLOUR: &str = "#9467bd";
+/// Colours from the report palette: blue left, red right, grey centre, green ZMP, purple COM.
+const LEFT_COLOUR: RGBColor = PALETTE[0];
+const RIGHT_COLOUR: RGBColor = PALETTE[3];
+const CENTRE_COLOUR: RGBColor = GREY;
+const ZMP_COLOUR: RGBColor = PALETTE[2];
+const COM_COLOUR: RGBColor = PALETTE[4];
 
 /// One drawn instant of the motion.
 #[derive(Clone, Debug, PartialEq)]
@@ -217,12 +219,7 @@ struct Layout {
 }
 
 fn bounds(values: impl Iterator<Item = f64>) -> (f64, f64) {
-    let (lo, hi) = values
-        .filter(|v| v.is_finite())
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| {
-            (l.min(v), h.max(v))
-        });
-    if lo <= hi { (lo, hi) } else { (-0.1, 0.1) }
+    finite_bounds(values).unwrap_or((-0.1, 0.1))
 }
 
 fn layout(frames: &[WorldFrame]) -> Layout {
@@ -266,18 +263,6 @@ fn layout(frames: &[WorldFrame]) -> Layout {
 
 // ---------------------------------------------------------------------------------------------
 // Writing
-
-/// A pixel coordinate rounded to 0.1 px, trailing `.0` dropped, never `-0`.
-fn px(v: f64) -> String {
-    let v = if v.is_finite() {
-        v.clamp(-1e5, 1e5)
-    } else {
-        0.0
-    };
-    let s = format!("{v:.1}");
-    let s = s.strip_suffix(".0").unwrap_or(&s);
-    if s == "-0" { "0".into() } else { s.into() }
-}
 
 fn points_attr(pts: impl Iterator<Item = (f64, f64)>) -> String {
     let v: Vec<String> = pts.map(|(x, y)| format!("{},{}", px(x), px(y))).collect();
@@ -573,6 +558,7 @@ fn floor(s: &mut String, p: &Panel) {
 
 /// The centre of mass (with a dashed drop line to its ground projection) and the ZMP.
 fn balance(s: &mut String, p: &Panel, world: &[WorldFrame], clock: &Clock) {
+    let (com_colour, zmp_colour) = (hex(COM_COLOUR), hex(ZMP_COLOUR));
     let id = p.view.id();
     let ground = |across: f64| (p.floor_px(across), p.floor);
     let com: Vec<(f64, f64)> = world.iter().map(|w| p.px(&w.com)).collect();
@@ -585,7 +571,7 @@ fn balance(s: &mut String, p: &Panel, world: &[WorldFrame], clock: &Clock) {
         s,
         "polyline",
         &format!(
-            "id=\"{id}-com-drop\" fill=\"none\" stroke=\"{COM_COLOUR}\" stroke-dasharray=\"3 2\""
+            "id=\"{id}-com-drop\" fill=\"none\" stroke=\"{com_colour}\" stroke-dasharray=\"3 2\""
         ),
         &drop,
         clock,
@@ -620,24 +606,25 @@ fn balance(s: &mut String, p: &Panel, world: &[WorldFrame], clock: &Clock) {
         s,
         "com",
         &com,
-        &format!("r=\"5\" fill=\"#ffffff\" stroke=\"{COM_COLOUR}\" stroke-width=\"2\""),
+        &format!("r=\"5\" fill=\"#ffffff\" stroke=\"{com_colour}\" stroke-width=\"2\""),
     );
     circle(
         s,
         "com-ground",
         &com_ground,
-        &format!("r=\"4.5\" fill=\"none\" stroke=\"{COM_COLOUR}\" stroke-width=\"1.5\""),
+        &format!("r=\"4.5\" fill=\"none\" stroke=\"{com_colour}\" stroke-width=\"1.5\""),
     );
-    circle(s, "zmp", &zmp, &format!("r=\"3.5\" fill=\"{ZMP_COLOUR}\""));
+    circle(s, "zmp", &zmp, &format!("r=\"3.5\" fill=\"{zmp_colour}\""));
 }
 
 /// The legend row and the scale bar below the panels.
 fn legend(s: &mut String, lay: &Layout) {
+    let (com, zmp_colour) = (hex(COM_COLOUR), hex(ZMP_COLOUR));
     let side = &lay.panels[0];
     let mut y = side.top + side.height + 20.0;
     let mut x = MARGIN;
     let mut entry = |s: &mut String, swatch: String, label: &str| {
-        let w = 40.0 + super::svg::text_width(label, 11.0);
+        let w = 40.0 + text_width(label, 11.0);
         if x + w > lay.width - MARGIN && x > MARGIN {
             (x, y) = (MARGIN, y + 20.0);
         }
@@ -666,20 +653,20 @@ fn legend(s: &mut String, lay: &Layout) {
     }
     entry(
         s,
-        format!("<circle cx=\"7\" cy=\"0\" r=\"3.5\" fill=\"{ZMP_COLOUR}\"/>"),
+        format!("<circle cx=\"7\" cy=\"0\" r=\"3.5\" fill=\"{zmp_colour}\"/>"),
         "ZMP",
     );
     entry(
         s,
         format!(
-            "<circle cx=\"7\" cy=\"0\" r=\"5\" fill=\"#ffffff\" stroke=\"{COM_COLOUR}\" stroke-width=\"2\"/>"
+            "<circle cx=\"7\" cy=\"0\" r=\"5\" fill=\"#ffffff\" stroke=\"{com}\" stroke-width=\"2\"/>"
         ),
         "centre of mass",
     );
     entry(
         s,
         format!(
-            "<circle cx=\"7\" cy=\"0\" r=\"4.5\" fill=\"none\" stroke=\"{COM_COLOUR}\" stroke-width=\"1.5\"/>"
+            "<circle cx=\"7\" cy=\"0\" r=\"4.5\" fill=\"none\" stroke=\"{com}\" stroke-width=\"1.5\"/>"
         ),
         "its ground projection",
     );
@@ -772,13 +759,5 @@ mod tests {
         let one = animation_svg(&r, &[frame(&r, 0.0)], &opts);
         assert!(!one.contains("<animate"));
         assert!(one.contains("id=\"side-sole-left\""));
-    }
-
-    #[test]
-    fn px_rounds_to_a_tenth() {
-        assert_eq!(px(12.34), "12.3");
-        assert_eq!(px(12.0), "12");
-        assert_eq!(px(-0.04), "0");
-        assert_eq!(px(f64::NAN), "0");
     }
 }
