@@ -1,45 +1,46 @@
 //! The optimiser on the real problem: feasibility of the default run, determinism, the paper
 //! preset's convergence, and the binary's optimize / export / evaluate workflow.
 
-use re_gait::gait::GaitContext;
-use re_gait::gait::evaluate::record;
-use re_gait::gait::file::GaitFile;
+use re_gait::app::GaitProblem;
+use re_gait::app::gait_file::GaitFile;
+use re_gait::app::params::Params;
+use re_gait::app::pipeline::{problem_for, run_configured};
+use re_gait::gait::evaluate::{Evaluation, record};
 use re_gait::gait::walker::{CHECK_STEPS, check_walk};
 use re_gait::model::Robot;
-use re_gait::optim::{GaitProblem, Problem, RunResult, Silent, run_configured};
-use re_gait::params::Params;
-use std::path::PathBuf;
+use re_gait::optim::{Problem, RunResult, Silent};
 use std::process::{Command, Stdio};
 use std::sync::Arc;
 
-const BIN: &str = env!("CARGO_BIN_EXE_re-gait");
+mod common;
 
+use common::{BIN, TempDir, output_ok};
+
+/// The problem as `re-gait optimize` builds it, with the URDF the params name read from the
+/// checked-in file.
 fn problem(params: &Params) -> GaitProblem {
+    let mut params = params.clone();
     let rel = if params.urdf.is_empty() {
         "urdf/robo_erectus.urdf"
     } else {
         params.urdf.as_str()
     };
-    let path = format!("{}/{}", env!("CARGO_MANIFEST_DIR"), rel);
-    let robot = Arc::new(Robot::from_urdf_file(path).expect("urdf"));
-    let ctx = GaitContext::from_params(robot, params).expect("context");
-    GaitProblem::from_params(ctx, params, None).expect("problem")
+    params.urdf = format!("{}/{}", env!("CARGO_MANIFEST_DIR"), rel);
+    problem_for(&params, None).expect("problem")
 }
 
-/// The same call as `re-gait optimize` makes (`optim::run_configured`: the eda by default,
+/// The same call as `re-gait optimize` makes (`app::pipeline::run_configured`: the eda by default,
 /// PBILc for the paper preset), with the iteration count and thread count overridden.
-fn optimise(params: &Params, problem: &GaitProblem, iterations: u32, threads: usize) -> RunResult {
+fn optimise(
+    params: &Params,
+    problem: &GaitProblem,
+    iterations: u32,
+    threads: usize,
+) -> RunResult<Evaluation> {
     let mut o = params.optimizer;
     o.iterations = iterations;
     o.threads = threads as u32;
     run_configured(&o, problem, o.seed, &mut Silent).expect("valid optimiser settings")
-}
-
-fn temp_dir(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("re_gait_test_{}_{tag}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).expect("temp dir");
-    d
 }
 
 #[test]
@@ -70,11 +71,7 @@ fn default_optimisation_is_feasible_at_1khz() {
     let plan = p.plan(&r.best.x).expect("best repairs");
     // The node's check before it applies a gait: the whole walk (stand, start, 4 steps, stop,
     // stand) at 1 kHz against the bounds themselves (the search kept a margin inside them).
-    let walk = check_walk(
-        &Arc::new(plan.clone()),
-        &params.cost.settings(),
-        CHECK_STEPS,
-    );
+    let walk = check_walk(&Arc::new(plan.clone()), &params.cost, CHECK_STEPS);
     assert!(
         walk.feasible,
         "the node would refuse the default gait: {:?}",
@@ -126,7 +123,7 @@ fn same_seed_same_result_any_thread_count() {
     let a = optimise(&params, &p, 5, 2);
     let b = optimise(&params, &p, 5, 2);
     let c = optimise(&params, &p, 5, 1);
-    let bits = |r: &RunResult| {
+    let bits = |r: &RunResult<Evaluation>| {
         (
             r.best.x.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
             r.best.eval.cost.to_bits(),
@@ -217,16 +214,12 @@ fn csv_header_expected(names: &[String]) -> Vec<String> {
 
 #[test]
 fn binary_optimize_export_and_evaluate() {
-    let dir = temp_dir("opt");
-    let out = Command::new(BIN)
-        .args(["optimize", "--iterations", "3", "--quiet", "--out"])
-        .arg(&dir)
-        .output()
-        .expect("run re-gait");
-    assert!(
-        out.status.success(),
-        "optimize failed: {}",
-        String::from_utf8_lossy(&out.stderr)
+    let dir = TempDir::new("opt");
+    output_ok(
+        Command::new(BIN)
+            .args(["optimize", "--iterations", "3", "--quiet", "--out"])
+            .arg(dir.path()),
+        "optimize",
     );
     let gait = std::fs::read_to_string(dir.join("gait.yaml")).expect("gait.yaml");
     let file = GaitFile::from_yaml(&gait).expect("gait.yaml parses");
@@ -297,18 +290,14 @@ fn binary_optimize_export_and_evaluate() {
     }
 
     // Export reproduces the trajectory.
-    let dir2 = temp_dir("export");
-    let out = Command::new(BIN)
-        .arg("export")
-        .arg(dir.join("gait.yaml"))
-        .arg("--out")
-        .arg(&dir2)
-        .output()
-        .expect("run export");
-    assert!(
-        out.status.success(),
-        "export failed: {}",
-        String::from_utf8_lossy(&out.stderr)
+    let dir2 = TempDir::new("export");
+    output_ok(
+        Command::new(BIN)
+            .arg("export")
+            .arg(dir.join("gait.yaml"))
+            .arg("--out")
+            .arg(dir2.path()),
+        "export",
     );
     let csv2 = std::fs::read_to_string(dir2.join("trajectory.csv")).expect("exported csv");
     assert!(
@@ -374,9 +363,6 @@ fn binary_optimize_export_and_evaluate() {
         p.dim()
     );
     assert!(!err.contains("panicked"), "{err}");
-
-    let _ = std::fs::remove_dir_all(&dir);
-    let _ = std::fs::remove_dir_all(&dir2);
 }
 
 fn evaluate_stdin(input: &str) -> (bool, String, String) {

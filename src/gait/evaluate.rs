@@ -22,7 +22,12 @@
 use super::motion::Motion;
 use super::plan::{GaitContext, GaitPlan, GaitSample, SampleScratch};
 use super::servo::ServoModel;
-use crate::model::IkError;
+use super::setpoint::Phase;
+use crate::model::{
+    ExternalWrench, GRAVITY, IkError, JointState, Side, Wrench, contact::at_point, split_weighted,
+    zmp_from_wrench,
+};
+use nalgebra::{Point2, Point3};
 use std::sync::Arc;
 
 /// Anything that gives full kinematic samples of a robot's motion over time.
@@ -61,11 +66,6 @@ impl Sampler for Motion {
         self.sample(t, out, s)
     }
 }
-use super::setpoint::Phase;
-use crate::model::{
-    ExternalWrench, GRAVITY, Side, Wrench, contact::at_point, split_weighted, zmp_from_wrench,
-};
-use nalgebra::{Point2, Point3};
 
 /// Added to the cost of an infeasible gait, times (1 + its normalised violation).
 pub const PENALTY: f64 = 1e3;
@@ -80,47 +80,72 @@ pub enum Balance {
     Sagittal,
 }
 
-/// How a gait is scored.
+/// How a gait is scored: the cost of eq. (12), the balance constraint and the servo model. Its
+/// serde form is the `cost:` section of the params file and of `gait.yaml`; every field has a
+/// default ([`CostSettings::default`], the product's settings), unknown keys are errors, and the
+/// bounds are checked by the params' validator.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
 pub struct CostSettings {
     /// beta_f, the ZMP weight in [0, 1]; the torque weight is 1 - beta_f.
     pub zmp_weight: f64,
-    /// ZMP deviation that costs 1/2, m.
+    /// ZMP deviation that costs 1/2, m, in (0, 1].
     pub zmp_scale_m: f64,
-    /// Joint torque that costs 1, N m.
+    /// Joint torque that costs 1, N m, in (0, 100].
     pub torque_scale_nm: f64,
-    /// Samples per step (the paper's s_n is 10 per gait).
-    pub samples_per_step: usize,
-    /// The ZMP must stay this far inside the support polygon, m.
+    /// Samples per step, in [5, 10000] (the paper's s_n = 10 per gait is 5 per step).
+    pub samples_per_step: u32,
+    /// The ZMP must stay this far inside the support polygon, m, in [0, 0.05].
     pub min_zmp_margin_m: f64,
-    /// Full or sagittal balance.
+    /// `full` (x and y) or `sagittal` (x only, the paper's planar model).
     pub balance: Balance,
-    /// Largest tilt of the pelvis (the URDF root) from upright, rad: the angle between its z
-    /// axis and the vertical. Written before it existed, gait files read no limit (pi).
-    #[serde(default = "no_tilt_limit")]
+    /// The servos' proportional band: angle error at stall torque, rad, in [0, 0.35]; 0 turns the
+    /// servo model off (see [`super::servo`]): commands are then the planned angles.
+    pub servo_stall_error_rad: f64,
+    /// Rotor inertia reflected to each joint, kg m^2, in [0, 1]: actuator torques are the
+    /// rigid-body torques plus this times the joint acceleration.
+    pub rotor_inertia_kg_m2: f64,
+    /// Largest tilt of the pelvis (the URDF root) from upright, rad, in [0.01, pi]: the angle
+    /// between its z axis and the vertical (the torso sits on the pelvis).
     pub max_pelvis_tilt_rad: f64,
     /// Keep this fraction inside the torque, speed and tilt bounds (and `fraction x 10 mm` more
     /// ZMP margin), in [0, 0.1): the optimiser's setting, so that the whole walk, checked at
-    /// 1 kHz against the bounds themselves, passes where the search sampled more coarsely.
-    #[serde(default)]
+    /// 1 kHz against the bounds themselves, passes where the search sampled more coarsely. Not a
+    /// parameter: the optimisation problem sets it.
+    #[serde(skip)]
     pub constraint_margin: f64,
-    /// The servos: actuator torques include the reflected rotor inertia, and the commands the
-    /// node streams (planned angle plus the servo's give under load) must stay inside the joint
-    /// limits. Gait files written before it existed read as [`ServoModel::NONE`].
-    #[serde(default = "no_servo")]
-    pub servo: ServoModel,
+}
+
+impl Default for CostSettings {
+    fn default() -> Self {
+        let servo = ServoModel::default();
+        CostSettings {
+            zmp_weight: 0.5,
+            zmp_scale_m: 0.01,
+            torque_scale_nm: 1.0,
+            samples_per_step: 100,
+            min_zmp_margin_m: 0.005,
+            balance: Balance::Full,
+            servo_stall_error_rad: servo.stall_error_rad,
+            rotor_inertia_kg_m2: servo.rotor_inertia_kg_m2,
+            max_pelvis_tilt_rad: 10f64.to_radians(),
+            constraint_margin: 0.0,
+        }
+    }
+}
+
+impl CostSettings {
+    /// The servo model these settings describe.
+    pub fn servo(&self) -> ServoModel {
+        ServoModel {
+            stall_error_rad: self.servo_stall_error_rad,
+            rotor_inertia_kg_m2: self.rotor_inertia_kg_m2,
+        }
+    }
 }
 
 /// The ZMP margin that `constraint_margin = 1` would add, m.
 const ZMP_MARGIN_UNIT_M: f64 = 0.01;
-
-fn no_tilt_limit() -> f64 {
-    std::f64::consts::PI
-}
-
-fn no_servo() -> ServoModel {
-    ServoModel::NONE
-}
 
 /// How far a gait breaks each constraint, as the mean over samples of the amount beyond the
 /// bound (in the unit named), and the count of samples that break any.
@@ -302,7 +327,7 @@ pub fn evaluate(
     mut record: Option<&mut Vec<SampleRecord>>,
 ) -> Evaluation {
     let period = plan.spec().step_period_s;
-    let n = settings.samples_per_step.max(1);
+    let n = settings.samples_per_step.max(1) as usize;
     let mut tot = Totals {
         min_margin: f64::INFINITY,
         ..Default::default()
@@ -411,7 +436,11 @@ fn evaluate_sample(
     let smp = &s.sample;
     let ws = &mut s.sampling.ws;
     let total = robot.required_contact_wrench(
-        ws, &smp.base, &smp.q, &smp.qd, &smp.qdd, GRAVITY, &mut s.tau,
+        ws,
+        &smp.base,
+        JointState::new(&smp.q, &smp.qd, &smp.qdd),
+        GRAVITY,
+        &mut s.tau,
     );
     let mut bad = false;
     let stance = smp.stance;
@@ -455,15 +484,18 @@ fn evaluate_sample(
 
     // Joint torques with the contact wrench applied at the sole(s).
     let share = load_share(&stance_c, &swing_c, &desired);
-    let ext = contact_wrenches(
-        &total, double, stance, &stance_c, &swing_c, share, ctx, tot, &mut bad,
-    );
+    let support = Support {
+        double,
+        stance,
+        stance_c: &stance_c,
+        swing_c: &swing_c,
+        share,
+    };
+    let ext = contact_wrenches(&total, &support, ctx, tot, &mut bad);
     robot.rnea(
         ws,
         &smp.base,
-        &smp.q,
-        &smp.qd,
-        &smp.qdd,
+        JointState::new(&smp.q, &smp.qd, &smp.qdd),
         &ext[..if double { 2 } else { 1 }],
         GRAVITY,
         &mut s.tau,
@@ -474,7 +506,7 @@ fn evaluate_sample(
         bad = true;
     }
     let mut tsum = 0.0;
-    let servo = settings.servo;
+    let servo = settings.servo();
     for (j, joint) in robot.joints().iter().enumerate() {
         let l = &joint.limits;
         s.tau[j] = servo.actuator_torque(s.tau[j], smp.qdd[j]);
@@ -531,18 +563,32 @@ fn evaluate_sample(
     }
 }
 
-#[allow(clippy::too_many_arguments)]
-fn contact_wrenches(
-    total: &Wrench,
+/// Where a sample's contact wrench acts: the stance sole's centre, and in double support also the
+/// other sole's, with the stance foot's share of the load.
+struct Support<'a> {
     double: bool,
     stance: Side,
-    stance_c: &Point3<f64>,
-    swing_c: &Point3<f64>,
+    stance_c: &'a Point3<f64>,
+    swing_c: &'a Point3<f64>,
     share: f64,
-    ctx: &super::plan::GaitContext,
+}
+
+/// The feet's wrenches (FC2); a foot that would have to pull on the floor adds its pull to the
+/// violations and marks the sample bad.
+fn contact_wrenches(
+    total: &Wrench,
+    support: &Support<'_>,
+    ctx: &GaitContext,
     tot: &mut Totals,
     bad: &mut bool,
 ) -> [ExternalWrench; 2] {
+    let &Support {
+        double,
+        stance,
+        stance_c,
+        swing_c,
+        share,
+    } = support;
     let stance_link = ctx.feet.get(stance).sole;
     let swing_link = ctx.feet.get(stance.other()).sole;
     if !double {
