@@ -310,7 +310,7 @@ fn draw_legend(area: &Area2, entries: &[Entry]) -> DrawResult {
             ))?,
             Swatch::Line(colour, width, Some((dash, gap))) => {
                 area.draw(&DashedPathElement::new(
-                    vec![(x0, y), (x1, y)].into_iter(),
+                    vec![(x0, y), (x1, y)],
                     dash,
                     gap,
                     colour.stroke_width(width),

@@ -17,16 +17,17 @@
 //! - [`convergence_svg`] — the cost per iteration (best, mean and best-so-far), on a log axis
 //!   when every cost is positive and they span more than two decades.
 //!
-//! The conventions are shared ([`chart`]): plotters' ticks and grid, the legend in a column right
-//! of the plot (labels longer than 30 characters are cut), numbers in labels written with at most
-//! 4 significant digits. Non-finite values (NaN, ±inf) are skipped — the lines join the
-//! neighbouring finite points — and never written; a constant series gets a padded range; empty
-//! input still gives a valid document with a "no data" note. The stick-figure animation of a walk
-//! is in [`animation`]; what both share (palette, formatting) is in [`common`].
+//! The conventions are shared (the `chart` module): plotters' ticks and grid, tick labels with
+//! the digits the range needs, the legend in a column right of the plot (labels longer than 30
+//! characters are cut), numbers in legends and captions written with at most 4 significant digits.
+//! Non-finite values (NaN, ±inf) are skipped — the lines join the neighbouring finite points — and
+//! never written; a constant series gets a padded range; empty input still gives a valid document
+//! with a "no data" note. The stick-figure animation of a walk is in [`animation`]; what both share
+//! (palette, formatting) is in the `common` module.
 
 pub mod animation;
 mod chart;
-pub mod common;
+pub(crate) mod common;
 
 use chart::{Area, Axes, Figure, Line};
 use common::{GREY, PALETTE, finite_bounds, fmt_sig, pad_range};
