@@ -337,7 +337,10 @@ fn bad_input_exits_non_zero_with_one_clear_line() {
         let ros_args = vec!["--ros-args".into(), "--params-file".into(), path(&range)];
         let cases = [
             Case::new(params(&unknown), "servo_rate"),
-            Case::new(params(&range), "servo_rate_hz = 5000 is outside [1, 1000]"),
+            Case::new(
+                params(&range),
+                "node.servo_rate_hz = 5000 is out of bounds: must be a finite number in [1, 1000]",
+            ),
             Case::new(params(&malformed), "malformed.yaml"),
             Case::new(params(&typed), "many"),
             Case::new(
