@@ -10,10 +10,15 @@
 //! - [`model`]: the robot from its URDF: kinematics, dynamics, contact wrenches, ZMP.
 //! - [`gait`]: the standing pose, key poses and splines, the walker that streams setpoints.
 
+#[cfg(feature = "bags")]
 pub mod bag;
+#[cfg(feature = "ros")]
+pub mod exec;
 pub mod gait;
 pub mod model;
+#[cfg(feature = "ros")]
 pub mod msgs;
+#[cfg(feature = "ros")]
 pub mod node;
 pub mod optim;
 pub mod params;

@@ -1,30 +1,21 @@
 //! Wire types: the ROS 2 messages and services the node speaks, as serde structs whose field
-//! order is the CDR order. They match their `.msg` / `.srv` definitions field for field:
-//! `re_gait_msgs` (in `msgs/` of this repository, checked by the test below against the files
-//! themselves) and the standard `std_msgs`, `builtin_interfaces`, `trajectory_msgs`, `std_srvs`
-//! and `diagnostic_msgs`.
+//! order is the CDR order. Each is tied to its definition ([`RosMessage`], [`RosService`]), the
+//! `.msg`/`.srv` text kept once in `msgs/` (this package's `re_gait_msgs` and, under `msgs/std/`,
+//! the standard `std_msgs`, `builtin_interfaces`, `trajectory_msgs`, `std_srvs` and
+//! `diagnostic_msgs` the node uses); the test below checks every struct against its definition
+//! field for field. The DDS type name and the schema a bag stores come from the definition.
 //!
 //! These are kept apart from the computation types ([`crate::gait::Setpoint`]): the node converts
 //! at its edge.
+
+mod interface;
+
+pub use interface::{Definition, Kind, RosMessage, RosService};
 
 use ros2_client::Message;
 use serde::{Deserialize, Serialize};
 
 pub use ros2_client::builtin_interfaces::{Duration, Time};
-
-/// A ROS 2 type name as (package, type).
-pub type TypeName = (&'static str, &'static str);
-
-/// `trajectory_msgs/msg/JointTrajectory`.
-pub const JOINT_TRAJECTORY_TYPE: TypeName = ("trajectory_msgs", "JointTrajectory");
-/// `re_gait_msgs/msg/ZmpState`.
-pub const ZMP_STATE_TYPE: TypeName = ("re_gait_msgs", "ZmpState");
-/// `diagnostic_msgs/msg/DiagnosticArray`.
-pub const DIAGNOSTIC_ARRAY_TYPE: TypeName = ("diagnostic_msgs", "DiagnosticArray");
-/// `re_gait_msgs/srv/OptimizeGait`.
-pub const OPTIMIZE_GAIT_TYPE: TypeName = ("re_gait_msgs", "OptimizeGait");
-/// `std_srvs/srv/SetBool`.
-pub const SET_BOOL_TYPE: TypeName = ("std_srvs", "SetBool");
 
 /// `std_msgs/msg/Header`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -235,17 +226,56 @@ pub struct DiagnosticArray {
     pub status: Vec<DiagnosticStatus>,
 }
 
-impl Message for Header {}
-impl Message for JointTrajectoryPoint {}
-impl Message for JointTrajectory {}
-impl Message for ZmpState {}
+/// Ties a wire struct to its definition, and makes it a ros2-client message.
+macro_rules! message {
+    ($ty:ty, $def:ident) => {
+        impl RosMessage for $ty {
+            const DEFINITION: &'static Definition = &interface::$def;
+        }
+        impl Message for $ty {}
+    };
+}
+
+message!(Header, HEADER);
+message!(JointTrajectoryPoint, JOINT_TRAJECTORY_POINT);
+message!(JointTrajectory, JOINT_TRAJECTORY);
+message!(ZmpState, ZMP_STATE);
+message!(KeyValue, KEY_VALUE);
+message!(DiagnosticStatus, DIAGNOSTIC_STATUS);
+message!(DiagnosticArray, DIAGNOSTIC_ARRAY);
+
+// ros2-client makes its builtin types messages itself.
+impl RosMessage for Time {
+    const DEFINITION: &'static Definition = &interface::TIME;
+}
+impl RosMessage for Duration {
+    const DEFINITION: &'static Definition = &interface::DURATION;
+}
+
 impl Message for OptimizeGaitRequest {}
 impl Message for OptimizeGaitResponse {}
 impl Message for SetBoolRequest {}
 impl Message for SetBoolResponse {}
-impl Message for KeyValue {}
-impl Message for DiagnosticStatus {}
-impl Message for DiagnosticArray {}
+
+/// `re_gait_msgs/srv/OptimizeGait`.
+#[derive(Clone, Copy, Debug)]
+pub struct OptimizeGait;
+
+impl RosService for OptimizeGait {
+    type Request = OptimizeGaitRequest;
+    type Response = OptimizeGaitResponse;
+    const DEFINITION: &'static Definition = &interface::OPTIMIZE_GAIT;
+}
+
+/// `std_srvs/srv/SetBool`.
+#[derive(Clone, Copy, Debug)]
+pub struct SetBool;
+
+impl RosService for SetBool {
+    type Request = SetBoolRequest;
+    type Response = SetBoolResponse;
+    const DEFINITION: &'static Definition = &interface::SET_BOOL;
+}
 
 #[cfg(test)]
 mod schema_test {
@@ -257,7 +287,6 @@ mod schema_test {
 
     use super::*;
     use serde::ser::{self, Impossible, Serialize};
-    use std::collections::BTreeMap;
     use std::fmt;
 
     // --- the shape a serde value emits -------------------------------------------------------
@@ -466,111 +495,28 @@ mod schema_test {
 
     // --- the shape an interface definition declares ------------------------------------------
 
-    /// The standard definitions the node uses (field lines only, as in their `.msg` files).
-    const STANDARD: &[(&str, &str)] = &[
-        ("builtin_interfaces/Time", "int32 sec\nuint32 nanosec"),
-        ("builtin_interfaces/Duration", "int32 sec\nuint32 nanosec"),
-        (
-            "std_msgs/Header",
-            "builtin_interfaces/Time stamp\nstring frame_id",
-        ),
-        (
-            "trajectory_msgs/JointTrajectory",
-            "std_msgs/Header header\nstring[] joint_names\nJointTrajectoryPoint[] points",
-        ),
-        (
-            "trajectory_msgs/JointTrajectoryPoint",
-            "float64[] positions\nfloat64[] velocities\nfloat64[] accelerations\n\
-             float64[] effort\nbuiltin_interfaces/Duration time_from_start",
-        ),
-        ("std_srvs/SetBool_Request", "bool data"),
-        ("std_srvs/SetBool_Response", "bool success\nstring message"),
-        ("diagnostic_msgs/KeyValue", "string key\nstring value"),
-        (
-            "diagnostic_msgs/DiagnosticStatus",
-            "byte OK=0\nbyte WARN=1\nbyte ERROR=2\nbyte STALE=3\nbyte level\nstring name\n\
-             string message\nstring hardware_id\nKeyValue[] values",
-        ),
-        (
-            "diagnostic_msgs/DiagnosticArray",
-            "std_msgs/Header header\nDiagnosticStatus[] status",
-        ),
-    ];
-
-    /// Field lines of a definition: (type, name), comments, blank lines and constants dropped.
-    fn fields(text: &str) -> Vec<(String, String)> {
-        text.lines()
-            .map(|l| l.split('#').next().unwrap_or("").trim())
-            .filter(|l| !l.is_empty() && !l.contains('='))
-            .map(|l| {
-                let mut it = l.split_whitespace();
-                let ty = it.next().expect("a type").to_string();
-                let name = it
-                    .next()
-                    .unwrap_or_else(|| panic!("no field name in `{l}`"));
-                (ty, name.to_string())
-            })
-            .collect()
-    }
-
-    /// All definitions by `pkg/Type`: the standard ones and every file under `msgs/`.
-    fn definitions() -> BTreeMap<String, String> {
-        let mut defs: BTreeMap<String, String> = STANDARD
-            .iter()
-            .map(|(k, v)| (k.to_string(), v.to_string()))
-            .collect();
-        let root = concat!(env!("CARGO_MANIFEST_DIR"), "/msgs");
-        for (dir, ext) in [("msg", "msg"), ("srv", "srv")] {
-            let entries = std::fs::read_dir(format!("{root}/{dir}")).expect("msgs/ directory");
-            for e in entries {
-                let path = e.expect("directory entry").path();
-                if path.extension().and_then(|x| x.to_str()) != Some(ext) {
-                    continue;
-                }
-                let stem = path
-                    .file_stem()
-                    .and_then(|s| s.to_str())
-                    .expect("file name");
-                let text = std::fs::read_to_string(&path).expect("readable definition");
-                if ext == "msg" {
-                    defs.insert(format!("re_gait_msgs/{stem}"), text);
-                } else {
-                    let (req, resp) = text
-                        .split_once("\n---")
-                        .unwrap_or_else(|| panic!("{} lacks `---`", path.display()));
-                    defs.insert(format!("re_gait_msgs/{stem}_Request"), req.to_string());
-                    defs.insert(format!("re_gait_msgs/{stem}_Response"), resp.to_string());
-                }
-            }
-        }
-        defs
-    }
-
-    /// The shape a definition declares, nested types resolved (`Type` means `pkg/Type`).
-    fn declared(defs: &BTreeMap<String, String>, full: &str) -> Shape {
-        let pkg = full.split('/').next().expect("package");
-        let text = defs
-            .get(full)
-            .unwrap_or_else(|| panic!("no definition of {full}"));
+    /// The shape a definition's text declares, nested types resolved (`Type` means
+    /// `package/Type`).
+    fn declared(package: &str, text: &str) -> Shape {
         let mut out = Vec::new();
-        for (ty, name) in fields(text) {
-            let (base, seq) = match ty.strip_suffix("[]") {
-                Some(b) => (b, true),
-                None => (ty.as_str(), false),
+        for f in interface::fields(text) {
+            let elem = match f.nested(package) {
+                None => Shape::Prim(match f.base() {
+                    "byte" | "char" => "uint8",
+                    b => primitive_name(b),
+                }),
+                Some((pkg, name)) => {
+                    let d =
+                        interface::lookup(pkg, name).unwrap_or_else(|| panic!("no {pkg}/{name}"));
+                    declared(d.package, d.text)
+                }
             };
-            let elem = match base {
-                "bool" | "int8" | "int16" | "int32" | "int64" | "uint8" | "uint16" | "uint32"
-                | "uint64" | "float32" | "float64" | "string" => Shape::Prim(primitive_name(base)),
-                "byte" | "char" => Shape::Prim("uint8"),
-                t if t.contains('/') => declared(defs, t),
-                t => declared(defs, &format!("{pkg}/{t}")),
-            };
-            let s = if seq {
+            let s = if f.is_array() {
                 Shape::Seq(Box::new(elem))
             } else {
                 elem
             };
-            out.push((name, s));
+            out.push((f.name.to_string(), s));
         }
         Shape::Struct(out)
     }
@@ -582,7 +528,7 @@ mod schema_test {
         ]
         .into_iter()
         .find(|p| *p == t)
-        .expect("a primitive")
+        .unwrap_or_else(|| panic!("{t}: not a primitive the node uses"))
     }
 
     // --- samples: one element in every sequence, so the element type is seen ----------------
@@ -594,17 +540,32 @@ mod schema_test {
         }
     }
 
-    fn check<T: Serialize>(defs: &BTreeMap<String, String>, full: &str, sample: &T) {
+    fn check<T: Serialize>(name: &str, package: &str, text: &str, sample: &T) {
         assert_eq!(
             shape_of(sample),
-            declared(defs, full),
-            "the Rust struct for {full} does not match its definition"
+            declared(package, text),
+            "the Rust struct for {package}/{name} does not match its definition"
         );
+    }
+
+    fn check_message<T: RosMessage + Serialize>(sample: &T) {
+        let d = T::DEFINITION;
+        check(d.name, d.package, d.text, sample);
+    }
+
+    fn check_service<S: RosService>(request: &S::Request, response: &S::Response)
+    where
+        S::Request: Serialize,
+        S::Response: Serialize,
+    {
+        let d = S::DEFINITION;
+        let (q, a) = d.parts();
+        check(&format!("{}_Request", d.name), d.package, q, request);
+        check(&format!("{}_Response", d.name), d.package, a, response);
     }
 
     #[test]
     fn wire_structs_match_their_definitions() {
-        let defs = definitions();
         let point = JointTrajectoryPoint {
             positions: vec![0.0],
             velocities: vec![0.0],
@@ -612,64 +573,79 @@ mod schema_test {
             effort: vec![0.0],
             time_from_start: Duration::from_secs(1),
         };
+        check_message(&point);
+        check_message(&header());
+        check_message(&Time::new(1, 2));
+        check_message(&Duration::from_secs(1));
         let traj = JointTrajectory {
             header: header(),
             joint_names: vec!["j".into()],
             points: vec![point],
         };
-        check(&defs, "trajectory_msgs/JointTrajectory", &traj);
+        check_message(&traj);
         let zmp = ZmpState {
             header: header(),
             ..Default::default()
         };
-        check(&defs, "re_gait_msgs/ZmpState", &zmp);
-        check(
-            &defs,
-            "re_gait_msgs/OptimizeGait_Request",
-            &OptimizeGaitRequest::default(),
-        );
+        check_message(&zmp);
         let resp = OptimizeGaitResponse {
             joint_names: vec!["j".into()],
             key_poses: vec![0.0],
             ..Default::default()
         };
-        check(&defs, "re_gait_msgs/OptimizeGait_Response", &resp);
-        check(
-            &defs,
-            "std_srvs/SetBool_Request",
-            &SetBoolRequest::default(),
-        );
-        check(
-            &defs,
-            "std_srvs/SetBool_Response",
-            &SetBoolResponse::default(),
-        );
+        check_service::<OptimizeGait>(&OptimizeGaitRequest::default(), &resp);
+        check_service::<SetBool>(&SetBoolRequest::default(), &SetBoolResponse::default());
+        let status = DiagnosticStatus {
+            values: vec![KeyValue::default()],
+            ..Default::default()
+        };
+        check_message(&KeyValue::default());
+        check_message(&status);
         let diag = DiagnosticArray {
             header: header(),
-            status: vec![DiagnosticStatus {
-                values: vec![KeyValue::default()],
-                ..Default::default()
-            }],
+            status: vec![status],
         };
-        check(&defs, "diagnostic_msgs/DiagnosticArray", &diag);
+        check_message(&diag);
     }
 
     #[test]
-    fn every_interface_file_has_a_struct() {
-        // The structs checked above; a new file under msgs/ must be added there too.
-        let covered = [
-            "re_gait_msgs/ZmpState",
-            "re_gait_msgs/OptimizeGait_Request",
-            "re_gait_msgs/OptimizeGait_Response",
-        ];
-        for name in definitions()
-            .keys()
-            .filter(|k| k.starts_with("re_gait_msgs/"))
-        {
-            assert!(
-                covered.contains(&name.as_str()),
-                "{name} has no Rust struct"
-            );
+    fn every_interface_file_has_a_definition() {
+        // Every file under msgs/ (read from disk) is one of the definitions, and so has a wire
+        // struct checked above; a new file must be added to both.
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("msgs");
+        let mut files = Vec::new();
+        for dir in ["msg", "srv"] {
+            for e in std::fs::read_dir(root.join(dir)).expect("msgs/ directory") {
+                files.push(("re_gait_msgs".to_string(), e.expect("entry").path()));
+            }
+        }
+        for p in std::fs::read_dir(root.join("std")).expect("msgs/std/ directory") {
+            let p = p.expect("entry").path();
+            let pkg = p.file_name().and_then(|s| s.to_str()).expect("a package");
+            for e in std::fs::read_dir(&p).expect("a package directory") {
+                files.push((pkg.to_string(), e.expect("entry").path()));
+            }
+        }
+        let known: Vec<&Definition> = interface::MESSAGES
+            .iter()
+            .chain(interface::SERVICES)
+            .copied()
+            .collect();
+        assert_eq!(files.len(), known.len(), "{files:?}");
+        for (pkg, path) in files {
+            let stem = path.file_stem().and_then(|s| s.to_str()).expect("name");
+            let ext = path
+                .extension()
+                .and_then(|s| s.to_str())
+                .expect("extension");
+            let d = known
+                .iter()
+                .find(|d| d.package == pkg && d.name == stem)
+                .unwrap_or_else(|| panic!("{} has no definition", path.display()));
+            let kind = if ext == "srv" { Kind::Srv } else { Kind::Msg };
+            assert_eq!(d.kind, kind, "{}", path.display());
+            let text = std::fs::read_to_string(&path).expect("readable");
+            assert_eq!(d.text, text, "{}", path.display());
         }
     }
 
@@ -686,8 +662,7 @@ mod schema_test {
             message: String,
             success: bool,
         }
-        let defs = definitions();
-        let want = declared(&defs, "std_srvs/SetBool_Response");
+        let want = declared("std_srvs", SetBool::DEFINITION.parts().1);
         assert_eq!(
             shape_of(&Swapped {
                 success: true,

@@ -1,6 +1,7 @@
-//! rosbag2 bags without ROS: the node's recorder ([`record`]), a reader of MCAP and sqlite3 bags
-//! as `ros2 bag record` writes them ([`read`]), and a player that publishes a bag's messages at
-//! their recorded timing ([`replay`]).
+//! rosbag2 bags without ROS: a reader of MCAP and sqlite3 bags as `ros2 bag record` writes them
+//! ([`read`]), the recovery of a bag whose recorder was killed ([`recover`]), and, with the `ros`
+//! feature, the node's recorder (`record`) and a player that publishes a bag's messages at their
+//! recorded timing (`replay`).
 //!
 //! The format written is rosbag2's (format version 9): a directory holding `metadata.yaml` and
 //! one MCAP file with the `ros2` profile, chunked and compressed, one schema per type in
@@ -10,14 +11,21 @@
 pub mod mcap_file;
 pub mod metadata;
 pub mod read;
+#[cfg(feature = "ros")]
 pub mod record;
+pub mod recover;
+#[cfg(feature = "ros")]
 pub mod replay;
-pub mod schema;
 pub mod sqlite;
 
 pub use metadata::BagInfo;
 pub use read::{Bag, BagMessage, Summary, TopicInfo};
+#[cfg(feature = "ros")]
 pub use record::{Compression, RecordOptions, RecordStats, Recorder, Tap};
+
+/// The CDR (XCDR1) little-endian encapsulation header that begins every message a bag stores.
+#[cfg(feature = "ros")]
+pub(crate) const CDR_LE: [u8; 4] = [0, 1, 0, 0];
 
 use std::path::Path;
 
@@ -52,6 +60,7 @@ pub enum BagError {
         source: rusqlite::Error,
     },
     /// Publishing failed.
+    #[cfg(feature = "ros")]
     #[error("DDS: {0}")]
     Dds(String),
 }

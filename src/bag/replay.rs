@@ -7,9 +7,8 @@
 //! A reader thread reads ahead (decompressing chunks) so the publishing thread only waits and
 //! sends.
 
-use super::BagError;
 use super::read::{Bag, BagMessage, TopicInfo};
-use super::record::CDR_LE;
+use super::{BagError, CDR_LE};
 use ros2_client::qos::{Durability, History, WhenFull};
 use ros2_client::{
     Context, ContextOptions, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher,
@@ -221,7 +220,7 @@ pub fn replay(
     std::thread::Builder::new()
         .name("re_gait player spinner".into())
         .spawn(move || {
-            let _ = crate::node::exec::block_on(spinner.spin());
+            let _ = crate::exec::block_on(spinner.spin());
         })
         .map_err(|e| BagError::Dds(format!("the spinner thread: {e}")))?;
 

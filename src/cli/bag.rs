@@ -1,14 +1,8 @@
-//! `re-gait bag info DIR`, `re-gait bag recover DIR [--out OUT]` and `re-gait replay DIR
-//! [--rate X] [--loop] [--topics T ...]`: rosbag2 bags without ROS.
+//! `re-gait bag info DIR` and `re-gait bag recover DIR [--out OUT]`: rosbag2 bags without ROS.
 
-use anyhow::{Context, Result, bail};
-use re_gait::bag::{self, Bag, record, replay};
-use re_gait::node::config;
-use signal_hook::consts::{SIGINT, SIGTERM};
+use anyhow::Result;
+use re_gait::bag::{Bag, recover};
 use std::path::PathBuf;
-use std::sync::Arc;
-use std::sync::atomic::AtomicBool;
-use std::time::Duration;
 
 /// `re-gait bag ...`.
 #[derive(clap::Args, Debug)]
@@ -34,39 +28,6 @@ enum BagCommand {
     },
 }
 
-/// `re-gait replay ...`.
-#[derive(clap::Args, Debug)]
-pub struct ReplayArgs {
-    /// The bag directory (MCAP or sqlite3 storage).
-    dir: PathBuf,
-    /// Speed factor (2: twice as fast), in (0, 1000].
-    #[arg(long, default_value_t = 1.0)]
-    rate: f64,
-    /// Play again from the start at the end, until SIGINT or SIGTERM.
-    #[arg(long = "loop")]
-    repeat: bool,
-    /// Play only these topics.
-    #[arg(long, num_args = 1.., value_name = "TOPIC")]
-    topics: Vec<String>,
-    /// Before playing, wait up to this long (s) for every played topic to have a subscriber.
-    #[arg(long, value_name = "SECONDS")]
-    wait_for_subscribers: Option<f64>,
-    /// Wait this long (s) before the first message.
-    #[arg(long, default_value_t = 0.0, value_name = "SECONDS")]
-    delay: f64,
-    /// Busy-wait (yield) over the last this many ms before each message instead of sleeping:
-    /// sub-millisecond timing on a machine whose sleeps wake late, for a busy core. 0: sleep.
-    #[arg(long, default_value_t = 50.0, value_name = "MS")]
-    spin_ms: f64,
-}
-
-fn seconds(name: &str, v: f64) -> Result<Duration> {
-    if !(v.is_finite() && (0.0..=3600.0).contains(&v)) {
-        bail!("{name} {v} is outside [0, 3600] s");
-    }
-    Ok(Duration::from_secs_f64(v))
-}
-
 /// Run `bag ...`.
 pub fn run_bag(a: BagArgs) -> Result<()> {
     match a.command {
@@ -82,7 +43,7 @@ pub fn run_bag(a: BagArgs) -> Result<()> {
                 s.push("_recovered");
                 PathBuf::from(s)
             });
-            let (info, truncated) = record::recover(&dir, &out)?;
+            let (info, truncated) = recover::recover(&dir, &out)?;
             println!(
                 "{}: {} messages written to {}{}",
                 dir.display(),
@@ -97,48 +58,4 @@ pub fn run_bag(a: BagArgs) -> Result<()> {
             Ok(())
         }
     }
-}
-
-/// Run `replay ...`.
-pub fn run_replay(a: ReplayArgs) -> Result<()> {
-    let opts = replay::ReplayOptions {
-        rate: a.rate,
-        repeat: a.repeat,
-        topics: a.topics,
-        wait_for_subscribers: a
-            .wait_for_subscribers
-            .map(|s| seconds("--wait-for-subscribers", s))
-            .transpose()?,
-        delay: seconds("--delay", a.delay)?,
-        spin: seconds("--spin-ms", a.spin_ms * 1e-3)?,
-        domain_id: config::domain_id_from_env()?,
-    };
-    let bag = Bag::open(&a.dir)?;
-    let stop = Arc::new(AtomicBool::new(false));
-    for sig in [SIGINT, SIGTERM] {
-        signal_hook::flag::register(sig, Arc::clone(&stop))
-            .context("installing signal handlers")?;
-    }
-    let r = replay::replay(bag, &opts, stop).map_err(|e: bag::BagError| anyhow::anyhow!(e))?;
-    let counts: Vec<String> = r
-        .published
-        .iter()
-        .map(|(t, n)| format!("{t} {n}"))
-        .collect();
-    eprintln!(
-        "re-gait replay: published {} ({} failed) in {} pass(es); lateness against the \
-         recorded timing p50 {:.3} ms, p99 {:.3} ms, max {:.3} ms{}",
-        counts.join(", "),
-        r.failed,
-        r.passes,
-        r.late_ms.0,
-        r.late_ms.1,
-        r.late_ms.2,
-        if r.truncated {
-            "; the bag is cut off: its complete chunks were played"
-        } else {
-            ""
-        }
-    );
-    Ok(())
 }

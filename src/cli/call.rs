@@ -4,11 +4,11 @@
 //! with its message on stderr.
 
 use anyhow::{Context as _, Result, anyhow, bail};
+use re_gait::exec;
 use re_gait::msgs::{
-    OPTIMIZE_GAIT_TYPE, OptimizeGaitRequest, OptimizeGaitResponse, SET_BOOL_TYPE, SetBoolRequest,
-    SetBoolResponse, TypeName,
+    OptimizeGait, OptimizeGaitRequest, OptimizeGaitResponse, RosService, SetBool, SetBoolRequest,
 };
-use re_gait::node::{self, ServiceMappingParam, config, exec};
+use re_gait::node::{self, ServiceMappingParam, config};
 use ros2_client::{Context, ContextOptions, Message, NodeName, NodeOptions, ServiceTypeName};
 use std::time::{Duration, Instant};
 
@@ -122,20 +122,15 @@ pub fn run(args: CallArgs) -> Result<()> {
     match &args.service {
         CallService::Walk { walk } => {
             let req = SetBoolRequest { data: *walk };
-            let resp: SetBoolResponse = call("walk", SET_BOOL_TYPE, &args, req, timeout(10.0)?)?;
+            let resp = call::<SetBool>("walk", &args, req, timeout(10.0)?)?;
             print!("{}", serde_yaml::to_string(&resp)?);
             if !resp.success {
                 bail!("/walk answered success = false: {}", resp.message);
             }
         }
         CallService::Optimize(o) => {
-            let resp: OptimizeGaitResponse = call(
-                "optimize_gait",
-                OPTIMIZE_GAIT_TYPE,
-                &args,
-                o.request(),
-                timeout(600.0)?,
-            )?;
+            let resp: OptimizeGaitResponse =
+                call::<OptimizeGait>("optimize_gait", &args, o.request(), timeout(600.0)?)?;
             print!("{}", serde_yaml::to_string(&resp)?);
             if !resp.success {
                 bail!("/optimize_gait answered success = false: {}", resp.message);
@@ -146,17 +141,17 @@ pub fn run(args: CallArgs) -> Result<()> {
 }
 
 /// One call: a participant of our own, wait for the server, send, wait for the answer.
-fn call<Q, A>(
+fn call<S: RosService>(
     service: &str,
-    ty: TypeName,
     args: &CallArgs,
-    request: Q,
+    request: S::Request,
     timeout: Duration,
-) -> Result<A>
+) -> Result<S::Response>
 where
-    Q: Message + Clone + 'static,
-    A: Message + 'static,
+    S::Request: Message + Clone + 'static,
+    S::Response: Message + 'static,
 {
+    let ty = S::DEFINITION;
     let deadline = Instant::now() + timeout;
     let domain = config::domain_id_from_env()?;
     let mapping = args.mapping.resolve_from_env();
@@ -168,10 +163,10 @@ where
         .new_node(name, NodeOptions::new().enable_rosout(false))
         .map_err(|e| anyhow!("DDS node: {e}"))?;
     let client = client_node
-        .create_client::<Q, A>(
+        .create_client::<S::Request, S::Response>(
             node::ros_mapping(mapping),
             &node::root_name(service)?,
-            &ServiceTypeName::new(ty.0, ty.1),
+            &ServiceTypeName::new(ty.package, ty.name),
             node::service_qos(),
             node::service_qos(),
         )

@@ -12,7 +12,7 @@
 
 pub mod config;
 pub mod diagnostics;
-pub mod exec;
+mod recording;
 pub mod services;
 pub mod servo;
 
@@ -20,11 +20,11 @@ pub use config::{ConfigError, Mapping, NodeParams, ServiceMappingParam};
 pub use services::{GaitOptimiser, Optimised};
 pub use servo::WalkerChange;
 
+use crate::exec;
 use crate::gait::Walker;
 use crate::msgs::{
-    DIAGNOSTIC_ARRAY_TYPE, DiagnosticArray, JOINT_TRAJECTORY_TYPE, JointTrajectory,
-    OPTIMIZE_GAIT_TYPE, OptimizeGaitRequest, OptimizeGaitResponse, SET_BOOL_TYPE, SetBoolRequest,
-    SetBoolResponse, Time, TypeName, ZMP_STATE_TYPE, ZmpState,
+    DiagnosticArray, JointTrajectory, OptimizeGait, OptimizeGaitRequest, OptimizeGaitResponse,
+    RosMessage, RosService, SetBool, SetBoolRequest, SetBoolResponse, Time, ZmpState,
 };
 use ros2_client::dds::rustdds::mio1::{Events, Interest, Poll, Token, Waker};
 use ros2_client::log::LogLevel;
@@ -195,33 +195,38 @@ pub fn root_name(base: &str) -> Result<Name, NodeError> {
     Name::new("/", base).map_err(dds("a name"))
 }
 
-fn publisher<T: serde::Serialize>(
+/// A publisher of `M` (or of a wrapper `T` that serialises as `M`) on `/topic`.
+fn publisher<M: RosMessage, T: serde::Serialize>(
     node: &mut Node,
     topic: &str,
-    ty: TypeName,
 ) -> Result<Publisher<T>, NodeError> {
     let qos = stream_qos();
+    let ty = M::DEFINITION;
     let t = node
-        .create_topic(&root_name(topic)?, MessageTypeName::new(ty.0, ty.1), &qos)
+        .create_topic(
+            &root_name(topic)?,
+            MessageTypeName::new(ty.package, ty.name),
+            &qos,
+        )
         .map_err(dds("a topic"))?;
     node.create_publisher::<T>(&t, None)
         .map_err(dds("a publisher"))
 }
 
-fn server<Q, A>(
+fn server<S: RosService>(
     node: &mut Node,
     name: &str,
-    ty: TypeName,
     mapping: Mapping,
-) -> Result<Server<Q, A>, NodeError>
+) -> Result<Server<S::Request, S::Response>, NodeError>
 where
-    Q: ros2_client::Message + Clone + 'static,
-    A: ros2_client::Message + 'static,
+    S::Request: ros2_client::Message + Clone + 'static,
+    S::Response: ros2_client::Message + 'static,
 {
-    node.create_server::<Q, A>(
+    let ty = S::DEFINITION;
+    node.create_server::<S::Request, S::Response>(
         ros_mapping(mapping),
         &root_name(name)?,
-        &ServiceTypeName::new(ty.0, ty.1),
+        &ServiceTypeName::new(ty.package, ty.name),
         service_qos(),
         service_qos(),
     )
@@ -240,17 +245,11 @@ pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
         handle: Some(node.logging_handle()),
     };
     let traj =
-        publisher::<Shared<JointTrajectory>>(&mut node, "joint_trajectory", JOINT_TRAJECTORY_TYPE)?;
-    let zmp = publisher::<Shared<ZmpState>>(&mut node, "zmp", ZMP_STATE_TYPE)?;
-    let diag = publisher::<DiagnosticArray>(&mut node, "diagnostics", DIAGNOSTIC_ARRAY_TYPE)?;
-    let mut walk_srv =
-        server::<SetBoolRequest, SetBoolResponse>(&mut node, "walk", SET_BOOL_TYPE, setup.mapping)?;
-    let mut opt_srv = server::<OptimizeGaitRequest, OptimizeGaitResponse>(
-        &mut node,
-        "optimize_gait",
-        OPTIMIZE_GAIT_TYPE,
-        setup.mapping,
-    )?;
+        publisher::<JointTrajectory, Shared<JointTrajectory>>(&mut node, "joint_trajectory")?;
+    let zmp = publisher::<ZmpState, Shared<ZmpState>>(&mut node, "zmp")?;
+    let diag = publisher::<DiagnosticArray, DiagnosticArray>(&mut node, "diagnostics")?;
+    let mut walk_srv = server::<SetBool>(&mut node, "walk", setup.mapping)?;
+    let mut opt_srv = server::<OptimizeGait>(&mut node, "optimize_gait", setup.mapping)?;
     let spinner = node.spinner().map_err(dds("the spinner"))?;
     std::thread::Builder::new()
         .name("re_gait spinner".into())
@@ -272,7 +271,7 @@ pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
         services::Worker::spawn(setup.optimiser, waker).map_err(dds("the optimiser thread"))?;
 
     let robot = Arc::clone(setup.walker.robot());
-    let (recorder, servo_tap, diag_tap) = start_recorder(&setup.params)?;
+    let (recorder, servo_tap, diag_tap) = recording::start(&setup.params)?;
     let (commands, command_rx) = mpsc::channel();
     let stats = Arc::new(ServoStats::default());
     let servo = servo::Servo {
@@ -388,36 +387,6 @@ pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
     Ok(())
 }
 
-/// The recorder and its two taps (servo, diagnostics) when `record_dir` is set.
-type Recording = (
-    Option<crate::bag::Recorder>,
-    Option<crate::bag::Tap>,
-    Option<crate::bag::Tap>,
-);
-
-fn start_recorder(params: &NodeParams) -> Result<Recording, NodeError> {
-    if params.record_dir.is_empty() {
-        return Ok((None, None, None));
-    }
-    let opts = crate::bag::RecordOptions {
-        dir: params.record_dir.clone().into(),
-        compression: params.record_compression,
-        chunk_size: u64::from(params.record_chunk_kib) * 1024,
-        // Half a second of ticks at 1 kHz (two messages each) may wait for the writer.
-        pool: 1024,
-        buffer_bytes: 4096,
-    };
-    let (rec, mut taps) = crate::bag::Recorder::start(
-        &opts,
-        crate::bag::record::node_topics(STREAM_DEPTH as u32),
-        2,
-    )
-    .map_err(|e| NodeError::Record(e.to_string()))?;
-    let diag = taps.pop();
-    let servo = taps.pop();
-    Ok((Some(rec), servo, diag))
-}
-
 /// The node-thread side: servers, diagnostics, and the line to the servo loop.
 struct Shell {
     walk_srv: Server<SetBoolRequest, SetBoolResponse>,
@@ -493,7 +462,7 @@ impl Shell {
         let msg = diagnostics::array(Time::now(), status);
         if let Some(tap) = self.record.as_mut() {
             let ns = msg.header.stamp.to_nanos().max(0) as u64;
-            tap.record(crate::bag::record::DIAGNOSTICS, ns, &msg);
+            tap.record(recording::DIAGNOSTICS, ns, &msg);
         }
         // Refused only when a reader stopped acknowledging; the next period tries again.
         let _ = self.diag.publish(msg);

@@ -311,8 +311,8 @@ impl Loop {
         ) + u64::from(self.s.zmp.publish(Shared(Arc::clone(&self.zmp))).is_err());
         if let Some(tap) = self.s.record.as_mut() {
             let ns = stamp.to_nanos().max(0) as u64;
-            tap.record(crate::bag::record::TRAJECTORY, ns, &*self.trajectory);
-            tap.record(crate::bag::record::ZMP, ns, &*self.zmp);
+            tap.record(super::recording::TRAJECTORY, ns, &*self.trajectory);
+            tap.record(super::recording::ZMP, ns, &*self.zmp);
         }
         let st = &self.s.stats;
         st.publish_failures.fetch_add(failures, Ordering::Relaxed);

@@ -1,0 +1,3 @@
+# One named measurement, as text.
+string key
+string value

@@ -1,0 +1,6 @@
+# One point: one value per joint in each non-empty array.
+float64[] positions
+float64[] velocities
+float64[] accelerations
+float64[] effort
+builtin_interfaces/Duration time_from_start

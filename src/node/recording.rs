@@ -1,0 +1,100 @@
+//! What the node records with `--record`: its three streams, each with its type's schema and
+//! the QoS the node offers ([`super::stream_qos`]), into a bag written by [`crate::bag::record`].
+
+use super::{NodeError, NodeParams, STREAM_DEPTH};
+use crate::bag::mcap_file::WriterTopic;
+use crate::bag::{RecordOptions, Recorder, Tap};
+use crate::msgs::{DiagnosticArray, JointTrajectory, RosMessage, ZmpState};
+
+/// Topic index of `/joint_trajectory` in a node bag.
+pub(crate) const TRAJECTORY: usize = 0;
+/// Topic index of `/zmp`.
+pub(crate) const ZMP: usize = 1;
+/// Topic index of `/diagnostics`.
+pub(crate) const DIAGNOSTICS: usize = 2;
+
+/// rosbag2's way of writing an infinite QoS duration (as `rmw` reports it).
+const INFINITE: &str = "{sec: 9223372036, nsec: 854775807}";
+
+/// The offered QoS of the node's streams ([`super::stream_qos`]: reliable, keep-last `depth`,
+/// volatile, automatic liveliness, no deadline or lifespan) as rosbag2's v9 YAML list.
+fn stream_qos_yaml(depth: usize) -> String {
+    format!(
+        "- history: keep_last\n  depth: {depth}\n  reliability: reliable\n  durability: volatile\n  \
+         deadline: {INFINITE}\n  lifespan: {INFINITE}\n  liveliness: automatic\n  \
+         liveliness_lease_duration: {INFINITE}\n  avoid_ros_namespace_conventions: false\n"
+    )
+}
+
+/// The topic `name` of type `M` as the node offers it.
+fn topic<M: RosMessage>(name: &str) -> WriterTopic {
+    WriterTopic {
+        name: name.into(),
+        type_name: M::DEFINITION.full_name(),
+        definition: M::DEFINITION.schema(),
+        qos_yaml: stream_qos_yaml(STREAM_DEPTH),
+    }
+}
+
+/// The topics of a node bag, in [`TRAJECTORY`], [`ZMP`], [`DIAGNOSTICS`] order.
+fn node_topics() -> Vec<WriterTopic> {
+    vec![
+        topic::<JointTrajectory>("/joint_trajectory"),
+        topic::<ZmpState>("/zmp"),
+        topic::<DiagnosticArray>("/diagnostics"),
+    ]
+}
+
+/// The recorder and its two taps (servo, diagnostics) when `record_dir` is set.
+pub(crate) type Recording = (Option<Recorder>, Option<Tap>, Option<Tap>);
+
+/// Start recording when `params.record_dir` is set.
+pub(crate) fn start(params: &NodeParams) -> Result<Recording, NodeError> {
+    if params.record_dir.is_empty() {
+        return Ok((None, None, None));
+    }
+    let opts = RecordOptions {
+        dir: params.record_dir.clone().into(),
+        compression: params.record_compression,
+        chunk_size: u64::from(params.record_chunk_kib) * 1024,
+        // Half a second of ticks at 1 kHz (two messages each) may wait for the writer.
+        pool: 1024,
+        buffer_bytes: 4096,
+    };
+    let (rec, mut taps) =
+        Recorder::start(&opts, node_topics(), 2).map_err(|e| NodeError::Record(e.to_string()))?;
+    let diag = taps.pop();
+    let servo = taps.pop();
+    Ok((Some(rec), servo, diag))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn qos_is_yaml_rosbags_reads() {
+        let v: serde_yaml::Value = serde_yaml::from_str(&stream_qos_yaml(10)).expect("yaml");
+        assert_eq!(v[0]["depth"], 10);
+        assert_eq!(v[0]["reliability"], "reliable");
+        assert_eq!(v[0]["deadline"]["nsec"], 854775807);
+    }
+
+    #[test]
+    fn node_topics_name_their_types() {
+        let t = node_topics();
+        assert_eq!(t[TRAJECTORY].name, "/joint_trajectory");
+        assert_eq!(
+            t[TRAJECTORY].type_name,
+            "trajectory_msgs/msg/JointTrajectory"
+        );
+        assert_eq!(t[ZMP].type_name, "re_gait_msgs/msg/ZmpState");
+        assert_eq!(
+            t[DIAGNOSTICS].type_name,
+            "diagnostic_msgs/msg/DiagnosticArray"
+        );
+        assert!(t[ZMP].definition.contains("\nMSG: std_msgs/Header\n"));
+        let q: serde_yaml::Value = serde_yaml::from_str(&t[ZMP].qos_yaml).expect("yaml");
+        assert_eq!(q[0]["depth"], STREAM_DEPTH);
+    }
+}
