@@ -10,20 +10,21 @@
 
 mod interface;
 
-pub use interface::{Definition, Kind, RosMessage, RosService};
+pub(crate) use interface::RosMessage;
+pub use interface::{Definition, Kind, RosService};
 
 use ros2_client::Message;
 use serde::{Deserialize, Serialize};
 
-pub use ros2_client::builtin_interfaces::{Duration, Time};
+pub(crate) use ros2_client::builtin_interfaces::{Duration, Time};
 
 /// `std_msgs/msg/Header`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Header {
+pub(crate) struct Header {
     /// Time of the data, ROS time (system clock unless simulated).
-    pub stamp: Time,
+    pub(crate) stamp: Time,
     /// The frame the data is expressed in.
-    pub frame_id: String,
+    pub(crate) frame_id: String,
 }
 
 impl Default for Header {
@@ -37,17 +38,17 @@ impl Default for Header {
 
 /// `trajectory_msgs/msg/JointTrajectoryPoint`.
 #[derive(Clone, Debug, Serialize, Deserialize)]
-pub struct JointTrajectoryPoint {
+pub(crate) struct JointTrajectoryPoint {
     /// rad (or m for prismatic joints), in the order of `joint_names`.
-    pub positions: Vec<f64>,
+    pub(crate) positions: Vec<f64>,
     /// rad/s.
-    pub velocities: Vec<f64>,
+    pub(crate) velocities: Vec<f64>,
     /// rad/s^2.
-    pub accelerations: Vec<f64>,
+    pub(crate) accelerations: Vec<f64>,
     /// N m; left empty by this node.
-    pub effort: Vec<f64>,
+    pub(crate) effort: Vec<f64>,
     /// When to reach this point, counted from `header.stamp`.
-    pub time_from_start: Duration,
+    pub(crate) time_from_start: Duration,
 }
 
 impl Default for JointTrajectoryPoint {
@@ -64,40 +65,40 @@ impl Default for JointTrajectoryPoint {
 
 /// `trajectory_msgs/msg/JointTrajectory`.
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
-pub struct JointTrajectory {
+pub(crate) struct JointTrajectory {
     /// `stamp` is when the trajectory starts.
-    pub header: Header,
+    pub(crate) header: Header,
     /// The joints, in the order of every point's arrays.
-    pub joint_names: Vec<String>,
+    pub(crate) joint_names: Vec<String>,
     /// Points with strictly increasing `time_from_start`.
-    pub points: Vec<JointTrajectoryPoint>,
+    pub(crate) points: Vec<JointTrajectoryPoint>,
 }
 
 /// `re_gait_msgs/msg/ZmpState` (`msgs/msg/ZmpState.msg`).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct ZmpState {
+pub(crate) struct ZmpState {
     /// Same stamp as the `/joint_trajectory` message of the same tick; frame `world`.
-    pub header: Header,
+    pub(crate) header: Header,
     /// Planned ZMP, world frame, m.
-    pub zmp_x: f64,
+    pub(crate) zmp_x: f64,
     /// Planned ZMP, m.
-    pub zmp_y: f64,
+    pub(crate) zmp_y: f64,
     /// Desired ZMP, m.
-    pub desired_x: f64,
+    pub(crate) desired_x: f64,
     /// Desired ZMP, m.
-    pub desired_y: f64,
+    pub(crate) desired_y: f64,
     /// Centre of mass, m.
-    pub com_x: f64,
+    pub(crate) com_x: f64,
     /// Centre of mass, m.
-    pub com_y: f64,
+    pub(crate) com_y: f64,
     /// Centre of mass, m.
-    pub com_z: f64,
+    pub(crate) com_z: f64,
     /// Signed distance from the ZMP to the support polygon's edge, m, > 0 inside.
-    pub margin: f64,
+    pub(crate) margin: f64,
     /// 0 left stance, 1 right stance, 2 double stance (biped_interfaces/Phase numbering).
-    pub phase: u8,
+    pub(crate) phase: u8,
     /// s since the streamed gait started.
-    pub gait_time: f64,
+    pub(crate) gait_time: f64,
 }
 
 /// `re_gait_msgs/srv/OptimizeGait` request (`msgs/srv/OptimizeGait.srv`). Zero or false means
@@ -183,47 +184,48 @@ pub struct SetBoolResponse {
 
 /// `diagnostic_msgs/msg/KeyValue`.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct KeyValue {
+pub(crate) struct KeyValue {
     /// What is measured.
-    pub key: String,
+    pub(crate) key: String,
     /// Its value, as text.
-    pub value: String,
+    pub(crate) value: String,
 }
 
 /// `diagnostic_msgs/msg/DiagnosticStatus`.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct DiagnosticStatus {
+pub(crate) struct DiagnosticStatus {
     /// [`DiagnosticStatus::OK`], [`DiagnosticStatus::WARN`], [`DiagnosticStatus::ERROR`] or
     /// [`DiagnosticStatus::STALE`] (a `byte` on the wire).
-    pub level: u8,
+    pub(crate) level: u8,
     /// What is reported on, e.g. `re_gait: servo`.
-    pub name: String,
+    pub(crate) name: String,
     /// A one-line summary.
-    pub message: String,
+    pub(crate) message: String,
     /// The hardware it concerns.
-    pub hardware_id: String,
+    pub(crate) hardware_id: String,
     /// Measurements.
-    pub values: Vec<KeyValue>,
+    pub(crate) values: Vec<KeyValue>,
 }
 
 impl DiagnosticStatus {
     /// Level: fine.
-    pub const OK: u8 = 0;
+    pub(crate) const OK: u8 = 0;
     /// Level: degraded.
-    pub const WARN: u8 = 1;
+    pub(crate) const WARN: u8 = 1;
     /// Level: failing.
-    pub const ERROR: u8 = 2;
-    /// Level: no recent data.
-    pub const STALE: u8 = 3;
+    pub(crate) const ERROR: u8 = 2;
+    /// Level: no recent data (the node never reports it; kept as the definition has it).
+    #[cfg_attr(not(test), allow(dead_code))]
+    pub(crate) const STALE: u8 = 3;
 }
 
 /// `diagnostic_msgs/msg/DiagnosticArray`.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct DiagnosticArray {
+pub(crate) struct DiagnosticArray {
     /// When the statuses were collected.
-    pub header: Header,
+    pub(crate) header: Header,
     /// One status per reported part.
-    pub status: Vec<DiagnosticStatus>,
+    pub(crate) status: Vec<DiagnosticStatus>,
 }
 
 /// Ties a wire struct to its definition, and makes it a ros2-client message.
@@ -647,6 +649,25 @@ mod schema_test {
             let text = std::fs::read_to_string(&path).expect("readable");
             assert_eq!(d.text, text, "{}", path.display());
         }
+    }
+
+    #[test]
+    fn diagnostic_levels_are_the_definitions_constants() {
+        let declared: Vec<(String, u8)> = DiagnosticStatus::DEFINITION
+            .text
+            .lines()
+            .filter_map(|l| l.strip_prefix("byte "))
+            .filter_map(|l| l.split_once('='))
+            .map(|(k, v)| (k.trim().to_string(), v.trim().parse().expect("a byte")))
+            .collect();
+        let ours = [
+            ("OK", DiagnosticStatus::OK),
+            ("WARN", DiagnosticStatus::WARN),
+            ("ERROR", DiagnosticStatus::ERROR),
+            ("STALE", DiagnosticStatus::STALE),
+        ];
+        let ours: Vec<(String, u8)> = ours.iter().map(|(k, v)| (k.to_string(), *v)).collect();
+        assert_eq!(declared, ours);
     }
 
     #[test]

@@ -11,6 +11,8 @@ echo "peers: $RE_GAIT_PYTHON"
 
 cargo fmt --all -- --check
 cargo clippy --all-targets -- -D warnings
+# The core without ROS (no DDS, MCAP or SQLite): it must build and pass its tests alone.
+cargo clippy --no-default-features --all-targets -- -D warnings
 figures="${CARGO_TARGET_DIR:-target}/tmp/simulate-figures.txt"
 rm -f "$figures"
 cargo test --all-targets
@@ -19,3 +21,5 @@ if [[ -f "$figures" ]]; then
     echo "MuJoCo walks of the default gait:"
     cat "$figures"
 fi
+# The offline tests again, built without ROS and bags (the node's and the bags' tests need them).
+cargo test --no-default-features --all-targets

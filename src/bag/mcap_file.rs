@@ -14,19 +14,19 @@ use std::path::{Path, PathBuf};
 
 /// One topic as the writer knows it.
 #[derive(Clone, Debug)]
-pub struct WriterTopic {
+pub(crate) struct WriterTopic {
     /// `/name`.
-    pub name: String,
+    pub(crate) name: String,
     /// `pkg/msg/Type`.
-    pub type_name: String,
+    pub(crate) type_name: String,
     /// The `ros2msg` schema text.
-    pub definition: String,
+    pub(crate) definition: String,
     /// rosbag2 v9 QoS YAML list.
-    pub qos_yaml: String,
+    pub(crate) qos_yaml: String,
 }
 
 /// A bag being written: `DIR/metadata.yaml` and `DIR/<name>_0.mcap`.
-pub struct BagWriter {
+pub(crate) struct BagWriter {
     dir: PathBuf,
     file_name: String,
     path: PathBuf,
@@ -43,7 +43,7 @@ impl BagWriter {
     /// per topic (channel ids 1, 2, ... in the order given). The file is written unbuffered and
     /// append-only: each finished chunk goes to the kernel whole, at once, so a killed process
     /// leaves every chunk before the current one on disk.
-    pub fn create(
+    pub(crate) fn create(
         dir: &Path,
         topics: Vec<WriterTopic>,
         compression: Option<mcap::Compression>,
@@ -108,7 +108,12 @@ impl BagWriter {
 
     /// Append a message to topic `index` (as given to [`Self::create`]); `data` is CDR with its
     /// encapsulation header; `log_time` in ns since the epoch.
-    pub fn write(&mut self, index: usize, log_time: u64, data: &[u8]) -> Result<(), BagError> {
+    pub(crate) fn write(
+        &mut self,
+        index: usize,
+        log_time: u64,
+        data: &[u8],
+    ) -> Result<(), BagError> {
         self.sequence = self.sequence.wrapping_add(1);
         let header = MessageHeader {
             channel_id: index as u16 + 1,
@@ -125,18 +130,19 @@ impl BagWriter {
         Ok(())
     }
 
-    /// End the current chunk and hand it to the kernel.
-    pub fn flush(&mut self) -> Result<(), BagError> {
+    /// End the current chunk and hand it to the kernel (the recorder's periodic flush).
+    #[cfg(feature = "ros")]
+    pub(crate) fn flush(&mut self) -> Result<(), BagError> {
         self.mcap.flush().map_err(|e| BagError::mcap(&self.path, e))
     }
 
     /// Messages written so far.
-    pub fn message_count(&self) -> u64 {
+    pub(crate) fn message_count(&self) -> u64 {
         self.counts.iter().sum()
     }
 
     /// The metadata of what is written so far.
-    pub fn info(&self) -> BagInfo {
+    pub(crate) fn info(&self) -> BagInfo {
         let start = self.first.unwrap_or(0);
         let duration = Nanoseconds {
             nanoseconds: self.last.saturating_sub(start),
@@ -183,7 +189,7 @@ impl BagWriter {
 
     /// Finish the MCAP file (summary, indexes, the metadata record `rosbag2`) and write the final
     /// `metadata.yaml`. Returns the metadata.
-    pub fn finish(mut self) -> Result<BagInfo, BagError> {
+    pub(crate) fn finish(mut self) -> Result<BagInfo, BagError> {
         let info = self.info();
         let yaml = serde_yaml::to_string(&super::metadata::MetadataFile {
             rosbag2_bagfile_information: info.clone(),
@@ -205,50 +211,48 @@ impl BagWriter {
 }
 
 /// A message as read from an MCAP file.
-pub struct McapRecord {
+pub(crate) struct McapRecord {
     /// The channel's topic.
-    pub topic: String,
+    pub(crate) topic: String,
     /// ns since the epoch.
-    pub log_time: u64,
+    pub(crate) log_time: u64,
     /// CDR with the encapsulation header.
-    pub data: Vec<u8>,
+    pub(crate) data: Vec<u8>,
 }
 
-/// A channel as read: topic, schema name, schema text, message encoding, QoS YAML.
+/// A channel as read: topic, schema name, schema text, QoS YAML.
 #[derive(Clone, Debug, Default)]
-pub struct McapChannel {
+pub(crate) struct McapChannel {
     /// `/name`.
-    pub topic: String,
+    pub(crate) topic: String,
     /// `pkg/msg/Type`.
-    pub type_name: String,
+    pub(crate) type_name: String,
     /// The schema text (empty when the channel has none).
-    pub definition: String,
-    /// `cdr` for ROS 2.
-    pub encoding: String,
+    pub(crate) definition: String,
     /// rosbag2's `offered_qos_profiles` channel metadata.
-    pub qos_yaml: String,
+    pub(crate) qos_yaml: String,
 }
 
 /// Reads an MCAP file front to back without its summary, so it works on a file cut off anywhere:
 /// it yields every message of every complete chunk (each chunk's CRC checked before any of its
 /// messages is given out) and then stops, setting [`Self::truncated`].
-pub struct McapMessages {
+pub(crate) struct McapMessages {
     path: PathBuf,
     file: File,
     reader: LinearReader,
     schemas: HashMap<u16, (String, String)>,
     /// Channels seen so far, by id.
-    pub channels: HashMap<u16, McapChannel>,
+    pub(crate) channels: HashMap<u16, McapChannel>,
     /// The file ended inside a record (or had no footer): what was yielded is every complete
     /// chunk.
-    pub truncated: bool,
+    pub(crate) truncated: bool,
     done: bool,
     eof: bool,
 }
 
 impl McapMessages {
     /// Open `path`; an error when it is not an MCAP file.
-    pub fn open(path: &Path) -> Result<McapMessages, BagError> {
+    pub(crate) fn open(path: &Path) -> Result<McapMessages, BagError> {
         let mut file = File::open(path).map_err(|e| BagError::io(path, e))?;
         let mut magic = [0u8; 8];
         let n = file.read(&mut magic).map_err(|e| BagError::io(path, e))?;
@@ -293,7 +297,6 @@ impl McapMessages {
                     topic: c.topic,
                     type_name,
                     definition,
-                    encoding: c.message_encoding,
                     qos_yaml: c
                         .metadata
                         .get("offered_qos_profiles")

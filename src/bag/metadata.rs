@@ -6,13 +6,13 @@ use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 /// The file name.
-pub const FILE: &str = "metadata.yaml";
+pub(crate) const FILE: &str = "metadata.yaml";
 
 /// The whole file.
 #[derive(Debug, Serialize, Deserialize)]
-pub struct MetadataFile {
+pub(crate) struct MetadataFile {
     /// Its only key.
-    pub rosbag2_bagfile_information: BagInfo,
+    pub(crate) rosbag2_bagfile_information: BagInfo,
 }
 
 /// `rosbag2_bagfile_information`.
@@ -105,7 +105,7 @@ pub struct FileInfo {
 
 impl BagInfo {
     /// Read `DIR/metadata.yaml`.
-    pub fn read(dir: &Path) -> Result<BagInfo, BagError> {
+    pub(crate) fn read(dir: &Path) -> Result<BagInfo, BagError> {
         let path = dir.join(FILE);
         let text = std::fs::read_to_string(&path).map_err(|e| {
             if e.kind() == std::io::ErrorKind::NotFound {
@@ -133,7 +133,7 @@ impl BagInfo {
     }
 
     /// Write `DIR/metadata.yaml` (through a temporary file, so a reader never sees half of it).
-    pub fn write(&self, dir: &Path) -> Result<(), BagError> {
+    pub(crate) fn write(&self, dir: &Path) -> Result<(), BagError> {
         let text = serde_yaml::to_string(&MetadataFile {
             rosbag2_bagfile_information: self.clone(),
         })
@@ -147,7 +147,7 @@ impl BagInfo {
 
 impl TopicMetadata {
     /// The offered QoS profiles as one YAML text (whatever the version's shape).
-    pub fn qos_yaml(&self) -> String {
+    pub(crate) fn qos_yaml(&self) -> String {
         match &self.offered_qos_profiles {
             serde_yaml::Value::String(s) => s.clone(),
             serde_yaml::Value::Null => String::new(),

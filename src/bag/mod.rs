@@ -8,7 +8,7 @@
 //! `ros2msg` encoding with the text of every nested type, message encoding `cdr` (data with its
 //! 4-byte encapsulation header), and each topic's offered QoS in its channel's metadata.
 
-pub mod mcap_file;
+pub(crate) mod mcap_file;
 pub mod metadata;
 pub mod read;
 #[cfg(feature = "ros")]
@@ -16,12 +16,14 @@ pub mod record;
 pub mod recover;
 #[cfg(feature = "ros")]
 pub mod replay;
-pub mod sqlite;
+pub(crate) mod sqlite;
 
 pub use metadata::BagInfo;
-pub use read::{Bag, BagMessage, Summary, TopicInfo};
+pub use read::{Bag, Summary};
 #[cfg(feature = "ros")]
-pub use record::{Compression, RecordOptions, RecordStats, Recorder, Tap};
+pub use record::Compression;
+#[cfg(feature = "ros")]
+pub(crate) use record::{RecordOptions, Recorder, Tap};
 
 /// The CDR (XCDR1) little-endian encapsulation header that begins every message a bag stores.
 #[cfg(feature = "ros")]
@@ -67,7 +69,7 @@ pub enum BagError {
 
 impl BagError {
     /// An I/O error on `path`.
-    pub fn io(path: &Path, source: std::io::Error) -> BagError {
+    pub(crate) fn io(path: &Path, source: std::io::Error) -> BagError {
         BagError::Io {
             path: path.display().to_string(),
             source,
@@ -75,7 +77,7 @@ impl BagError {
     }
 
     /// An MCAP error on `path`.
-    pub fn mcap(path: &Path, source: mcap::McapError) -> BagError {
+    pub(crate) fn mcap(path: &Path, source: mcap::McapError) -> BagError {
         BagError::Mcap {
             path: path.display().to_string(),
             source,

@@ -11,20 +11,21 @@ use std::path::{Path, PathBuf};
 
 /// A topic of a bag.
 #[derive(Clone, Debug)]
-pub struct TopicInfo {
+pub(crate) struct TopicInfo {
     /// `/name`.
-    pub name: String,
+    pub(crate) name: String,
     /// `pkg/msg/Type`.
-    pub type_name: String,
-    /// Offered QoS, rosbag2 YAML (may be empty).
-    pub qos_yaml: String,
+    pub(crate) type_name: String,
+    /// Offered QoS, rosbag2 YAML (may be empty); what `replay` offers.
+    #[cfg_attr(not(feature = "ros"), allow(dead_code))]
+    pub(crate) qos_yaml: String,
     /// The count `metadata.yaml` gives.
-    pub listed_count: u64,
+    pub(crate) listed_count: u64,
 }
 
 impl TopicInfo {
     /// `(package, type)` of a `pkg/msg/Type` name.
-    pub fn package_and_type(&self) -> Result<(&str, &str), BagError> {
+    pub(crate) fn package_and_type(&self) -> Result<(&str, &str), BagError> {
         let parts: Vec<&str> = self.type_name.split('/').collect();
         match parts.as_slice() {
             [pkg, "msg", ty] if !pkg.is_empty() && !ty.is_empty() => Ok((pkg, ty)),
@@ -39,13 +40,13 @@ impl TopicInfo {
 /// A message: its topic (an index into [`Bag::topics`]), receive time and CDR bytes (with the
 /// 4-byte encapsulation header).
 #[derive(Clone, Debug)]
-pub struct BagMessage {
+pub(crate) struct BagMessage {
     /// Index into [`Bag::topics`].
-    pub topic: usize,
+    pub(crate) topic: usize,
     /// ns since the epoch.
-    pub log_time: u64,
+    pub(crate) log_time: u64,
     /// CDR.
-    pub data: Vec<u8>,
+    pub(crate) data: Vec<u8>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -58,22 +59,22 @@ enum Storage {
 #[derive(Debug)]
 pub struct Bag {
     /// The directory.
-    pub dir: PathBuf,
+    pub(crate) dir: PathBuf,
     /// Its `metadata.yaml`.
-    pub info: BagInfo,
+    pub(crate) info: BagInfo,
     /// Its topics, in the order of `metadata.yaml`.
-    pub topics: Vec<TopicInfo>,
+    pub(crate) topics: Vec<TopicInfo>,
     files: Vec<PathBuf>,
     storage: Storage,
 }
 
 /// How a scan ended.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct ScanEnd {
+pub(crate) struct ScanEnd {
     /// A storage file ended inside a record: every complete chunk was read, the rest is lost.
-    pub truncated: bool,
+    pub(crate) truncated: bool,
     /// Messages on topics that `metadata.yaml` does not list (skipped).
-    pub unlisted: u64,
+    pub(crate) unlisted: u64,
 }
 
 impl Bag {
@@ -156,20 +157,15 @@ impl Bag {
     }
 
     /// The storage identifier (`mcap` or `sqlite3`).
-    pub fn storage(&self) -> &'static str {
+    pub(crate) fn storage(&self) -> &'static str {
         match self.storage {
             Storage::Mcap => "mcap",
             Storage::Sqlite => "sqlite3",
         }
     }
 
-    /// The storage files.
-    pub fn files(&self) -> &[PathBuf] {
-        &self.files
-    }
-
     /// Give every message, file by file in time order, to `each` until it returns `Ok(false)`.
-    pub fn for_each(
+    pub(crate) fn for_each(
         &self,
         mut each: impl FnMut(BagMessage) -> Result<bool, BagError>,
     ) -> Result<ScanEnd, BagError> {
@@ -336,15 +332,15 @@ impl Bag {
 #[derive(Clone, Debug, Default)]
 pub struct Summary {
     /// Per topic, in [`Bag::topics`] order.
-    pub counts: Vec<u64>,
+    pub(crate) counts: Vec<u64>,
     /// Earliest message, ns.
-    pub first: Option<u64>,
+    pub(crate) first: Option<u64>,
     /// Latest message, ns.
-    pub last: u64,
+    pub(crate) last: u64,
     /// Message bytes.
-    pub bytes: u64,
+    pub(crate) bytes: u64,
     /// How the scan ended.
-    pub end: ScanEnd,
+    pub(crate) end: ScanEnd,
 }
 
 fn human_bytes(n: u64) -> String {

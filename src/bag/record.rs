@@ -21,7 +21,7 @@ use std::time::{Duration, Instant};
 
 /// The longest a finished message waits in an open chunk before the chunk is written out, so a
 /// killed recorder loses at most about this much (plus what is in flight).
-pub const CHUNK_PERIOD: Duration = Duration::from_secs(1);
+pub(crate) const CHUNK_PERIOD: Duration = Duration::from_secs(1);
 
 /// Chunk compression.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -46,7 +46,7 @@ impl Compression {
     }
 
     /// Lower-case name.
-    pub fn name(self) -> &'static str {
+    pub(crate) fn name(self) -> &'static str {
         match self {
             Compression::Zstd => "zstd",
             Compression::Lz4 => "lz4",
@@ -57,26 +57,26 @@ impl Compression {
 
 /// How to record.
 #[derive(Clone, Debug)]
-pub struct RecordOptions {
+pub(crate) struct RecordOptions {
     /// The bag directory (created; must not exist or be empty).
-    pub dir: PathBuf,
+    pub(crate) dir: PathBuf,
     /// Chunk compression.
-    pub compression: Compression,
+    pub(crate) compression: Compression,
     /// Target uncompressed chunk size, bytes.
-    pub chunk_size: u64,
+    pub(crate) chunk_size: u64,
     /// Buffers per tap: how many messages of that tap may wait for the writer.
-    pub pool: usize,
+    pub(crate) pool: usize,
     /// Initial capacity of each buffer, bytes (it grows once if a message is bigger).
-    pub buffer_bytes: usize,
+    pub(crate) buffer_bytes: usize,
 }
 
 /// What the recorder reports, readable from any thread.
 #[derive(Debug, Default)]
-pub struct RecordStats {
+pub(crate) struct RecordStats {
     /// Messages written to the bag.
-    pub written: AtomicU64,
+    pub(crate) written: AtomicU64,
     /// Messages dropped because the writer was a whole pool behind (or had failed).
-    pub dropped: AtomicU64,
+    pub(crate) dropped: AtomicU64,
 }
 
 struct Frame {
@@ -87,16 +87,16 @@ struct Frame {
 }
 
 /// The writer thread's handle.
-pub struct Recorder {
+pub(crate) struct Recorder {
     handle: JoinHandle<Result<BagInfo, BagError>>,
     /// Counters.
-    pub stats: Arc<RecordStats>,
+    pub(crate) stats: Arc<RecordStats>,
     /// The bag directory.
-    pub dir: PathBuf,
+    pub(crate) dir: PathBuf,
 }
 
 /// One producer's line to the recorder (one per thread that records).
-pub struct Tap {
+pub(crate) struct Tap {
     tx: SyncSender<Frame>,
     free: Receiver<Vec<u8>>,
     spare: Option<Vec<u8>>,
@@ -107,7 +107,7 @@ pub struct Tap {
 impl Recorder {
     /// Create the bag and start the writer thread, with one [`Tap`] per producer. The bag is
     /// closed (summary, `metadata.yaml`) when every tap is dropped; [`Self::finish`] waits for it.
-    pub fn start(
+    pub(crate) fn start(
         opts: &RecordOptions,
         topics: Vec<WriterTopic>,
         taps: usize,
@@ -184,7 +184,7 @@ impl Recorder {
     }
 
     /// Wait for the bag to be closed (every tap must have been dropped).
-    pub fn finish(self) -> Result<BagInfo, BagError> {
+    pub(crate) fn finish(self) -> Result<BagInfo, BagError> {
         self.handle
             .join()
             .unwrap_or_else(|_| Err(BagError::Invalid("the recorder thread panicked".into())))
@@ -194,7 +194,7 @@ impl Recorder {
 impl Tap {
     /// Record `msg` on topic `topic` at `log_time` (ns since the epoch). Never blocks; drops and
     /// counts the message when the writer is a whole pool behind.
-    pub fn record<T: Serialize>(&mut self, topic: usize, log_time: u64, msg: &T) {
+    pub(crate) fn record<T: Serialize>(&mut self, topic: usize, log_time: u64, msg: &T) {
         let buf = match self.spare.take() {
             Some(b) => Some(b),
             None => self.free.try_recv().ok(),

@@ -22,7 +22,7 @@ use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 /// A recorded message body (the CDR after its 4-byte encapsulation header).
-pub struct RawCdr {
+pub(crate) struct RawCdr {
     data: Vec<u8>,
 }
 

@@ -7,21 +7,15 @@ use std::path::{Path, PathBuf};
 
 /// A topic row.
 #[derive(Clone, Debug)]
-pub struct SqliteTopic {
+pub(crate) struct SqliteTopic {
     /// Row id, referenced by `messages.topic_id`.
-    pub id: i64,
+    pub(crate) id: i64,
     /// `/name`.
-    pub name: String,
-    /// `pkg/msg/Type`.
-    pub type_name: String,
-    /// `cdr`.
-    pub serialization_format: String,
-    /// QoS YAML (empty in the oldest schema).
-    pub qos_yaml: String,
+    pub(crate) name: String,
 }
 
 /// An open sqlite3 storage file.
-pub struct SqliteFile {
+pub(crate) struct SqliteFile {
     path: PathBuf,
     conn: Connection,
 }
@@ -35,7 +29,7 @@ fn err(path: &Path) -> impl Fn(rusqlite::Error) -> BagError + '_ {
 
 impl SqliteFile {
     /// Open read-only; an error when the file is not a rosbag2 database.
-    pub fn open(path: &Path) -> Result<SqliteFile, BagError> {
+    pub(crate) fn open(path: &Path) -> Result<SqliteFile, BagError> {
         if !path.is_file() {
             return Err(BagError::Invalid(format!(
                 "{}: storage file missing",
@@ -69,8 +63,9 @@ impl SqliteFile {
         })
     }
 
-    /// The topics.
-    pub fn topics(&self) -> Result<Vec<SqliteTopic>, BagError> {
+    /// The topics (the query also checks that the table has rosbag2's columns; their types and
+    /// QoS are read from `metadata.yaml`).
+    pub(crate) fn topics(&self) -> Result<Vec<SqliteTopic>, BagError> {
         let has_qos = self
             .conn
             .prepare("SELECT offered_qos_profiles FROM topics LIMIT 0")
@@ -86,9 +81,6 @@ impl SqliteFile {
                 Ok(SqliteTopic {
                     id: r.get(0)?,
                     name: r.get(1)?,
-                    type_name: r.get(2)?,
-                    serialization_format: r.get(3)?,
-                    qos_yaml: r.get(4)?,
                 })
             })
             .map_err(err(&self.path))?;
@@ -97,7 +89,7 @@ impl SqliteFile {
 
     /// Every message as `(topic id, timestamp ns, data)`, in time order, given to `each` (which
     /// stops the scan by returning `Ok(false)`).
-    pub fn for_each(
+    pub(crate) fn for_each(
         &self,
         mut each: impl FnMut(i64, u64, Vec<u8>) -> Result<bool, BagError>,
     ) -> Result<(), BagError> {

@@ -39,7 +39,7 @@ pub struct Definition {
 }
 
 /// A wire struct that is a whole message.
-pub trait RosMessage {
+pub(crate) trait RosMessage {
     /// Its definition.
     const DEFINITION: &'static Definition;
 }
@@ -136,8 +136,8 @@ const PRIMITIVES: [&str; 15] = [
 /// One field line: its type as written (`float64[]`, `JointTrajectoryPoint[]`, ...) and name.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(crate) struct Field<'a> {
-    pub ty: &'a str,
-    pub name: &'a str,
+    pub(crate) ty: &'a str,
+    pub(crate) name: &'a str,
 }
 
 impl<'a> Field<'a> {
@@ -195,7 +195,7 @@ pub(crate) fn lookup(package: &str, name: &str) -> Option<&'static Definition> {
 impl Definition {
     /// `package/msg/Type` (or `package/srv/Type`): the type name in rosbag2's metadata and
     /// MCAP channels.
-    pub fn full_name(&self) -> String {
+    pub(crate) fn full_name(&self) -> String {
         format!("{}/{}/{}", self.package, self.kind.dir(), self.name)
     }
 
@@ -244,7 +244,7 @@ impl Definition {
 
     /// The `ros2msg` schema rosbag2 stores for a message: its text, then for every nested type
     /// ([`Self::nested`]) a line of 80 `=`, `MSG: package/Type` and that type's text.
-    pub fn schema(&self) -> String {
+    pub(crate) fn schema(&self) -> String {
         let mut s = String::from(self.text);
         for n in self.nested() {
             if !s.ends_with('\n') {

@@ -43,7 +43,7 @@ impl Mapping {
 
 impl ServiceMappingParam {
     /// The concrete mapping, given the value of `RMW_IMPLEMENTATION` (if set).
-    pub fn resolve(self, rmw_implementation: Option<&str>) -> Mapping {
+    pub(crate) fn resolve(self, rmw_implementation: Option<&str>) -> Mapping {
         match self {
             ServiceMappingParam::Enhanced => Mapping::Enhanced,
             ServiceMappingParam::Cyclone => Mapping::Cyclone,
@@ -149,7 +149,7 @@ pub enum ConfigError {
 
 impl NodeParams {
     /// Check every bound; the error names the field and the bound.
-    pub fn validate(&self) -> Result<(), ConfigError> {
+    pub(crate) fn validate(&self) -> Result<(), ConfigError> {
         check_f64(
             "servo_rate_hz",
             self.servo_rate_hz,
@@ -207,7 +207,7 @@ impl NodeParams {
     }
 
     /// Parse the `node:` section of params-file text (not validated).
-    pub fn from_params_str(text: &str) -> Result<NodeParams, String> {
+    pub(crate) fn from_params_str(text: &str) -> Result<NodeParams, String> {
         let doc: serde_yaml::Value = serde_yaml::from_str(text).map_err(|e| e.to_string())?;
         let root = doc
             .as_mapping()
@@ -225,7 +225,7 @@ impl NodeParams {
 
     /// Parse the `node:` section itself (`None`: absent, the defaults; not validated). For a
     /// caller that has already split the params file into its sections.
-    pub fn from_section(node: Option<&serde_yaml::Value>) -> Result<NodeParams, String> {
+    pub(crate) fn from_section(node: Option<&serde_yaml::Value>) -> Result<NodeParams, String> {
         match node {
             None => Ok(NodeParams::default()),
             Some(v) => {
@@ -255,7 +255,7 @@ fn check_f64(
 }
 
 /// The DDS domain from the value of `ROS_DOMAIN_ID` (unset or empty: 0), as ROS 2 reads it.
-pub fn domain_id(value: Option<&str>) -> Result<u16, ConfigError> {
+pub(crate) fn domain_id(value: Option<&str>) -> Result<u16, ConfigError> {
     let v = match value.map(str::trim) {
         None | Some("") => return Ok(0),
         Some(v) => v,

@@ -12,30 +12,30 @@ use std::time::Instant;
 
 /// The counters at one moment.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Snapshot {
+pub(crate) struct Snapshot {
     /// When taken.
-    pub at: Instant,
+    pub(crate) at: Instant,
     /// Ticks published so far.
-    pub ticks: u64,
+    pub(crate) ticks: u64,
     /// Ticks skipped so far.
-    pub missed: u64,
+    pub(crate) missed: u64,
     /// Refused publishes so far.
-    pub publish_failures: u64,
+    pub(crate) publish_failures: u64,
     /// Values held inside the limits so far.
-    pub clamped: u64,
+    pub(crate) clamped: u64,
     /// Worst wake-up lateness since the previous snapshot, s.
-    pub max_late_s: f64,
+    pub(crate) max_late_s: f64,
     /// Longest tick since the previous snapshot, s.
-    pub max_tick_s: f64,
+    pub(crate) max_tick_s: f64,
     /// Last ZMP margin, m.
-    pub margin_m: f64,
+    pub(crate) margin_m: f64,
     /// Last walker state.
-    pub state: WalkState,
+    pub(crate) state: WalkState,
 }
 
 impl Snapshot {
     /// Read the counters (and restart the lateness maximum).
-    pub fn take(stats: &ServoStats) -> Snapshot {
+    pub(crate) fn take(stats: &ServoStats) -> Snapshot {
         Snapshot {
             at: Instant::now(),
             ticks: stats.ticks.load(Ordering::Relaxed),
@@ -52,21 +52,21 @@ impl Snapshot {
 
 /// What goes into one status besides the counters.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Context {
+pub(crate) struct Context {
     /// Configured servo rate, Hz.
-    pub rate_hz: f64,
+    pub(crate) rate_hz: f64,
     /// An optimisation is running.
-    pub optimising: bool,
+    pub(crate) optimising: bool,
     /// Cost of the last successful optimisation.
-    pub last_cost: Option<f64>,
+    pub(crate) last_cost: Option<f64>,
     /// The robot's name, as the hardware id.
-    pub hardware_id: String,
+    pub(crate) hardware_id: String,
     /// The servo thread runs at real-time priority.
-    pub realtime: bool,
+    pub(crate) realtime: bool,
 }
 
 /// Achieved rate over a window, Hz.
-pub fn achieved_rate_hz(prev: &Snapshot, now: &Snapshot) -> f64 {
+pub(crate) fn achieved_rate_hz(prev: &Snapshot, now: &Snapshot) -> f64 {
     let dt = now.at.saturating_duration_since(prev.at).as_secs_f64();
     if dt > 0.0 {
         now.ticks.saturating_sub(prev.ticks) as f64 / dt
@@ -76,7 +76,7 @@ pub fn achieved_rate_hz(prev: &Snapshot, now: &Snapshot) -> f64 {
 }
 
 /// The status for the window from `prev` to `now`.
-pub fn status(prev: &Snapshot, now: &Snapshot, ctx: &Context) -> DiagnosticStatus {
+pub(crate) fn status(prev: &Snapshot, now: &Snapshot, ctx: &Context) -> DiagnosticStatus {
     let rate = achieved_rate_hz(prev, now);
     let missed_now = now.missed.saturating_sub(prev.missed);
     let failed_now = now.publish_failures.saturating_sub(prev.publish_failures);
@@ -147,7 +147,7 @@ pub fn status(prev: &Snapshot, now: &Snapshot, ctx: &Context) -> DiagnosticStatu
 }
 
 /// The array for one status, stamped `stamp`.
-pub fn array(stamp: Time, status: DiagnosticStatus) -> DiagnosticArray {
+pub(crate) fn array(stamp: Time, status: DiagnosticStatus) -> DiagnosticArray {
     DiagnosticArray {
         header: Header {
             stamp,

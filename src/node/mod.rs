@@ -11,10 +11,10 @@
 //! supplied [`GaitOptimiser`] what to optimise.
 
 pub mod config;
-pub mod diagnostics;
+pub(crate) mod diagnostics;
 mod recording;
-pub mod services;
-pub mod servo;
+pub(crate) mod services;
+pub(crate) mod servo;
 
 pub use config::{ConfigError, Mapping, NodeParams, ServiceMappingParam};
 pub use services::{GaitOptimiser, Optimised};
@@ -40,7 +40,7 @@ use std::sync::{Arc, Mutex, PoisonError};
 use std::time::{Duration, Instant};
 
 /// The ROS 2 node name.
-pub const NODE_NAME: &str = "re_gait";
+pub(crate) const NODE_NAME: &str = "re_gait";
 
 const WALK: Token = Token(1);
 const OPTIMIZE: Token = Token(2);
@@ -95,7 +95,7 @@ impl Shutdown {
     }
 
     /// Whether [`Self::request`] was called.
-    pub fn is_requested(&self) -> bool {
+    pub(crate) fn is_requested(&self) -> bool {
         self.requested.load(Ordering::SeqCst)
     }
 
@@ -109,16 +109,11 @@ impl Shutdown {
 }
 
 /// Log to the terminal (stderr, as ROS 2 does) and to `/rosout`. Not for the servo thread.
-pub struct Log {
+pub(crate) struct Log {
     handle: Option<NodeLoggingHandle>,
 }
 
 impl Log {
-    /// A terminal-only log (before the node exists).
-    pub fn terminal() -> Log {
-        Log { handle: None }
-    }
-
     fn write(&self, level: LogLevel, tag: &str, msg: &str) {
         let now = Time::now();
         let ns = now.to_nanos();
@@ -133,12 +128,12 @@ impl Log {
     }
 
     /// Informational.
-    pub fn info(&self, msg: &str) {
+    pub(crate) fn info(&self, msg: &str) {
         self.write(LogLevel::Info, "INFO", msg);
     }
 
     /// Something is off but the node carries on.
-    pub fn warn(&self, msg: &str) {
+    pub(crate) fn warn(&self, msg: &str) {
         self.write(LogLevel::Warn, "WARN", msg);
     }
 }
@@ -171,7 +166,7 @@ pub fn ros_mapping(m: Mapping) -> ServiceMapping {
 
 /// QoS of the streams: reliable (a reliable subscriber such as joint_trajectory_controller
 /// matches only a reliable writer), keep-last, volatile, and never blocking the writer.
-pub fn stream_qos() -> QosProfile {
+pub(crate) fn stream_qos() -> QosProfile {
     QosProfile::publisher_default()
         .reliability_reliable(WhenFull::Fail)
         .durability(Durability::Volatile)
@@ -181,7 +176,7 @@ pub fn stream_qos() -> QosProfile {
 }
 
 /// Keep-last depth of the streams' writers.
-pub const STREAM_DEPTH: usize = 10;
+pub(crate) const STREAM_DEPTH: usize = 10;
 
 /// QoS of the services (the rmw default: reliable, volatile, keep-last 10).
 pub fn service_qos() -> QosProfile {

@@ -58,7 +58,7 @@ where
 }
 
 /// Reject non-finite numbers, naming the field.
-pub fn check_finite(r: &OptimizeGaitRequest) -> Result<(), String> {
+pub(crate) fn check_finite(r: &OptimizeGaitRequest) -> Result<(), String> {
     for (name, v) in [
         ("step_length", r.step_length),
         ("step_height", r.step_height),
@@ -74,13 +74,13 @@ pub fn check_finite(r: &OptimizeGaitRequest) -> Result<(), String> {
 }
 
 /// A finished optimisation, handed back to the node's thread.
-pub struct Done {
+pub(crate) struct Done {
     /// Whom to answer.
-    pub id: RmwRequestId,
+    pub(crate) id: RmwRequestId,
     /// Whether the caller asked to apply.
-    pub apply: bool,
+    pub(crate) apply: bool,
     /// What the optimiser produced.
-    pub outcome: Optimised,
+    pub(crate) outcome: Optimised,
 }
 
 struct Job {
@@ -89,7 +89,7 @@ struct Job {
 }
 
 /// The worker thread and the busy rule.
-pub struct Worker {
+pub(crate) struct Worker {
     jobs: Sender<Job>,
     done: Receiver<Done>,
     busy_since: Option<Instant>,
@@ -97,7 +97,7 @@ pub struct Worker {
 
 impl Worker {
     /// Start the worker; it wakes `waker` whenever a result is ready.
-    pub fn spawn(
+    pub(crate) fn spawn(
         mut optimiser: Box<dyn GaitOptimiser>,
         waker: Arc<Waker>,
     ) -> std::io::Result<Self> {
@@ -131,12 +131,16 @@ impl Worker {
     }
 
     /// An optimisation is running.
-    pub fn busy(&self) -> bool {
+    pub(crate) fn busy(&self) -> bool {
         self.busy_since.is_some()
     }
 
     /// Start an optimisation, or say why not (the message of the refusal to send now).
-    pub fn submit(&mut self, id: RmwRequestId, request: OptimizeGaitRequest) -> Result<(), String> {
+    pub(crate) fn submit(
+        &mut self,
+        id: RmwRequestId,
+        request: OptimizeGaitRequest,
+    ) -> Result<(), String> {
         if let Some(since) = self.busy_since {
             return Err(format!(
                 "busy: an optimisation has been running for {:.1} s; requests are not queued, \
@@ -153,7 +157,7 @@ impl Worker {
     }
 
     /// A finished optimisation, if any.
-    pub fn poll(&mut self) -> Option<Done> {
+    pub(crate) fn poll(&mut self) -> Option<Done> {
         match self.done.try_recv() {
             Ok(d) => {
                 self.busy_since = None;
@@ -188,7 +192,7 @@ fn run_guarded(optimiser: &mut dyn GaitOptimiser, request: &OptimizeGaitRequest)
 }
 
 /// The final answer to an optimisation: applies the result first when asked to and fit to.
-pub fn finish(done: Done, servo: &Sender<ServoCommand>) -> OptimizeGaitResponse {
+pub(crate) fn finish(done: Done, servo: &Sender<ServoCommand>) -> OptimizeGaitResponse {
     let mut response = done.outcome.response;
     if !done.apply || !response.success {
         return response;
@@ -214,7 +218,7 @@ pub fn finish(done: Done, servo: &Sender<ServoCommand>) -> OptimizeGaitResponse 
 }
 
 /// Answer `/walk`.
-pub fn walk(servo: &Sender<ServoCommand>, on: bool) -> SetBoolResponse {
+pub(crate) fn walk(servo: &Sender<ServoCommand>, on: bool) -> SetBoolResponse {
     let (reply, answer): (SyncSender<_>, Receiver<_>) = mpsc::sync_channel(1);
     let sent = servo
         .send(ServoCommand::Walk { walk: on, reply })

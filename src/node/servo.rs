@@ -24,7 +24,7 @@ use std::time::{Duration, Instant};
 /// A message shared with the publisher for the length of one `publish`: the writer serializes it
 /// and drops its handle before returning, so the loop gets it back with [`Arc::get_mut`] and
 /// refills it without allocating.
-pub struct Shared<T>(pub Arc<T>);
+pub(crate) struct Shared<T>(pub Arc<T>);
 
 impl<T: Serialize> Serialize for Shared<T> {
     fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
@@ -40,7 +40,7 @@ pub type WalkerChange = Box<dyn FnOnce(&mut Walker, f64) -> Result<(), String> +
 
 /// What other threads ask of the loop. Each carries where to send the answer (a channel of
 /// capacity 1 that the loop fills with `try_send`, so it never waits on the asker).
-pub enum ServoCommand {
+pub(crate) enum ServoCommand {
     /// `/walk`: walk (true) or stop at the next double support (false).
     Walk {
         /// The request.
@@ -59,39 +59,39 @@ pub enum ServoCommand {
 
 /// What the loop reports, readable at any time from any thread.
 #[derive(Debug, Default)]
-pub struct ServoStats {
+pub(crate) struct ServoStats {
     /// Ticks published.
-    pub ticks: AtomicU64,
+    pub(crate) ticks: AtomicU64,
     /// Ticks skipped because the loop woke more than one period late.
-    pub missed: AtomicU64,
+    pub(crate) missed: AtomicU64,
     /// Publishes refused because a send window was full.
-    pub publish_failures: AtomicU64,
+    pub(crate) publish_failures: AtomicU64,
     /// Setpoint values held inside the URDF limits by the loop's last-line guard (should stay 0).
-    pub clamped: AtomicU64,
+    pub(crate) clamped: AtomicU64,
     /// Largest wake-up lateness since last taken, ns.
-    pub max_late_ns: AtomicU64,
+    pub(crate) max_late_ns: AtomicU64,
     /// Longest tick (sample, fill, publish) since last taken, ns.
-    pub max_tick_ns: AtomicU64,
+    pub(crate) max_tick_ns: AtomicU64,
     /// ZMP margin of the last tick, m (f64 bits).
-    pub margin_bits: AtomicU64,
+    pub(crate) margin_bits: AtomicU64,
     /// [`WalkState`] of the last tick, as [`state_code`].
-    pub state: AtomicU8,
+    pub(crate) state: AtomicU8,
 }
 
 impl ServoStats {
     /// The last tick's ZMP margin, m.
-    pub fn margin(&self) -> f64 {
+    pub(crate) fn margin(&self) -> f64 {
         f64::from_bits(self.margin_bits.load(Ordering::Relaxed))
     }
 
     /// The last tick's walker state.
-    pub fn state(&self) -> WalkState {
+    pub(crate) fn state(&self) -> WalkState {
         state_from_code(self.state.load(Ordering::Relaxed))
     }
 }
 
 /// A compact code for a walker state.
-pub fn state_code(s: WalkState) -> u8 {
+pub(crate) fn state_code(s: WalkState) -> u8 {
     match s {
         WalkState::Standing => 0,
         WalkState::Walking => 1,
@@ -108,36 +108,36 @@ fn state_from_code(c: u8) -> WalkState {
 }
 
 /// Everything the loop needs, built on the node's thread and moved onto the servo thread.
-pub struct Servo {
+pub(crate) struct Servo {
     /// What is streamed.
-    pub walker: Walker,
+    pub(crate) walker: Walker,
     /// Tick rate, Hz.
-    pub rate_hz: f64,
+    pub(crate) rate_hz: f64,
     /// SCHED_FIFO priority to ask for (0: normal scheduling).
-    pub priority: u32,
+    pub(crate) priority: u32,
     /// Points per trajectory message.
-    pub lookahead_points: usize,
+    pub(crate) lookahead_points: usize,
     /// Joint names in URDF order.
-    pub joint_names: Vec<String>,
+    pub(crate) joint_names: Vec<String>,
     /// Joint limits in URDF order.
-    pub limits: Vec<JointLimits>,
+    pub(crate) limits: Vec<JointLimits>,
     /// `/joint_trajectory`.
-    pub trajectory: Publisher<Shared<JointTrajectory>>,
+    pub(crate) trajectory: Publisher<Shared<JointTrajectory>>,
     /// `/zmp`.
-    pub zmp: Publisher<Shared<ZmpState>>,
+    pub(crate) zmp: Publisher<Shared<ZmpState>>,
     /// Shared counters.
-    pub stats: Arc<ServoStats>,
+    pub(crate) stats: Arc<ServoStats>,
     /// Requests; the loop ends when every sender is gone.
-    pub commands: Receiver<ServoCommand>,
+    pub(crate) commands: Receiver<ServoCommand>,
     /// The recorder's line, when recording: each tick's two messages are serialised into its
     /// preallocated buffers and handed over without waiting (a full pool drops and counts).
-    pub record: Option<crate::bag::Tap>,
+    pub(crate) record: Option<crate::bag::Tap>,
 }
 
 impl Servo {
     /// Start the loop on a thread of its own. Also says whether the thread got the real-time
     /// priority it asked for (`Err` with the reason when not).
-    pub fn spawn(self) -> std::io::Result<(JoinHandle<()>, Result<(), String>)> {
+    pub(crate) fn spawn(self) -> std::io::Result<(JoinHandle<()>, Result<(), String>)> {
         let (tx, rx) = std::sync::mpsc::sync_channel(1);
         let handle = std::thread::Builder::new()
             .name("re_gait servo".into())
@@ -327,7 +327,11 @@ impl Loop {
 
 /// Copy a setpoint into a trajectory point, holding every value inside the URDF limits (a
 /// non-finite value keeps the previous tick's). Returns how many values had to be held.
-pub fn fill_point(point: &mut JointTrajectoryPoint, sp: &Setpoint, limits: &[JointLimits]) -> u64 {
+pub(crate) fn fill_point(
+    point: &mut JointTrajectoryPoint,
+    sp: &Setpoint,
+    limits: &[JointLimits],
+) -> u64 {
     let mut held = 0;
     for (j, lim) in limits.iter().enumerate() {
         held += put(
@@ -369,7 +373,7 @@ fn put(slot: &mut f64, v: f64, lo: f64, hi: f64) -> u64 {
 }
 
 /// Copy the balance part of a setpoint into a `/zmp` message.
-pub fn fill_zmp(z: &mut ZmpState, sp: &Setpoint, stamp: Time) {
+pub(crate) fn fill_zmp(z: &mut ZmpState, sp: &Setpoint, stamp: Time) {
     z.header.stamp = stamp;
     [z.zmp_x, z.zmp_y] = sp.zmp;
     [z.desired_x, z.desired_y] = sp.desired_zmp;
