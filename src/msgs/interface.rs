@@ -243,7 +243,7 @@ impl Definition {
     }
 
     /// The `ros2msg` schema rosbag2 stores for a message: its text, then for every nested type
-    /// ([`Self::nested`]) a line of 80 `=`, `MSG: package/Type` and that type's text.
+    /// (depth first, each once) a line of 80 `=`, `MSG: package/Type` and that type's text.
     pub(crate) fn schema(&self) -> String {
         let mut s = String::from(self.text);
         for n in self.nested() {
