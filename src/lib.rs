@@ -25,10 +25,15 @@
 //! commands (`src/cli/`) call [`app`] and `node`.
 
 pub mod app;
+#[cfg(feature = "bags")]
 pub mod bag;
+#[cfg(feature = "ros")]
+pub mod exec;
 pub mod gait;
 pub mod model;
+#[cfg(feature = "ros")]
 pub mod msgs;
+#[cfg(feature = "ros")]
 pub mod node;
 pub mod optim;
 pub mod report;

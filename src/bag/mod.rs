@@ -1,23 +1,33 @@
-//! rosbag2 bags without ROS: the node's recorder ([`record`]), a reader of MCAP and sqlite3 bags
-//! as `ros2 bag record` writes them ([`read`]), and a player that publishes a bag's messages at
-//! their recorded timing ([`replay`]).
+//! rosbag2 bags without ROS: a reader of MCAP and sqlite3 bags as `ros2 bag record` writes them
+//! ([`read`]), the recovery of a bag whose recorder was killed ([`recover`]), and, with the `ros`
+//! feature, the node's recorder (`record`) and a player that publishes a bag's messages at their
+//! recorded timing (`replay`).
 //!
 //! The format written is rosbag2's (format version 9): a directory holding `metadata.yaml` and
 //! one MCAP file with the `ros2` profile, chunked and compressed, one schema per type in
 //! `ros2msg` encoding with the text of every nested type, message encoding `cdr` (data with its
 //! 4-byte encapsulation header), and each topic's offered QoS in its channel's metadata.
 
-pub mod mcap_file;
+pub(crate) mod mcap_file;
 pub mod metadata;
 pub mod read;
+#[cfg(feature = "ros")]
 pub mod record;
+pub mod recover;
+#[cfg(feature = "ros")]
 pub mod replay;
-pub mod schema;
-pub mod sqlite;
+pub(crate) mod sqlite;
 
 pub use metadata::BagInfo;
-pub use read::{Bag, BagMessage, Summary, TopicInfo};
-pub use record::{Compression, RecordOptions, RecordStats, Recorder, Tap};
+pub use read::{Bag, Summary};
+#[cfg(feature = "ros")]
+pub use record::Compression;
+#[cfg(feature = "ros")]
+pub(crate) use record::{RecordOptions, Recorder, Tap};
+
+/// The CDR (XCDR1) little-endian encapsulation header that begins every message a bag stores.
+#[cfg(feature = "ros")]
+pub(crate) const CDR_LE: [u8; 4] = [0, 1, 0, 0];
 
 use std::path::Path;
 
@@ -52,13 +62,14 @@ pub enum BagError {
         source: rusqlite::Error,
     },
     /// Publishing failed.
+    #[cfg(feature = "ros")]
     #[error("DDS: {0}")]
     Dds(String),
 }
 
 impl BagError {
     /// An I/O error on `path`.
-    pub fn io(path: &Path, source: std::io::Error) -> BagError {
+    pub(crate) fn io(path: &Path, source: std::io::Error) -> BagError {
         BagError::Io {
             path: path.display().to_string(),
             source,
@@ -66,7 +77,7 @@ impl BagError {
     }
 
     /// An MCAP error on `path`.
-    pub fn mcap(path: &Path, source: mcap::McapError) -> BagError {
+    pub(crate) fn mcap(path: &Path, source: mcap::McapError) -> BagError {
         BagError::Mcap {
             path: path.display().to_string(),
             source,

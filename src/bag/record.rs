@@ -7,32 +7,21 @@
 //! (the writer is behind by a whole pool) the message is dropped and counted, and the servo loop
 //! carries on.
 
-use super::BagError;
-use super::mcap_file::{BagWriter, McapMessages, WriterTopic};
+use super::mcap_file::{BagWriter, WriterTopic};
 use super::metadata::BagInfo;
-use super::schema;
+use super::{BagError, CDR_LE};
 use ros2_client::dds::rustdds::cdr_encoding;
 use serde::Serialize;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::mpsc::{self, Receiver, RecvTimeoutError, SyncSender, TrySendError};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-/// Topic index of `/joint_trajectory` in a node bag.
-pub const TRAJECTORY: usize = 0;
-/// Topic index of `/zmp`.
-pub const ZMP: usize = 1;
-/// Topic index of `/diagnostics`.
-pub const DIAGNOSTICS: usize = 2;
-
-/// The CDR (XCDR1) little-endian encapsulation header.
-pub const CDR_LE: [u8; 4] = [0, 1, 0, 0];
-
 /// The longest a finished message waits in an open chunk before the chunk is written out, so a
 /// killed recorder loses at most about this much (plus what is in flight).
-pub const CHUNK_PERIOD: Duration = Duration::from_secs(1);
+pub(crate) const CHUNK_PERIOD: Duration = Duration::from_secs(1);
 
 pub use crate::app::params::Compression;
 
@@ -46,7 +35,7 @@ impl Compression {
     }
 
     /// Lower-case name.
-    pub fn name(self) -> &'static str {
+    pub(crate) fn name(self) -> &'static str {
         match self {
             Compression::Zstd => "zstd",
             Compression::Lz4 => "lz4",
@@ -57,26 +46,26 @@ impl Compression {
 
 /// How to record.
 #[derive(Clone, Debug)]
-pub struct RecordOptions {
+pub(crate) struct RecordOptions {
     /// The bag directory (created; must not exist or be empty).
-    pub dir: PathBuf,
+    pub(crate) dir: PathBuf,
     /// Chunk compression.
-    pub compression: Compression,
+    pub(crate) compression: Compression,
     /// Target uncompressed chunk size, bytes.
-    pub chunk_size: u64,
+    pub(crate) chunk_size: u64,
     /// Buffers per tap: how many messages of that tap may wait for the writer.
-    pub pool: usize,
+    pub(crate) pool: usize,
     /// Initial capacity of each buffer, bytes (it grows once if a message is bigger).
-    pub buffer_bytes: usize,
+    pub(crate) buffer_bytes: usize,
 }
 
 /// What the recorder reports, readable from any thread.
 #[derive(Debug, Default)]
-pub struct RecordStats {
+pub(crate) struct RecordStats {
     /// Messages written to the bag.
-    pub written: AtomicU64,
+    pub(crate) written: AtomicU64,
     /// Messages dropped because the writer was a whole pool behind (or had failed).
-    pub dropped: AtomicU64,
+    pub(crate) dropped: AtomicU64,
 }
 
 struct Frame {
@@ -87,16 +76,16 @@ struct Frame {
 }
 
 /// The writer thread's handle.
-pub struct Recorder {
+pub(crate) struct Recorder {
     handle: JoinHandle<Result<BagInfo, BagError>>,
     /// Counters.
-    pub stats: Arc<RecordStats>,
+    pub(crate) stats: Arc<RecordStats>,
     /// The bag directory.
-    pub dir: PathBuf,
+    pub(crate) dir: PathBuf,
 }
 
 /// One producer's line to the recorder (one per thread that records).
-pub struct Tap {
+pub(crate) struct Tap {
     tx: SyncSender<Frame>,
     free: Receiver<Vec<u8>>,
     spare: Option<Vec<u8>>,
@@ -104,28 +93,10 @@ pub struct Tap {
     stats: Arc<RecordStats>,
 }
 
-/// The topics of a node bag, in [`TRAJECTORY`], [`ZMP`], [`DIAGNOSTICS`] order, with the QoS the
-/// node offers (keep-last `depth`).
-pub fn node_topics(depth: u32) -> Vec<WriterTopic> {
-    [
-        ("/joint_trajectory", "trajectory_msgs/msg/JointTrajectory"),
-        ("/zmp", "re_gait_msgs/msg/ZmpState"),
-        ("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray"),
-    ]
-    .iter()
-    .map(|(name, ty)| WriterTopic {
-        name: (*name).into(),
-        type_name: (*ty).into(),
-        definition: schema::definition(ty).unwrap_or_default(),
-        qos_yaml: schema::stream_qos_yaml(depth),
-    })
-    .collect()
-}
-
 impl Recorder {
     /// Create the bag and start the writer thread, with one [`Tap`] per producer. The bag is
     /// closed (summary, `metadata.yaml`) when every tap is dropped; [`Self::finish`] waits for it.
-    pub fn start(
+    pub(crate) fn start(
         opts: &RecordOptions,
         topics: Vec<WriterTopic>,
         taps: usize,
@@ -202,7 +173,7 @@ impl Recorder {
     }
 
     /// Wait for the bag to be closed (every tap must have been dropped).
-    pub fn finish(self) -> Result<BagInfo, BagError> {
+    pub(crate) fn finish(self) -> Result<BagInfo, BagError> {
         self.handle
             .join()
             .unwrap_or_else(|_| Err(BagError::Invalid("the recorder thread panicked".into())))
@@ -212,7 +183,7 @@ impl Recorder {
 impl Tap {
     /// Record `msg` on topic `topic` at `log_time` (ns since the epoch). Never blocks; drops and
     /// counts the message when the writer is a whole pool behind.
-    pub fn record<T: Serialize>(&mut self, topic: usize, log_time: u64, msg: &T) {
+    pub(crate) fn record<T: Serialize>(&mut self, topic: usize, log_time: u64, msg: &T) {
         let buf = match self.spare.take() {
             Some(b) => Some(b),
             None => self.free.try_recv().ok(),
@@ -240,75 +211,4 @@ impl Tap {
             self.spare = Some(f.data);
         }
     }
-}
-
-/// Write a closed copy of a bag whose recorder was killed: every message of every complete
-/// chunk of its MCAP file (found through `metadata.yaml`, or the only `.mcap` file in `src`),
-/// with its schemas, channels and QoS, into the new directory `out`. Returns the new metadata.
-pub fn recover(src: &Path, out: &Path) -> Result<(BagInfo, bool), BagError> {
-    let file = match BagInfo::read(src) {
-        Ok(info) => {
-            if info.storage_identifier != "mcap" || info.relative_file_paths.len() != 1 {
-                return Err(BagError::Invalid(format!(
-                    "{}: recover handles bags of one MCAP file",
-                    src.display()
-                )));
-            }
-            let name = Path::new(&info.relative_file_paths[0])
-                .file_name()
-                .map(PathBuf::from)
-                .unwrap_or_default();
-            src.join(name)
-        }
-        Err(_) => {
-            let mut found: Vec<PathBuf> = std::fs::read_dir(src)
-                .map_err(|e| BagError::io(src, e))?
-                .filter_map(|e| e.ok().map(|e| e.path()))
-                .filter(|p| p.extension().is_some_and(|x| x == "mcap"))
-                .collect();
-            if found.len() != 1 {
-                return Err(BagError::Invalid(format!(
-                    "{}: no metadata.yaml and {} .mcap files (need exactly one)",
-                    src.display(),
-                    found.len()
-                )));
-            }
-            found.remove(0)
-        }
-    };
-    // First pass: the channels (they precede their messages).
-    let mut scan = McapMessages::open(&file)?;
-    for m in scan.by_ref() {
-        m?;
-    }
-    let mut ids: Vec<u16> = scan.channels.keys().copied().collect();
-    ids.sort_unstable();
-    let topics: Vec<WriterTopic> = ids
-        .iter()
-        .map(|id| {
-            let c = &scan.channels[id];
-            WriterTopic {
-                name: c.topic.clone(),
-                type_name: c.type_name.clone(),
-                definition: c.definition.clone(),
-                qos_yaml: c.qos_yaml.clone(),
-            }
-        })
-        .collect();
-    let names: Vec<String> = topics.iter().map(|t| t.name.clone()).collect();
-    let mut writer = BagWriter::create(
-        out,
-        topics,
-        Some(mcap::Compression::Zstd),
-        mcap::WriteOptions::DEFAULT_CHUNK_SIZE,
-    )?;
-    let mut read = McapMessages::open(&file)?;
-    for m in read.by_ref() {
-        let m = m?;
-        if let Some(i) = names.iter().position(|n| *n == m.topic) {
-            writer.write(i, m.log_time, &m.data)?;
-        }
-    }
-    let truncated = read.truncated;
-    Ok((writer.finish()?, truncated))
 }
