@@ -3,9 +3,9 @@
 //! walker's state machine.
 
 use re_gait::app::params::Params;
+use re_gait::gait::actuator::ServoModel;
 use re_gait::gait::evaluate::{Balance, CostSettings, record};
-use re_gait::gait::motion::{Motion, Stage};
-use re_gait::gait::servo::ServoModel;
+use re_gait::gait::walk::{Stage, Walk};
 use re_gait::gait::walker::{CHECK_STEPS, WalkError, check_walk, shift_duration};
 use re_gait::gait::{GaitContext, GaitPlan, GaitSample, KeyPoses, Setpoint, StandPose, Walker};
 use re_gait::gait::{Phase, WalkState};
@@ -40,8 +40,8 @@ fn settings() -> CostSettings {
     }
 }
 
-fn motion(plan: &Arc<GaitPlan>, steps: i64) -> Motion {
-    let mut m = Motion::new(plan.clone(), 0.0, shift_duration(plan)).expect("start");
+fn motion(plan: &Arc<GaitPlan>, steps: i64) -> Walk {
+    let mut m = Walk::new(plan.clone(), 0.0, shift_duration(plan)).expect("start");
     m.stop_at(steps).expect("stop");
     m
 }

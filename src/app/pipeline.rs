@@ -7,7 +7,7 @@ use super::params::{Algorithm, OptimizerParams, ParamError, Params};
 use super::problem::GaitProblem;
 use crate::gait::evaluate::{CostSettings, Evaluation, SampleRecord, record};
 use crate::gait::export::trajectory_csv;
-use crate::gait::motion::Motion;
+use crate::gait::walk::Walk;
 use crate::gait::{GaitContext, GaitError, GaitPlan};
 use crate::model::{ModelError, Robot, Side};
 use crate::optim::{EdaError, GaussianEda, Observer, Pbilc, Problem, RunResult, RunSettings, run};
@@ -324,11 +324,10 @@ pub fn walk_records(
     steps: i64,
 ) -> Result<(Evaluation, Vec<SampleRecord>), AppError> {
     let shift = (2.0 * plan.spec().step_period_s).max(1.0);
-    let mut motion =
-        Motion::new(Arc::new(plan.clone()), 0.0, shift).map_err(|e| GaitError::Ik {
-            what: "the start of the walk".into(),
-            source: e,
-        })?;
+    let mut motion = Walk::new(Arc::new(plan.clone()), 0.0, shift).map_err(|e| GaitError::Ik {
+        what: "the start of the walk".into(),
+        source: e,
+    })?;
     motion.stop_at(steps).map_err(|e| GaitError::Ik {
         what: "the stop of the walk".into(),
         source: e,

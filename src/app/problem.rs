@@ -14,7 +14,7 @@ use super::params::Params;
 use crate::gait::evaluate::{
     CostSettings, EvalScratch, Evaluation, PENALTY, Violations, constraints_at, evaluate,
 };
-use crate::gait::motion::Motion;
+use crate::gait::walk::Walk;
 use crate::gait::walker::shift_duration;
 use crate::gait::{GaitContext, GaitPlan, GaitSpec, KeyPoses};
 use crate::model::Side;
@@ -150,7 +150,7 @@ impl GaitProblem {
             bad_samples: 1,
             ..Default::default()
         };
-        let Ok(mut m) = Motion::new(plan.clone(), 0.0, shift) else {
+        let Ok(mut m) = Walk::new(plan.clone(), 0.0, shift) else {
             return ik_failed;
         };
         if m.stop_at(WALK_CHECK_STEPS).is_err() {

@@ -8,7 +8,7 @@
 //! does (see [`load_share`]), so the foot that lifts off is unloaded when it leaves, the foot that
 //! lands starts unloaded, and the joint torques stay continuous through every phase change. The
 //! torques scored and limited are the actuators': the rigid-body torque plus the servo rotors'
-//! reflected inertia, and the servo command for each angle (see [`super::servo`]) must stay inside
+//! reflected inertia, and the servo command for each angle (see [`super::actuator`]) must stay inside
 //! the joint limits as the angle itself must.
 //!
 //! The cost is `beta_f * zmp_cost + (1 - beta_f) * torque_cost`, each the mean over samples of a
@@ -19,12 +19,12 @@
 //! compare across runs. An infeasible gait costs `PENALTY * (1 + violation)` more, so every
 //! feasible gait ranks above every infeasible one and less violation ranks above more.
 
+use super::actuator::ServoModel;
 use super::context::GaitContext;
-use super::motion::Motion;
 use super::plan::GaitPlan;
 use super::sampling::{GaitSample, SampleScratch};
-use super::servo::ServoModel;
 use super::setpoint::Phase;
+use super::walk::Walk;
 use crate::model::{
     ExternalWrench, GRAVITY, IkError, JointState, Side, Wrench, contact::at_point, split_weighted,
     zmp_from_wrench,
@@ -55,7 +55,7 @@ impl Sampler for GaitPlan {
     }
 }
 
-impl Sampler for Motion {
+impl Sampler for Walk {
     fn context(&self) -> &Arc<GaitContext> {
         self.plan().context()
     }
@@ -102,7 +102,7 @@ pub struct CostSettings {
     /// `full` (x and y) or `sagittal` (x only, the paper's planar model).
     pub balance: Balance,
     /// The servos' proportional band: angle error at stall torque, rad, in [0, 0.35]; 0 turns the
-    /// servo model off (see [`super::servo`]): commands are then the planned angles.
+    /// servo model off (see [`super::actuator`]): commands are then the planned angles.
     pub servo_stall_error_rad: f64,
     /// Rotor inertia reflected to each joint, kg m^2, in [0, 1]: actuator torques are the
     /// rigid-body torques plus this times the joint acceleration.

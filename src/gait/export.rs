@@ -3,7 +3,7 @@
 //! joint (rad) named as in the URDF, `zmp_x, zmp_y, com_x, com_y, com_z`, then `tau_<joint>` (N m,
 //! the actuator torque), and after them `cmd_<joint>` (rad): the servo command the node streams for
 //! that sample, the planned angle plus the servo model's give under load (equal to the angle when
-//! the model is off; see [`super::servo`]). A servo replaying the file takes the `cmd_` columns.
+//! the model is off; see [`super::actuator`]). A servo replaying the file takes the `cmd_` columns.
 
 use super::evaluate::SampleRecord;
 use std::fmt::Write;

@@ -1,6 +1,7 @@
 //! The gait: key poses joined by C2 cubic splines, the standing pose, and the walker that turns
 //! them into the stream of setpoints.
 
+pub mod actuator;
 pub mod context;
 pub mod error;
 pub mod evaluate;
@@ -8,14 +9,13 @@ pub mod export;
 pub mod footsteps;
 pub mod key_poses;
 pub mod mirror;
-pub mod motion;
 pub mod plan;
 pub mod sampling;
-pub mod servo;
 pub mod setpoint;
 pub mod spec;
 pub mod spline;
 pub mod stand;
+pub mod walk;
 pub mod walker;
 
 pub use context::GaitContext;

@@ -19,7 +19,7 @@ pub enum Phase {
 pub struct Setpoint {
     /// Joint position commands, rad, URDF order: the planned angles plus the servo model's give
     /// under the planned load (the angles themselves when the model is off; see
-    /// [`super::servo`]).
+    /// [`super::actuator`]).
     pub positions: Vec<f64>,
     /// Their rates, rad/s (the planned joint velocities plus the give's rate).
     pub velocities: Vec<f64>,

@@ -2,7 +2,7 @@
 //! [`Walker::update`] once per tick with the current time, then [`Walker::sample`] for that tick
 //! and any look-ahead points; sampling never changes the state and never allocates.
 //!
-//! It starts standing. With a gait applied, a walk request starts a [`Motion`]: a weight shift,
+//! It starts standing. With a gait applied, a walk request starts a [`Walk`]: a weight shift,
 //! a first step from beside the stance foot, the periodic gait. A stop request finishes the step
 //! under way, takes one closing step that lands beside the stance foot, and settles into the stand
 //! in the double support that follows. A new gait applied while walking takes effect through that
@@ -11,11 +11,11 @@
 
 use super::context::GaitContext;
 use super::evaluate::{CostSettings, EvalScratch, Evaluation, Sampler, diagnose, record};
-use super::motion::{Motion, Stage};
 use super::plan::GaitPlan;
 use super::sampling::{GaitSample, SampleScratch};
 use super::setpoint::{Phase, Setpoint};
 use super::stand::StandPose;
+use super::walk::{Stage, Walk};
 use crate::model::{Feet, JointState, Robot, Side, zmp_from_wrench};
 use nalgebra::Point2;
 use std::cell::RefCell;
@@ -84,8 +84,8 @@ pub fn check_walk(plan: &Arc<GaitPlan>, settings: &CostSettings, steps: i64) -> 
     }
 }
 
-fn walk_for(plan: &Arc<GaitPlan>, origin_x: f64, steps: i64) -> Result<Motion, WalkError> {
-    let mut m = Motion::new(plan.clone(), origin_x, shift_duration(plan))
+fn walk_for(plan: &Arc<GaitPlan>, origin_x: f64, steps: i64) -> Result<Walk, WalkError> {
+    let mut m = Walk::new(plan.clone(), origin_x, shift_duration(plan))
         .map_err(|e| WalkError::Infeasible(format!("cannot start: {e}")))?;
     if steps > 0 {
         m.stop_at(steps)
@@ -97,7 +97,7 @@ fn walk_for(plan: &Arc<GaitPlan>, origin_x: f64, steps: i64) -> Result<Motion, W
 #[derive(Clone, Debug)]
 enum Mode {
     Standing { origin_x: f64 },
-    Walking { motion: Box<Motion>, t0: f64 },
+    Walking { motion: Box<Walk>, t0: f64 },
 }
 
 /// The state machine and what it streams.
@@ -153,7 +153,7 @@ impl Walker {
     }
 
     /// The cost settings used for the diagnostics and for checking gaits; their servo model turns
-    /// the planned angles into the streamed commands (see [`super::servo`]), standing included.
+    /// the planned angles into the streamed commands (see [`super::actuator`]), standing included.
     pub fn set_settings(&mut self, settings: CostSettings) {
         self.settings = settings;
         self.stand_sample.positions.copy_from_slice(&self.stand.q);
@@ -296,7 +296,7 @@ impl Walker {
         }
     }
 
-    fn sample_motion(&self, motion: &Motion, u: f64, out: &mut Setpoint) {
+    fn sample_motion(&self, motion: &Walk, u: f64, out: &mut Setpoint) {
         let mut guard = self.scratch.borrow_mut();
         let Some(scratch) = guard.as_mut() else {
             out.clone_from(&self.stand_sample);

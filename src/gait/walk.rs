@@ -132,7 +132,7 @@ pub enum Stage {
 
 /// A walk with the gait `plan`, starting at the stand whose soles are shifted by `origin_x`.
 #[derive(Clone, Debug)]
-pub struct Motion {
+pub struct Walk {
     plan: Arc<GaitPlan>,
     origin_x: f64,
     shift_s: f64,
@@ -148,17 +148,17 @@ struct Stop {
     shift: Transition,
 }
 
-impl Motion {
+impl Walk {
     /// A walk that starts from the stand (soles shifted forward by `origin_x`, m) and moves its
     /// weight for `shift_s` seconds before the first step.
-    pub fn new(plan: Arc<GaitPlan>, origin_x: f64, shift_s: f64) -> Result<Motion, IkError> {
+    pub fn new(plan: Arc<GaitPlan>, origin_x: f64, shift_s: f64) -> Result<Walk, IkError> {
         let ctx = plan.context().clone();
         let spec = *plan.spec();
         let reference = shifted(&ctx.stand.base, origin_x);
         let stand = stand_boundary(&ctx, origin_x);
         let over_left = rest_over(&plan, Side::Left, origin_x, 0)?;
         let landing = gait_boundary(&plan, spec.single_support_s(), origin_x)?;
-        Ok(Motion {
+        Ok(Walk {
             start_shift: Transition::new(&stand, &over_left, reference, shift_s),
             first_step: Transition::new(&over_left, &landing, reference, spec.single_support_s()),
             plan,
