@@ -31,6 +31,12 @@ fn problem(params: &Params) -> GaitProblem {
 
 /// The same call as `re-gait optimize` makes (`app::pipeline::run_configured`: the eda by default,
 /// PBILc for the paper preset), with the iteration count and thread count overridden.
+/// The run exactly as the params configure it.
+fn as_configured(params: &Params, problem: &GaitProblem) -> RunResult<Evaluation> {
+    let o = &params.optimizer;
+    optimise(params, problem, o.iterations, o.threads as usize)
+}
+
 fn optimise(
     params: &Params,
     problem: &GaitProblem,
@@ -48,12 +54,7 @@ fn default_optimisation_is_feasible_at_1khz() {
     let params = Params::default();
     let p = problem(&params);
     let started = std::time::Instant::now();
-    let r = optimise(
-        &params,
-        &p,
-        params.optimizer.iterations,
-        params.optimizer.threads as usize,
-    );
+    let r = as_configured(&params, &p);
     eprintln!(
         "default run: {} iterations, {} evaluations, cost {} feasible {} in {:.1} s",
         params.optimizer.iterations,
@@ -159,12 +160,7 @@ fn paper_preset_converges() {
     let p = problem(&params);
     assert_eq!(p.dim(), 9, "7-link model: 3 leg joints at 3 key poses");
     let started = std::time::Instant::now();
-    let r = optimise(
-        &params,
-        &p,
-        params.optimizer.iterations,
-        params.optimizer.threads as usize,
-    );
+    let r = as_configured(&params, &p);
     eprintln!(
         "paper run: {} evaluations, cost {} -> {}, sigma {} -> {}, {:.1} s",
         r.evaluations,
