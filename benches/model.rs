@@ -25,8 +25,8 @@ use nalgebra::{Point2, UnitQuaternion, Vector3};
 use rand::rngs::StdRng;
 use rand::{RngExt, SeedableRng};
 use re_gait::model::{
-    BaseState, ExternalWrench, Feet, GRAVITY, JointState, Motion, Placement, Robot, Side,
-    split_min_norm, zmp_from_wrench,
+    BaseState, ExternalWrench, Feet, GRAVITY, JointState, Motion, Placement, Robot, RobotRoles,
+    Side, split_min_norm, zmp_from_wrench,
 };
 use std::hint::black_box;
 use std::path::Path;
@@ -119,7 +119,7 @@ fn full_evaluation(
 fn bench_model(c: &mut Criterion) {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("urdf/robo_erectus.urdf");
     let robot = Robot::from_urdf_file(&path).expect("robo_erectus.urdf loads");
-    let feet = Feet::find(&robot).expect("both soles");
+    let feet = Feet::find(&robot, &RobotRoles::default()).expect("both soles");
     let states = samples(&robot);
     let mut ws = robot.workspace();
     let mut tau = vec![0.0; robot.dof()];

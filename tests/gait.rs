@@ -23,8 +23,10 @@ fn urdf_path(params: &Params) -> String {
 fn build(params: &Params) -> GaitPlan {
     let robot = Arc::new(Robot::from_urdf_file(urdf_path(params)).expect("urdf loads"));
     let zeros = vec![0.0; robot.dof()];
-    let stand = StandPose::compute(&robot, &zeros, params.stand.pelvis_drop_m).expect("stand");
-    let ctx = Arc::new(GaitContext::new(robot, stand).expect("context"));
+    let roles = params.roles(&robot);
+    let stand =
+        StandPose::compute(&robot, &roles, &zeros, params.stand.pelvis_drop_m).expect("stand");
+    let ctx = Arc::new(GaitContext::new(robot, &roles, stand).expect("context"));
     let spec = params.gait;
     let key = KeyPoses::initial(&ctx, &spec).expect("initial key poses");
     GaitPlan::new(ctx, spec, key).expect("plan")

@@ -4,7 +4,7 @@
 mod common;
 
 use common::TempDir;
-use re_gait::model::{Feet, ModelError, Robot};
+use re_gait::model::{Feet, ModelError, Robot, RobotRoles};
 
 /// A valid robot: a base, a thigh on a revolute hip, a shank on a revolute knee, and a massless
 /// sole frame on a fixed joint. Every bad case is this text with one targeted replacement.
@@ -165,7 +165,7 @@ fn a_link_the_gait_needs_is_missing() {
     let err = robot.require_link("right_sole").expect_err("no such link");
     assert_mentions(&err.to_string(), &["lacks the link 'right_sole'"]);
     // The feet need both soles: the right one is missing here.
-    let err = Feet::find(&robot).expect_err("only a left sole");
+    let err = Feet::find(&robot, &RobotRoles::default()).expect_err("only a left sole");
     assert_mentions(&err.to_string(), &["right_sole"]);
 }
 
@@ -360,7 +360,7 @@ fn a_foot_without_a_collision_box() {
 </robot>"#,
     );
     let robot = Robot::from_urdf_str(&text).expect("valid without the box");
-    let err = Feet::find(&robot).expect_err("the left foot has no box");
+    let err = Feet::find(&robot, &RobotRoles::default()).expect_err("the left foot has no box");
     assert!(matches!(err, ModelError::NoSole { .. }), "{err:?}");
     assert_mentions(&err.to_string(), &["'shank'", "no box collision geometry"]);
 }

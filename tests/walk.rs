@@ -10,7 +10,7 @@ use re_gait::gait::walker::{CHECK_STEPS, WalkError, check_walk, shift_duration};
 use re_gait::gait::{GaitContext, GaitPlan, GaitSample, KeyPoses, Setpoint, StandPose, Walker};
 use re_gait::gait::{Phase, WalkState};
 use re_gait::gait::{SET_DOWN_RATIO, SampleScratch};
-use re_gait::model::{Placement, Robot, Side};
+use re_gait::model::{Placement, Robot, RobotRoles, Side};
 use std::path::Path;
 use std::sync::Arc;
 
@@ -18,8 +18,9 @@ fn plan() -> Arc<GaitPlan> {
     let params = Params::default();
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("urdf/robo_erectus.urdf");
     let robot = Arc::new(Robot::from_urdf_file(path).expect("URDF"));
-    let stand = StandPose::compute(&robot, &vec![0.0; robot.dof()], 0.03).expect("stand");
-    let ctx = Arc::new(GaitContext::new(robot, stand).expect("context"));
+    let roles = RobotRoles::default();
+    let stand = StandPose::compute(&robot, &roles, &vec![0.0; robot.dof()], 0.03).expect("stand");
+    let ctx = Arc::new(GaitContext::new(robot, &roles, stand).expect("context"));
     let spec = params.gait;
     let key = KeyPoses::initial(&ctx, &spec).expect("initial key poses");
     Arc::new(GaitPlan::new(ctx, spec, key).expect("plan"))
@@ -172,7 +173,7 @@ fn ends_in_the_stand_moved_forward() {
 fn walker_states() {
     let p = plan();
     let ctx = p.context().clone();
-    let mut w = Walker::standing(ctx.robot.clone(), ctx.stand.clone());
+    let mut w = Walker::standing(ctx.robot.clone(), &RobotRoles::default(), ctx.stand.clone());
     assert_eq!(w.request_walk(true, 0.0), Err(WalkError::NoGait));
     let mut sp = Setpoint::new(ctx.robot.dof());
     w.sample(0.0, &mut sp);
@@ -312,7 +313,7 @@ fn torques_are_continuous_through_phase_changes() {
 fn walker_streams_servo_commands_continuously() {
     let p = plan();
     let ctx = p.context().clone();
-    let mut w = Walker::standing(ctx.robot.clone(), ctx.stand.clone());
+    let mut w = Walker::standing(ctx.robot.clone(), &RobotRoles::default(), ctx.stand.clone());
     w.set_settings(settings());
     let mut sp = Setpoint::new(ctx.robot.dof());
     w.sample(0.0, &mut sp);

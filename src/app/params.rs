@@ -2,11 +2,13 @@
 //! setting with its unit, default and bounds, read once from a ROS 2 params file
 //! (`re_gait: ros__parameters: {...}`; the node name may also be written `/re_gait` or `/**`, as
 //! launch files do), with unknown keys rejected, and validated once by [`Params::validate`]. The
-//! `gait` section is the gait layer's [`GaitSpec`] and the `cost` section its [`CostSettings`]
-//! themselves, so a setting is declared in one place. Errors name the field and the bound.
+//! `gait` section is the gait layer's [`GaitSpec`], the `cost` section its [`CostSettings`] and the
+//! `robot` section the model's [`RobotRoles`] themselves, so a setting is declared in one place.
+//! Errors name the field and the bound.
 
 use crate::gait::GaitSpec;
 use crate::gait::evaluate::{Balance, CostSettings};
+use crate::model::{Robot, RobotRoles};
 use crate::optim::{GaussianEdaSettings, PbilcSettings};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -470,6 +472,75 @@ pub struct Params {
     pub optimizer: OptimizerParams,
     /// The node's own settings (servo rate, look-ahead, service mapping, recording).
     pub node: NodeParams,
+    /// The robot's roles: the legs' joints, the mirror pairs, the sole frames and the sole
+    /// rectangle. Absent: the names of the checked-in URDFs ([`RobotRoles::conventional`]); a
+    /// section's missing keys take `urdf/robo_erectus.urdf`'s names ([`RobotRoles::default`]).
+    /// Checked against the URDF when the gait context is built.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub robot: Option<RobotRoles>,
+}
+
+/// The bounds of the `robot` section that need no URDF: names are not empty, the sole rectangle
+/// is a rectangle.
+fn validate_robot(r: &RobotRoles) -> Result<(), ParamError> {
+    let named = |field: String, name: &str| {
+        if name.trim().is_empty() {
+            Err(ParamError::Bound {
+                field,
+                value: format!("{name:?}"),
+                bound: "must name a joint or link of the URDF".into(),
+            })
+        } else {
+            Ok(())
+        }
+    };
+    for (leg, joints) in [("left_leg", &r.left_leg), ("right_leg", &r.right_leg)] {
+        for (k, j) in joints.iter().enumerate() {
+            if let Some(j) = j {
+                named(format!("robot.{leg}[{k}]"), j)?;
+            }
+        }
+    }
+    named("robot.left_sole".into(), &r.left_sole)?;
+    named("robot.right_sole".into(), &r.right_sole)?;
+    for (i, pair) in r.mirror.iter().enumerate() {
+        for (k, j) in pair.iter().enumerate() {
+            named(format!("robot.mirror[{i}][{k}]"), j)?;
+        }
+    }
+    for (field, j) in [
+        ("robot.left_arm_swing", &r.left_arm_swing),
+        ("robot.right_arm_swing", &r.right_arm_swing),
+    ] {
+        if let Some(j) = j {
+            named(field.into(), j)?;
+        }
+    }
+    if let Some(rect) = &r.sole_rectangle {
+        check_open(
+            "robot.sole_rectangle.length_m",
+            rect.length_m,
+            0.0,
+            1.0,
+            "m",
+        )?;
+        check_open("robot.sole_rectangle.width_m", rect.width_m, 0.0, 1.0, "m")?;
+        check(
+            "robot.sole_rectangle.center_m[0]",
+            rect.center_m[0],
+            -1.0,
+            1.0,
+            "m",
+        )?;
+        check(
+            "robot.sole_rectangle.center_m[1]",
+            rect.center_m[1],
+            -1.0,
+            1.0,
+            "m",
+        )?;
+    }
+    Ok(())
 }
 
 #[derive(Deserialize, Serialize)]
@@ -504,7 +575,16 @@ impl Params {
         validate_gait(&self.gait)?;
         validate_cost(&self.cost)?;
         self.optimizer.validate()?;
-        self.node.validate()
+        self.node.validate()?;
+        self.robot.as_ref().map_or(Ok(()), validate_robot)
+    }
+
+    /// The robot's roles for `robot`: the `robot` section, or without one the names of the
+    /// checked-in URDFs as far as `robot` has them.
+    pub fn roles(&self, robot: &Robot) -> RobotRoles {
+        self.robot
+            .clone()
+            .unwrap_or_else(|| RobotRoles::conventional(robot))
     }
 
     /// Parse params-file text and validate it.

@@ -107,10 +107,14 @@ pub fn robot_for(params: &Params) -> Result<Robot, AppError> {
     load_robot(Some(path))
 }
 
-/// The robot context for `params`.
+/// The robot context for `params`: their robot, its roles (the `robot` section) checked against
+/// it, standing with their pelvis drop.
 pub fn context_for(params: &Params) -> Result<Arc<GaitContext>, AppError> {
+    let robot = robot_for(params)?;
+    let roles = params.roles(&robot);
     Ok(Arc::new(GaitContext::standing(
-        Arc::new(robot_for(params)?),
+        Arc::new(robot),
+        &roles,
         params.stand.pelvis_drop_m,
     )?))
 }

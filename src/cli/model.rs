@@ -1,7 +1,7 @@
 //! `re-gait model [URDF]`: a summary of the robot model.
 
 use anyhow::Result;
-use re_gait::model::{Feet, Placement, Robot};
+use re_gait::model::{Feet, Placement, Robot, RobotRoles};
 use std::path::Path;
 
 /// Load `path`, or the embedded default.
@@ -9,10 +9,10 @@ pub fn load_robot(path: Option<&Path>) -> Result<Robot> {
     Ok(re_gait::app::pipeline::load_robot(path)?)
 }
 
-/// Print the summary.
+/// Print the summary; the feet are found by the checked-in names ([`RobotRoles::conventional`]).
 pub fn run(path: Option<&Path>) -> Result<()> {
     let robot = load_robot(path)?;
-    let feet = Feet::find(&robot)?;
+    let feet = Feet::find(&robot, &RobotRoles::conventional(&robot))?;
     let q = vec![0.0; robot.dof()];
     let mut ws = robot.workspace();
     robot.forward_kinematics(&mut ws, &Placement::identity(), &q);

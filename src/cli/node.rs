@@ -155,17 +155,20 @@ pub fn run(args: NodeArgs, ros: RosArgs) -> Result<()> {
         Some(path) => load_robot(Some(path))?,
         None => re_gait::app::pipeline::robot_for(&all)?,
     };
-    // The walker mirrors steps left to right and stands on both soles: check the robot has them.
-    Mirror::new(&robot)?;
+    // The walker mirrors steps left to right and stands on both soles: check the robot has what
+    // its roles name.
+    let roles = all.roles(&robot);
+    roles.check(&robot)?;
+    Mirror::new(&robot, &roles)?;
     let nominal = vec![0.0; robot.dof()];
-    let stand =
-        StandPose::compute(&robot, &nominal, all.stand.pelvis_drop_m).context("standing pose")?;
-    let mut walker = Walker::standing(Arc::new(robot), stand);
+    let stand = StandPose::compute(&robot, &roles, &nominal, all.stand.pelvis_drop_m)
+        .context("standing pose")?;
+    let mut walker = Walker::standing(Arc::new(robot), &roles, stand);
     walker.set_settings(all.cost);
-    let ctx = walker
-        .context()
-        .cloned()
-        .context("the robot has no feet to walk on (left_sole and right_sole with foot boxes)")?;
+    let ctx = walker.context().cloned().context(
+        "the robot has no feet to walk on (the sole frames of robot.left_sole and \
+         robot.right_sole, with foot boxes or robot.sole_rectangle)",
+    )?;
     let optimiser: Box<dyn GaitOptimiser> = Box::new(GaitService::new(all, ctx));
     let notes = ros
         .ignored

@@ -1,5 +1,6 @@
-//! What a gait needs to know about its robot, found once: the feet and leg chains, the left/right
-//! mirror map, the standing pose, the arm-swing joints and whether the legs can sway sideways;
+//! What a gait needs to know about its robot, found once through the robot's roles
+//! ([`RobotRoles`]): the feet and leg chains, the left/right mirror map, the standing pose, the
+//! arm-swing joints and whether the legs can sway sideways;
 //! and the leg geometry every gait computation shares (footprints, the base that puts a sole on
 //! a footprint, the leg inverse kinematics onto one).
 
@@ -7,7 +8,8 @@ use super::error::GaitError;
 use super::mirror::Mirror;
 use super::spec::GaitSpec;
 use super::stand::{Legs, StandError, StandPose};
-use crate::model::{Feet, IkError, Placement, Robot, Side};
+use crate::model::roles::HIP_ROLL;
+use crate::model::{Feet, IkError, Placement, Robot, RobotRoles, Side};
 use std::sync::Arc;
 
 /// What a gait needs to know about the robot, computed once.
@@ -31,35 +33,49 @@ pub struct GaitContext {
 
 impl GaitContext {
     /// The robot standing with its pelvis lowered by `pelvis_drop_m` (bent knees), every other
-    /// joint's nominal at zero.
-    pub fn standing(robot: Arc<Robot>, pelvis_drop_m: f64) -> Result<GaitContext, GaitError> {
+    /// joint's nominal at zero. The roles are checked against the URDF first.
+    pub fn standing(
+        robot: Arc<Robot>,
+        roles: &RobotRoles,
+        pelvis_drop_m: f64,
+    ) -> Result<GaitContext, GaitError> {
+        roles.check(&robot)?;
         let nominal = vec![0.0; robot.dof()];
-        let stand = StandPose::compute(&robot, &nominal, pelvis_drop_m).map_err(|e| match e {
-            StandError::Model(m) => GaitError::Model(m),
-            StandError::Unreachable { source, .. } => GaitError::Ik {
-                what: format!("stand pose with pelvis drop {pelvis_drop_m} m"),
-                source,
-            },
-        })?;
-        GaitContext::new(robot, stand)
+        let stand =
+            StandPose::compute(&robot, roles, &nominal, pelvis_drop_m).map_err(|e| match e {
+                StandError::Model(m) => GaitError::Model(m),
+                StandError::Unreachable { source, .. } => GaitError::Ik {
+                    what: format!("stand pose with pelvis drop {pelvis_drop_m} m"),
+                    source,
+                },
+            })?;
+        GaitContext::new(robot, roles, stand)
     }
 
-    /// Build for a robot standing in `stand`.
-    pub fn new(robot: Arc<Robot>, stand: StandPose) -> Result<GaitContext, GaitError> {
-        let feet = Feet::find(&robot)?;
+    /// Build for a robot standing in `stand`, its parts found by `roles` (checked against the
+    /// URDF: the error names the role and the missing joint or link).
+    pub fn new(
+        robot: Arc<Robot>,
+        roles: &RobotRoles,
+        stand: StandPose,
+    ) -> Result<GaitContext, GaitError> {
+        roles.check(&robot)?;
+        let feet = Feet::find(&robot, roles)?;
         let legs = Legs::new(&robot, &feet);
-        let mirror = Mirror::new(&robot)?;
+        let mirror = Mirror::new(&robot, roles)?;
         let arm_pitch = Side::BOTH
             .iter()
             .filter_map(|s| {
                 let sign = if *s == Side::Left { 1.0 } else { -1.0 };
-                robot
-                    .joint_index(&format!("{}_shoulder_pitch", s.prefix()))
+                roles
+                    .arm_swing(*s)
+                    .and_then(|n| robot.joint_index(n))
                     .map(|j| (j, sign))
             })
             .collect();
-        let lateral = robot.joint_index("left_hip_roll").is_some()
-            && robot.joint_index("right_hip_roll").is_some();
+        let lateral = Side::BOTH
+            .iter()
+            .all(|s| roles.leg_joint(&robot, *s, HIP_ROLL).is_some());
         Ok(GaitContext {
             robot,
             feet,

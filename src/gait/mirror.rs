@@ -1,10 +1,10 @@
 //! Left/right mirroring of joint vectors. Reflecting the robot in its sagittal plane (y -> -y)
 //! maps a rotation about axis `a` to a rotation by the same angle about `(-a_x, a_y, -a_z)`, so a
-//! joint's mirror partner (the `right_` joint for a `left_` one, itself otherwise) gets the angle
-//! times the dot product of that reflected axis with the partner's axis: -1 for roll and yaw, +1
-//! for pitch.
+//! joint's mirror partner (its pair in the robot's roles, itself when it is in no pair) gets the
+//! angle times the dot product of that reflected axis with the partner's axis: -1 for roll and
+//! yaw, +1 for pitch.
 
-use crate::model::{ModelError, Placement, Robot};
+use crate::model::{ModelError, Placement, Robot, RobotRoles};
 use nalgebra::Vector3;
 
 /// The mirror map of a robot's joints.
@@ -15,10 +15,9 @@ pub struct Mirror {
 }
 
 impl Mirror {
-    /// Build from the joint names and axes.
-    pub fn new(robot: &Robot) -> Result<Mirror, ModelError> {
+    /// Build from the roles' mirror pairs and the joints' axes.
+    pub fn new(robot: &Robot, roles: &RobotRoles) -> Result<Mirror, ModelError> {
         let n = robot.dof();
-        let names = robot.joint_names();
         let zero = vec![0.0; n];
         let axes: Vec<Vector3<f64>> = robot
             .joints()
@@ -30,22 +29,25 @@ impl Mirror {
                 pose.rot * axis
             })
             .collect();
-        let mut partner = vec![0; n];
-        let mut sign = vec![1.0; n];
-        for (i, name) in names.iter().enumerate() {
-            let other = if let Some(rest) = name.strip_prefix("left_") {
-                format!("right_{rest}")
-            } else if let Some(rest) = name.strip_prefix("right_") {
-                format!("left_{rest}")
-            } else {
-                name.clone()
-            };
-            let p = robot.require_joint(&other)?;
-            partner[i] = p;
-            let a = axes[i];
-            let reflected = Vector3::new(-a.x, a.y, -a.z);
-            sign[i] = reflected.dot(&axes[p]).signum();
+        let mut partner: Vec<usize> = (0..n).collect();
+        for (i, pair) in roles.mirror.iter().enumerate() {
+            let [a, b] = [0, 1].map(|k| {
+                robot.joint_index(&pair[k]).ok_or_else(|| ModelError::Role {
+                    role: format!("mirror[{i}][{k}]"),
+                    problem: format!("joint '{}' is not in the URDF", pair[k]),
+                })
+            });
+            let (a, b) = (a?, b?);
+            partner[a] = b;
+            partner[b] = a;
         }
+        let sign = (0..n)
+            .map(|i| {
+                let a = axes[i];
+                let reflected = Vector3::new(-a.x, a.y, -a.z);
+                reflected.dot(&axes[partner[i]]).signum()
+            })
+            .collect();
         Ok(Mirror { partner, sign })
     }
 

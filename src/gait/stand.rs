@@ -3,7 +3,8 @@
 //! forward or back until the centre of mass is over the middle of the feet. Found by leg inverse
 //! kinematics; the static ZMP of this pose is its centre of mass projected on the floor.
 
-use crate::model::{Chain, Feet, ModelError, Placement, Robot, Side, Workspace};
+use crate::model::roles::KNEE;
+use crate::model::{Chain, Feet, ModelError, Placement, Robot, RobotRoles, Side, Workspace};
 use nalgebra::{Point3, Vector3};
 
 /// Why a standing pose could not be found.
@@ -62,10 +63,15 @@ impl Legs {
 
 impl StandPose {
     /// Stand with the pelvis `drop_m` below its zero-pose height, arms and other joints at
-    /// `nominal` (URDF order; legs are overwritten).
-    pub fn compute(robot: &Robot, nominal: &[f64], drop_m: f64) -> Result<StandPose, StandError> {
+    /// `nominal` (URDF order; legs are overwritten), on the feet the roles name.
+    pub fn compute(
+        robot: &Robot,
+        roles: &RobotRoles,
+        nominal: &[f64],
+        drop_m: f64,
+    ) -> Result<StandPose, StandError> {
         robot.check_len("nominal pose", nominal)?;
-        let feet = Feet::find(robot)?;
+        let feet = Feet::find(robot, roles)?;
         let legs = Legs::new(robot, &feet);
         let zero = vec![0.0; robot.dof()];
         // Soles at the zero pose, with the floor at the soles.
@@ -96,7 +102,7 @@ impl StandPose {
             for &j in &legs.get(s).joints {
                 q[j] = 0.0;
             }
-            if let Some(k) = robot.joint_index(&format!("{}_knee", s.prefix())) {
+            if let Some(k) = roles.leg_joint(robot, s, KNEE) {
                 q[k] = 0.6;
             }
         }

@@ -16,7 +16,7 @@ use super::plan::GaitPlan;
 use super::sampling::{GaitSample, SampleScratch};
 use super::setpoint::{Phase, Setpoint};
 use super::stand::StandPose;
-use crate::model::{Feet, JointState, Robot, Side, zmp_from_wrench};
+use crate::model::{Feet, JointState, Robot, RobotRoles, Side, zmp_from_wrench};
 use nalgebra::Point2;
 use std::cell::RefCell;
 use std::sync::Arc;
@@ -118,10 +118,11 @@ pub struct Walker {
 }
 
 impl Walker {
-    /// A walker that stands in `stand` and has no gait yet.
-    pub fn standing(robot: Arc<Robot>, stand: StandPose) -> Walker {
-        let stand_sample = static_sample(&robot, &stand);
-        let ctx = GaitContext::new(robot.clone(), stand.clone())
+    /// A walker that stands in `stand` and has no gait yet; it walks on the feet the roles name
+    /// (without them, it only stands).
+    pub fn standing(robot: Arc<Robot>, roles: &RobotRoles, stand: StandPose) -> Walker {
+        let stand_sample = static_sample(&robot, roles, &stand);
+        let ctx = GaitContext::new(robot.clone(), roles, stand.clone())
             .ok()
             .map(Arc::new);
         let scratch = ctx.as_ref().map(|c| EvalScratch::for_context(c));
@@ -381,7 +382,7 @@ impl Sampler for Still {
 }
 
 /// The setpoint of a pose held still: the ZMP is the centre of mass projected on the floor.
-fn static_sample(robot: &Robot, stand: &StandPose) -> Setpoint {
+fn static_sample(robot: &Robot, roles: &RobotRoles, stand: &StandPose) -> Setpoint {
     let mut s = Setpoint::new(robot.dof());
     s.positions.copy_from_slice(&stand.q);
     let mut ws = robot.workspace();
@@ -398,7 +399,7 @@ fn static_sample(robot: &Robot, stand: &StandPose) -> Setpoint {
     let zmp = zmp_from_wrench(&w).unwrap_or_else(|| Point2::new(stand.com.x, stand.com.y));
     s.zmp = [zmp.x, zmp.y];
     s.com = [stand.com.x, stand.com.y, stand.com.z];
-    if let Ok(feet) = Feet::find(robot) {
+    if let Ok(feet) = Feet::find(robot, roles) {
         let poly = feet.support_polygon(&ws, &Side::BOTH);
         let c = poly.centroid();
         s.desired_zmp = [c.x, c.y];

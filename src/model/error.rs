@@ -48,11 +48,25 @@ pub enum ModelError {
         /// Its name.
         name: String,
     },
-    /// A foot has no box collision geometry to make a sole of.
-    #[error("foot link '{link}' has no box collision geometry to define its sole")]
+    /// A foot has no box collision geometry to make a sole of, and the roles give no sole
+    /// rectangle.
+    #[error(
+        "foot link '{link}' has no box collision geometry to define its sole '{sole}': \
+         give robot.sole_rectangle (length_m, width_m, center_m)"
+    )]
     NoSole {
         /// The foot link.
         link: String,
+        /// The sole frame's link.
+        sole: String,
+    },
+    /// One of the robot's roles (the params file's `robot` section) does not fit the URDF.
+    #[error("robot.{role}: {problem}")]
+    Role {
+        /// The role, as the params file spells it (`left_leg[3]`, `mirror[2][1]`).
+        role: String,
+        /// What is wrong.
+        problem: String,
     },
     /// A joint vector has the wrong length.
     #[error("{what} has {got} values but the robot has {expected} actuated joints")]

@@ -1,12 +1,15 @@
-//! The feet: for each side, the sole frame (a link named `<side>_sole`), the foot link that
-//! carries it, and the foot's collision box whose bottom face is the sole. The support polygon of
+//! The feet: for each side, the sole frame (the link the robot's roles name, `left_sole` by
+//! default), the foot link that carries it, and the sole: the bottom face of the foot's collision
+//! box, or the roles' sole rectangle (a foot whose collision is a mesh). The support polygon of
 //! the feet on the floor is built from those faces.
 
 use super::error::ModelError;
 use super::kinematics::Workspace;
 use super::robot::{CollisionBox, Robot};
+use super::roles::RobotRoles;
+use super::spatial::Placement;
 use super::zmp::ConvexPolygon;
-use nalgebra::{Point2, Point3, Vector3};
+use nalgebra::{Matrix3, Point2, Point3, Vector3};
 
 /// Left or right.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
@@ -27,7 +30,7 @@ impl Side {
         }
     }
 
-    /// `"left"` or `"right"`, the prefix of joint and link names.
+    /// `"left"` or `"right"`, as in the roles' names (`left_leg`, `right_sole`).
     pub fn prefix(self) -> &'static str {
         match self {
             Side::Left => "left",
@@ -46,41 +49,62 @@ pub struct Foot {
     pub side: Side,
     /// The sole frame's link index.
     pub sole: usize,
-    /// The link carrying the foot's collision box.
+    /// The link carrying the sole frame (the foot).
     pub foot: usize,
-    /// The box, in the foot link's frame.
+    /// The sole as a box in the foot link's frame: the foot's collision box, or for a sole
+    /// rectangle a box of zero height on the sole plane.
     pub sole_box: CollisionBox,
     /// The four bottom corners of the box in the sole frame (z should be about 0).
     pub corners_in_sole: [Vector3<f64>; 4],
 }
 
 impl Foot {
-    /// Find `<side>_sole` and its foot box.
-    pub fn find(robot: &Robot, side: Side) -> Result<Foot, ModelError> {
-        let sole = robot.require_link(&format!("{}_sole", side.prefix()))?;
+    /// Find the sole frame of `side` the roles name, and its sole: the roles' sole rectangle when
+    /// given, else the bottom face of the foot's first collision box.
+    pub fn find(robot: &Robot, roles: &RobotRoles, side: Side) -> Result<Foot, ModelError> {
+        let sole = roles.sole_link(robot, side)?;
         let foot = robot.links()[sole].parent.unwrap_or(0);
         let link = &robot.links()[foot];
-        let sole_box = *link.boxes.first().ok_or_else(|| ModelError::NoSole {
-            link: link.name.clone(),
-        })?;
         let sole_in_foot = robot.links()[sole]
             .joint
             .as_ref()
             .map(|j| j.placement(0.0))
             .unwrap_or_default();
-        let foot_in_sole = sole_in_foot.inverse();
-        let mut corners = sole_box.corners();
-        corners.sort_by(|a, b| a.z.total_cmp(&b.z));
-        let mut bottom = [Vector3::zeros(); 4];
-        for (b, c) in bottom.iter_mut().zip(corners.iter()) {
-            *b = foot_in_sole.transform_point(&Point3::from(*c)).coords;
-        }
+        let (sole_box, corners_in_sole) = match (&roles.sole_rectangle, link.boxes.first()) {
+            (Some(r), _) => {
+                let centre = Placement {
+                    rot: Matrix3::identity(),
+                    pos: Vector3::new(r.center_m[0], r.center_y(side), 0.0),
+                };
+                let b = CollisionBox {
+                    origin: sole_in_foot.compose(&centre),
+                    size: Vector3::new(r.length_m, r.width_m, 0.0),
+                };
+                (b, r.corners(side).map(Vector3::from))
+            }
+            (None, Some(b)) => {
+                let foot_in_sole = sole_in_foot.inverse();
+                let mut corners = b.corners();
+                corners.sort_by(|a, b| a.z.total_cmp(&b.z));
+                let mut bottom = [Vector3::zeros(); 4];
+                for (o, c) in bottom.iter_mut().zip(corners.iter()) {
+                    *o = foot_in_sole.transform_point(&Point3::from(*c)).coords;
+                }
+                (*b, bottom)
+            }
+            (None, None) => {
+                return Err(ModelError::NoSole {
+                    link: link.name.clone(),
+                    sole: robot.links()[sole].name.clone(),
+                });
+            }
+        };
         Ok(Foot {
             side,
             sole,
             foot,
             sole_box,
-            corners_in_sole: bottom,
+            corners_in_sole,
         })
     }
 
@@ -119,12 +143,12 @@ pub struct Feet {
 }
 
 impl Feet {
-    /// Find both feet.
-    pub fn find(robot: &Robot) -> Result<Feet, ModelError> {
+    /// Find both feet by the robot's roles.
+    pub fn find(robot: &Robot, roles: &RobotRoles) -> Result<Feet, ModelError> {
         Ok(Feet {
             feet: [
-                Foot::find(robot, Side::Left)?,
-                Foot::find(robot, Side::Right)?,
+                Foot::find(robot, roles, Side::Left)?,
+                Foot::find(robot, roles, Side::Right)?,
             ],
         })
     }

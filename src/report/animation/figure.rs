@@ -2,9 +2,9 @@
 //! gives a segment from its parent link's origin to its child link's origin, and the tree is cut
 //! into polylines at its branch points. A link whose first collision box reaches beyond its
 //! children (a forearm, a head, the torso of a model whose legs hang from it) gets one more segment
-//! to the far end of that box. The soles are the feet's collision boxes ([`Feet`]), as the face of
-//! each box that looks at the camera. [`world_frames`] places all of it in the world for each frame
-//! by forward kinematics ([`Robot::forward_kinematics`]).
+//! to the far end of that box. The soles are the feet's sole boxes ([`Feet`], found by the
+//! robot's roles), as the face of each box that looks at the camera. [`world_frames`] places all
+//! of it in the world for each frame by forward kinematics ([`Robot::forward_kinematics`]).
 
 use super::AnimationFrame;
 use crate::model::{Feet, Robot, Workspace};
@@ -206,6 +206,7 @@ pub(super) struct WorldFrame {
 
 pub(super) fn world_frames(
     robot: &Robot,
+    feet: Option<&Feet>,
     frames: &[AnimationFrame],
 ) -> (Vec<Stroke>, Vec<Sole>, Vec<WorldFrame>) {
     let mut ws = robot.workspace();
@@ -215,13 +216,12 @@ pub(super) fn world_frames(
         q.iter_mut().zip(&f.q).for_each(|(a, b)| *a = *b);
         robot.forward_kinematics(ws, &f.base, &q);
     };
-    let feet = Feet::find(robot).ok();
     let foot_links: Vec<usize> = feet
         .iter()
         .flat_map(|f| f.feet.iter().map(|x| x.foot))
         .collect();
     let figure = strokes(robot, &foot_links);
-    let sole_faces = match (&feet, frames.first()) {
+    let sole_faces = match (feet, frames.first()) {
         (Some(feet), Some(f0)) => {
             pose(&mut ws, f0);
             soles(robot, feet, &ws)

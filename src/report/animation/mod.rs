@@ -14,8 +14,8 @@
 //! whose collision box reaches beyond its children (a forearm, a head, the torso of a model whose
 //! legs hang from it) gets one more segment to the far end of that box. Links named `left…` or
 //! `l_…` are drawn in one colour, `right…` or `r_…` in another, the rest in grey. The soles are the
-//! feet's collision boxes ([`Feet`](crate::model::Feet)), drawn as the box face that looks at the
-//! camera.
+//! feet's sole boxes ([`Feet`](crate::model::Feet), by the robot's roles), drawn as the box face
+//! that looks at the camera.
 //!
 //! Every frame is one instant of the walk sampled at a fixed rate (default [`DEFAULT_FPS`]); each
 //! animated attribute lists one value per frame over a single shared `dur` = (frames - 1) / fps, so
@@ -31,7 +31,7 @@ use super::svg::{escape, fmt_sig};
 use crate::gait::GaitPlan;
 use crate::gait::evaluate::SampleRecord;
 use crate::gait::setpoint::Phase;
-use crate::model::{Placement, Robot};
+use crate::model::{Feet, Placement, Robot};
 use figure::{Limb, Sole, Stroke, WorldFrame, world_frames};
 use nalgebra::Point3;
 use std::fmt::Write as _;
@@ -151,7 +151,13 @@ pub fn walk_svg(plan: &GaitPlan, records: &[SampleRecord]) -> String {
         ),
         fps: DEFAULT_FPS,
     };
-    animation_svg(robot, &frames_from_records(records, DEFAULT_FPS), &opts)
+    let feet = Some(&plan.context().feet);
+    animation_svg(
+        robot,
+        feet,
+        &frames_from_records(records, DEFAULT_FPS),
+        &opts,
+    )
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -326,11 +332,17 @@ impl Clock {
     }
 }
 
-/// The animation of `frames` (sampled at `opts.fps`) for `robot`: see the module documentation.
-/// No frames give a valid document with a note; one frame a still picture.
-pub fn animation_svg(robot: &Robot, frames: &[AnimationFrame], opts: &AnimationOptions) -> String {
+/// The animation of `frames` (sampled at `opts.fps`) for `robot` standing on `feet` (their soles
+/// drawn; `None`: none): see the module documentation. No frames give a valid document with a
+/// note; one frame a still picture.
+pub fn animation_svg(
+    robot: &Robot,
+    feet: Option<&Feet>,
+    frames: &[AnimationFrame],
+    opts: &AnimationOptions,
+) -> String {
     let fps = valid_fps(opts.fps);
-    let (figure, soles, world) = world_frames(robot, frames);
+    let (figure, soles, world) = world_frames(robot, feet, frames);
     let lay = layout(&world);
     let n = frames.len();
     let duration = n.saturating_sub(1) as f64 / fps;
@@ -717,6 +729,10 @@ mod tests {
         Robot::from_urdf_file(format!("{}/urdf/{file}", env!("CARGO_MANIFEST_DIR"))).unwrap()
     }
 
+    fn feet(r: &Robot) -> Option<Feet> {
+        Feet::find(r, &crate::model::RobotRoles::conventional(r)).ok()
+    }
+
     fn frame(robot: &Robot, t: f64) -> AnimationFrame {
         let mut base = Placement::identity();
         base.pos.z = 0.4;
@@ -738,7 +754,7 @@ mod tests {
             title: "a < b".into(),
             fps: 25.0,
         };
-        let svg = animation_svg(&r, &frames, &opts);
+        let svg = animation_svg(&r, feet(&r).as_ref(), &frames, &opts);
         assert!(svg.contains("data-frames=\"11\""));
         assert!(svg.contains("a &lt; b"));
         let durs: Vec<&str> = svg
@@ -767,9 +783,9 @@ mod tests {
             title: "t".into(),
             fps: 0.0,
         };
-        let empty = animation_svg(&r, &[], &opts);
+        let empty = animation_svg(&r, feet(&r).as_ref(), &[], &opts);
         assert!(empty.contains("no data") && empty.trim_end().ends_with("</svg>"));
-        let one = animation_svg(&r, &[frame(&r, 0.0)], &opts);
+        let one = animation_svg(&r, feet(&r).as_ref(), &[frame(&r, 0.0)], &opts);
         assert!(!one.contains("<animate"));
         assert!(one.contains("id=\"side-sole-left\""));
     }
