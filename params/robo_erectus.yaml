@@ -3,6 +3,33 @@
 re_gait:
   ros__parameters:
     urdf: ""                     # empty: the embedded urdf/robo_erectus.urdf; else a file path
+    # The robot's roles. Without this section the names of the checked-in URDFs are used (as
+    # below for robo_erectus.urdf; a planar leg such as re_sagittal7.urdf's gets ~ in the slots it
+    # lacks). Give it for a URDF with other names; keys left out take the values below. Checked
+    # against the URDF when the gait is built; errors name the role (robot.left_leg[3]: ...).
+    # robot:
+    #   left_leg: [left_hip_yaw, left_hip_roll, left_hip_pitch, left_knee, left_ankle_pitch, left_ankle_roll]
+    #   right_leg: [right_hip_yaw, right_hip_roll, right_hip_pitch, right_knee, right_ankle_pitch, right_ankle_roll]
+    #                              # slots: hip yaw, hip roll, hip pitch, knee, ankle pitch, ankle roll
+    #                              # (~ for none); the joints from the root to the sole, in order
+    #   left_sole: left_sole       # sole frame links: xy plane on the sole, z up
+    #   right_sole: right_sole
+    #   mirror:                    # [left, right] joint pairs, the legs slot by slot among them;
+    #     - [left_hip_yaw, right_hip_yaw]          # a joint in no pair is its own image
+    #     - [left_hip_roll, right_hip_roll]
+    #     - [left_hip_pitch, right_hip_pitch]
+    #     - [left_knee, right_knee]
+    #     - [left_ankle_pitch, right_ankle_pitch]
+    #     - [left_ankle_roll, right_ankle_roll]
+    #     - [left_shoulder_pitch, right_shoulder_pitch]
+    #     - [left_shoulder_roll, right_shoulder_roll]
+    #     - [left_elbow_yaw, right_elbow_yaw]
+    #     - [left_elbow_pitch, right_elbow_pitch]
+    #   left_arm_swing: left_shoulder_pitch    # joint of gait.arm_swing_rad (~: none)
+    #   right_arm_swing: right_shoulder_pitch
+    #   sole_rectangle: ~          # ~: each foot's collision box; needed when a foot's collision is a mesh:
+    #                              # {length_m: 0.13, width_m: 0.08, center_m: [0.01, 0.0]}
+    #                              # (0, 1] m, (0, 1] m, centre [-1, 1] m in the left sole frame (y mirrored on the right)
     stand:
       pelvis_drop_m: 0.03        # [0, 0.15] pelvis lowered from straight legs (bent knees)
     gait:

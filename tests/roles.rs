@@ -359,3 +359,23 @@ fn the_binary_optimises_the_team_robot() {
     let svg = std::fs::read_to_string(out.join("animation.svg")).expect("animation");
     assert!(svg.contains("id=\"side-sole-left\""), "the soles are drawn");
 }
+
+#[test]
+fn the_commented_robot_section_of_the_example_is_the_default() {
+    let text = std::fs::read_to_string(common::root().join("params/robo_erectus.yaml"))
+        .expect("params/robo_erectus.yaml");
+    let section: String = text
+        .lines()
+        .skip_while(|l| !l.starts_with("    # robot:"))
+        .take_while(|l| l.starts_with("    # "))
+        .map(|l| format!("    {}\n", &l["    # ".len()..]))
+        .filter(|l| !l.trim_start().starts_with('#'))
+        .collect();
+    assert!(section.contains("sole_rectangle"), "{section}");
+    let p = Params::from_yaml(
+        &format!("re_gait:\n  ros__parameters:\n{section}"),
+        "the commented section",
+    )
+    .expect("parses");
+    assert_eq!(p.robot, Some(RobotRoles::default()));
+}

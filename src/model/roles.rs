@@ -292,7 +292,7 @@ impl RobotRoles {
             partner[a] = Some(b);
             partner[b] = Some(a);
         }
-        for k in 0..LEG_SLOTS.len() {
+        for (k, slot) in LEG_SLOTS.iter().enumerate() {
             let (l, r) = (
                 self.leg_joint(robot, Side::Left, k),
                 self.leg_joint(robot, Side::Right, k),
@@ -313,7 +313,7 @@ impl RobotRoles {
                     format!(
                         "the {} joints of the legs, left_leg[{k}] {} and right_leg[{k}] {}, \
                          must be a mirror pair",
-                        LEG_SLOTS[k],
+                        slot,
                         show(l),
                         show(r)
                     ),
@@ -326,5 +326,95 @@ impl RobotRoles {
             }
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::Feet;
+
+    fn robot(file: &str) -> Robot {
+        Robot::from_urdf_file(format!("{}/urdf/{file}", env!("CARGO_MANIFEST_DIR"))).unwrap()
+    }
+
+    #[test]
+    fn the_defaults_are_robo_erectus_names() {
+        let r = robot("robo_erectus.urdf");
+        assert_eq!(RobotRoles::conventional(&r), RobotRoles::default());
+        RobotRoles::default().check(&r).expect("fits");
+        let knee = RobotRoles::default().leg_joint(&r, Side::Right, KNEE);
+        assert_eq!(knee, r.joint_index("right_knee"));
+    }
+
+    #[test]
+    fn a_rectangle_like_the_box_gives_the_same_corners() {
+        let r = robot("robo_erectus.urdf");
+        let boxed = Feet::find(&r, &RobotRoles::default()).expect("boxes");
+        let roles = RobotRoles {
+            sole_rectangle: Some(SoleRectangle {
+                length_m: 0.13,
+                width_m: 0.08,
+                center_m: [0.01, 0.0],
+            }),
+            ..RobotRoles::default()
+        };
+        let rect = Feet::find(&r, &roles).expect("rectangle");
+        for s in Side::BOTH {
+            let bits = |f: &Feet| {
+                f.get(s)
+                    .corners_in_sole
+                    .map(|c| c.map(f64::to_bits).as_slice().to_vec())
+            };
+            assert_eq!(bits(&boxed), bits(&rect), "{s:?}");
+            assert_eq!(rect.get(s).sole_size(), (0.13, 0.08));
+        }
+    }
+
+    #[test]
+    fn the_rectangle_centre_is_mirrored_on_the_right() {
+        let rect = SoleRectangle {
+            length_m: 0.2,
+            width_m: 0.1,
+            center_m: [0.02, 0.01],
+        };
+        let (l, r) = (rect.corners(Side::Left), rect.corners(Side::Right));
+        let centre = |c: &[[f64; 3]; 4]| {
+            let n = c.len() as f64;
+            (
+                c.iter().map(|p| p[0]).sum::<f64>() / n,
+                c.iter().map(|p| p[1]).sum::<f64>() / n,
+            )
+        };
+        let (cl, cr) = (centre(&l), centre(&r));
+        assert!(
+            (cl.0 - 0.02).abs() < 1e-15 && (cl.1 - 0.01).abs() < 1e-15,
+            "{cl:?}"
+        );
+        assert!(
+            (cr.0 - 0.02).abs() < 1e-15 && (cr.1 + 0.01).abs() < 1e-15,
+            "{cr:?}"
+        );
+        assert!(l.iter().chain(&r).all(|p| p[2] == 0.0));
+    }
+
+    #[test]
+    fn mirror_and_arm_roles_are_checked() {
+        let r = robot("robo_erectus.urdf");
+        let mut roles = RobotRoles::default();
+        roles.mirror.retain(|[l, _]| l != "left_elbow_pitch");
+        roles.check(&r).expect("an arm joint may be its own image");
+        roles
+            .mirror
+            .push(["left_elbow_pitch".into(), "left_elbow_pitch".into()]);
+        let e = roles.check(&r).expect_err("a self pair").to_string();
+        assert!(e.contains("robot.mirror[9]") && e.contains("itself"), "{e}");
+        roles.left_arm_swing = Some("left_shoulder_pich".into());
+        roles.mirror.pop();
+        let e = roles.check(&r).expect_err("no such joint").to_string();
+        assert!(
+            e.contains("robot.left_arm_swing: joint 'left_shoulder_pich'"),
+            "{e}"
+        );
     }
 }
