@@ -172,6 +172,11 @@ pub struct Violations {
     pub pelvis_tilt_rad: f64,
     /// Samples where leg inverse kinematics failed.
     pub ik_failures: u32,
+    /// Samples with a value that is not a finite number (an angle, rate, torque, the ZMP or the
+    /// tilt): such a sample proves nothing, so it breaks the constraints. Comparisons and `max`
+    /// would let a NaN pass as within bounds.
+    #[serde(default)]
+    pub non_finite_samples: u32,
     /// Samples breaking any constraint.
     pub bad_samples: u32,
 }
@@ -188,6 +193,7 @@ impl Violations {
             + self.pulling_force_n / 1.0
             + self.pelvis_tilt_rad / 0.01
             + f64::from(self.ik_failures)
+            + f64::from(self.non_finite_samples)
     }
 }
 
@@ -393,7 +399,8 @@ fn finish(tot: Totals, settings: &CostSettings) -> Evaluation {
     v.pelvis_tilt_rad /= count;
     let zmp_cost = tot.zmp / count;
     let torque_cost = tot.torque / count;
-    let feasible = v.bad_samples == 0 && v.ik_failures == 0;
+    let feasible =
+        v.bad_samples == 0 && v.ik_failures == 0 && zmp_cost.is_finite() && torque_cost.is_finite();
     let mut cost = settings.zmp_weight * zmp_cost + (1.0 - settings.zmp_weight) * torque_cost;
     if !feasible {
         cost += PENALTY * (1.0 + v.normalised());
@@ -529,6 +536,17 @@ fn evaluate_sample(
     tot.torque += tsum / robot.dof().max(1) as f64;
     if !double {
         bad |= swing_geometry(ctx, ws, stance, tot);
+    }
+    let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+    let all_finite = finite(&smp.q)
+        && finite(&smp.qd)
+        && finite(&smp.qdd)
+        && finite(&s.tau)
+        && finite(&[zmp_pt.x, zmp_pt.y, desired.x, desired.y, tilt, tsum])
+        && (margin.is_finite() || zmp.is_none());
+    if !all_finite {
+        tot.v.non_finite_samples += 1;
+        bad = true;
     }
     if bad {
         tot.v.bad_samples += 1;
@@ -681,4 +699,74 @@ fn swing_geometry(
         bad = true;
     }
     bad
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::gait::{GaitSpec, KeyPoses};
+    use crate::model::{Robot, RobotRoles};
+
+    /// The default step's plan from its first guess, on the checked-in robot with servos 100
+    /// times stronger and faster (so that the guess meets every bound).
+    fn plan() -> GaitPlan {
+        let urdf = include_str!("../../urdf/robo_erectus.urdf")
+            .replace("effort=\"2.94\"", "effort=\"294\"")
+            .replace("velocity=\"5.24\"", "velocity=\"524\"");
+        let robot = Arc::new(Robot::from_urdf_str(&urdf).expect("the checked-in URDF"));
+        let ctx =
+            Arc::new(GaitContext::standing(robot, &RobotRoles::default(), 0.03).expect("stand"));
+        let spec = GaitSpec::default();
+        let key = KeyPoses::initial(&ctx, &spec).expect("first guess");
+        GaitPlan::new(ctx, spec, key).expect("plan")
+    }
+
+    /// A plan whose samples carry a NaN desired ZMP from time `from` on: it reaches the cost, the
+    /// feet's load split and so the joint torques, where `max(0.0)` and `<` would pass it.
+    struct Poisoned {
+        plan: GaitPlan,
+        from: f64,
+    }
+
+    impl Sampler for Poisoned {
+        fn context(&self) -> &Arc<GaitContext> {
+            self.plan.context()
+        }
+        fn sample_at(
+            &self,
+            t: f64,
+            out: &mut GaitSample,
+            s: &mut SampleScratch,
+        ) -> Result<(), IkError> {
+            self.plan.sample(t, out, s)?;
+            if t >= self.from {
+                out.desired_zmp[1] = f64::NAN;
+            }
+            Ok(())
+        }
+    }
+
+    /// With the bounds wide open a gait passes; a NaN in one sample must still make it infeasible
+    /// (a NaN torque compared with its limit, or maxed with 0, would otherwise pass).
+    #[test]
+    fn a_non_finite_sample_is_never_feasible() {
+        let settings = CostSettings {
+            min_zmp_margin_m: -1.0,
+            max_pelvis_tilt_rad: std::f64::consts::PI,
+            servo_stall_error_rad: 0.0,
+            rotor_inertia_kg_m2: 0.0,
+            ..CostSettings::default()
+        };
+        let wide = plan();
+        let (clean, _) = record(&wide, &settings, 0.0, 50, 0.01);
+        assert!(clean.feasible, "{:?}", clean.violations);
+        let poisoned = Poisoned {
+            plan: wide,
+            from: 0.25,
+        };
+        let (e, _) = record(&poisoned, &settings, 0.0, 50, 0.01);
+        assert!(!e.feasible, "a NaN desired ZMP passed: {e:?}");
+        assert_eq!(e.violations.non_finite_samples, 25, "{:?}", e.violations);
+        assert!(e.cost.is_finite() && e.cost > PENALTY, "{}", e.cost);
+    }
 }
