@@ -61,9 +61,11 @@ re_gait:
       search_radius_rad: 0.3     # (0, 1.5] each variable searched this far from its start
       initial_sigma_rad: 0.02    # (0, 1] initial spread of every variable
       threads: 2                 # [1, 64] evaluation threads
+      max_evaluations: 100000    # [1, 1e8] a run of more (1 + P x iterations) is refused
     node:
       servo_rate_hz: 100.0       # [1, 1000] setpoint rate on /joint_trajectory and /zmp
       lookahead_points: 4        # [1, 100] trajectory points per message, (k+1)/rate apart
       service_mapping: auto      # auto (from RMW_IMPLEMENTATION) | enhanced | cyclone
       diagnostics_period_s: 1.0  # period of /diagnostics
       servo_priority: 50         # real-time priority of the servo thread when allowed
+      optimize_timeout_s: 60.0   # [0.1, 3600] /optimize_gait answers the best so far after this

@@ -246,6 +246,10 @@ pub struct OptimizerParams {
     pub initial_sigma_rad: f64,
     /// Evaluation threads, in [1, 64].
     pub threads: u32,
+    /// The most cost evaluations one run may take (1 + population x iterations), in
+    /// [1, 100000000]: a larger request is refused, so no request occupies the optimiser for
+    /// hours. Default 100000 (the default run takes 4,001).
+    pub max_evaluations: u64,
 }
 
 impl Default for OptimizerParams {
@@ -260,6 +264,7 @@ impl Default for OptimizerParams {
             search_radius_rad: 0.3,
             initial_sigma_rad: 0.02,
             threads: 2,
+            max_evaluations: 100_000,
         }
     }
 }
@@ -297,7 +302,26 @@ impl OptimizerParams {
             1.0,
             "rad",
         )?;
-        check_int("optimizer.threads", self.threads.into(), 1, 64)
+        check_int("optimizer.threads", self.threads.into(), 1, 64)?;
+        check_int(
+            "optimizer.max_evaluations",
+            self.max_evaluations,
+            1,
+            100_000_000,
+        )?;
+        let evaluations = 1 + u64::from(self.population) * u64::from(self.iterations);
+        if evaluations > self.max_evaluations {
+            return Err(ParamError::Bound {
+                field: "optimizer.iterations".into(),
+                value: self.iterations.to_string(),
+                bound: format!(
+                    "1 + population x iterations = {evaluations} evaluations must be at most \
+                     optimizer.max_evaluations = {}",
+                    self.max_evaluations
+                ),
+            });
+        }
+        Ok(())
     }
 
     /// The eda's extra rules: mirrored pairs need an even P, and Q counts pairs.
@@ -433,6 +457,10 @@ pub struct NodeParams {
     /// Target uncompressed size of a recording's chunks, KiB. Default 1024, bounds [16, 65536].
     /// A chunk is also written out at least once a second.
     pub record_chunk_kib: u32,
+    /// Wall-clock budget of one `/optimize_gait`, s: when it runs out the optimiser stops after
+    /// the iteration under way and the best so far is answered (and applied, with `apply`, only
+    /// if feasible), the message saying so. Default 60, bounds [0.1, 3600].
+    pub optimize_timeout_s: f64,
 }
 
 impl Default for NodeParams {
@@ -446,6 +474,7 @@ impl Default for NodeParams {
             record_dir: String::new(),
             record_compression: Compression::Zstd,
             record_chunk_kib: 1024,
+            optimize_timeout_s: 60.0,
         }
     }
 }
@@ -472,6 +501,13 @@ impl NodeParams {
             self.diagnostics_period_s,
             0.1,
             60.0,
+            "s",
+        )?;
+        check(
+            "node.optimize_timeout_s",
+            self.optimize_timeout_s,
+            0.1,
+            3600.0,
             "s",
         )
     }

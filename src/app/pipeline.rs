@@ -10,10 +10,13 @@ use crate::gait::export::trajectory_csv;
 use crate::gait::walk::Walk;
 use crate::gait::{GaitContext, GaitError, GaitPlan};
 use crate::model::{ModelError, Robot, Side};
-use crate::optim::{EdaError, GaussianEda, Observer, Pbilc, Problem, RunResult, RunSettings, run};
+use crate::optim::{
+    EdaError, GaussianEda, IterationReport, Observer, Pbilc, Problem, RunResult, RunSettings, run,
+};
 use crate::report;
 use std::path::Path;
 use std::sync::Arc;
+use std::time::{Duration, Instant};
 
 /// The checked-in Robo-Erectus URDF, embedded so the program works from any directory.
 pub const ROBO_ERECTUS_URDF: &str = include_str!("../../urdf/robo_erectus.urdf");
@@ -204,6 +207,28 @@ pub struct Optimized {
     pub file: GaitFile,
     /// Its plan.
     pub plan: GaitPlan,
+    /// Whether the time budget ended the run before its iterations were done.
+    pub timed_out: bool,
+}
+
+/// An observer that also ends the run at a deadline.
+struct Budget<'a> {
+    inner: &'a mut dyn Observer,
+    deadline: Option<Instant>,
+    hit: bool,
+}
+
+impl Observer for Budget<'_> {
+    fn on_iteration(&mut self, report: &IterationReport) {
+        self.inner.on_iteration(report);
+    }
+
+    fn should_stop(&mut self) -> bool {
+        if self.deadline.is_some_and(|d| Instant::now() >= d) {
+            self.hit = true;
+        }
+        self.hit || self.inner.should_stop()
+    }
 }
 
 /// Run the optimiser of `params` (`optimizer.algorithm`) from the problem's start.
@@ -212,10 +237,27 @@ pub fn optimize(
     problem: &GaitProblem,
     observer: &mut dyn Observer,
 ) -> Result<Optimized, AppError> {
+    optimize_within(params, problem, observer, None)
+}
+
+/// [`optimize`], ended after the iteration under way once `budget` of wall time has passed (the
+/// result is then the best so far, and `timed_out` says so).
+pub fn optimize_within(
+    params: &Params,
+    problem: &GaitProblem,
+    observer: &mut dyn Observer,
+    budget: Option<Duration>,
+) -> Result<Optimized, AppError> {
     let o = &params.optimizer;
     let seed = effective_seed(o.seed);
-    let started = std::time::Instant::now();
-    let result = run_configured(o, problem, seed, observer)?;
+    let started = Instant::now();
+    let mut budgeted = Budget {
+        inner: observer,
+        deadline: budget.map(|b| started + b),
+        hit: false,
+    };
+    let result = run_configured(o, problem, seed, &mut budgeted)?;
+    let timed_out = budgeted.hit;
     let elapsed = started.elapsed().as_secs_f64();
     let plan = problem.plan(&result.best.x).ok_or(AppError::Unrepairable)?;
     let ctx = problem.context();
@@ -233,7 +275,7 @@ pub fn optimize(
             population: o.population,
             selected: o.selected,
             learning_rate: o.learning_rate,
-            iterations: o.iterations,
+            iterations: result.history.len() as u32,
             evaluations: result.evaluations,
             seed,
             elapsed_s: elapsed,
@@ -242,7 +284,11 @@ pub fn optimize(
         },
         history: result.history,
     };
-    Ok(Optimized { file, plan })
+    Ok(Optimized {
+        file,
+        plan,
+        timed_out,
+    })
 }
 
 /// Read a gait file.

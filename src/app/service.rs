@@ -4,13 +4,14 @@
 //! infeasible gait is reported, never handed back.
 
 use super::params::{ParamError, Params};
-use super::pipeline::optimize;
+use super::pipeline::optimize_within;
 use super::problem::GaitProblem;
 use crate::gait::walker::{CHECK_STEPS, check_walk};
 use crate::gait::{GaitContext, GaitPlan, GaitSpec, KeyPoses};
 use crate::msgs::{OptimizeGaitRequest, OptimizeGaitResponse};
 use crate::optim::Silent;
 use std::sync::Arc;
+use std::time::Duration;
 
 /// Request field for each parameter the service can set, to name it in errors.
 const FIELDS: [(&str, &str); 8] = [
@@ -126,7 +127,8 @@ impl GaitService {
             start,
             p.optimizer.search_radius_rad,
         );
-        let out = match optimize(&p, &problem, &mut Silent) {
+        let budget = Duration::from_secs_f64(p.node.optimize_timeout_s);
+        let out = match optimize_within(&p, &problem, &mut Silent, Some(budget)) {
             Ok(o) => o,
             Err(e) => return ServiceOutcome::answer(OptimizeGaitResponse::refused(e.to_string())),
         };
@@ -141,21 +143,36 @@ impl GaitService {
             cost: e.cost,
             zmp_cost: e.zmp_cost,
             torque_cost: e.torque_cost,
-            iterations: p.optimizer.iterations,
+            iterations: out.file.optimizer.iterations,
             evaluations: out.file.optimizer.evaluations,
             elapsed: out.file.optimizer.elapsed_s,
             seed: out.file.optimizer.seed,
             joint_names: self.ctx.robot.joint_names(),
             key_poses: plan.key_poses().poses.iter().flatten().copied().collect(),
         };
+        let budget_note = if out.timed_out {
+            format!(
+                "stopped at the time budget node.optimize_timeout_s = {} s after {} of {} \
+                 iterations: the best so far",
+                p.node.optimize_timeout_s, out.file.optimizer.iterations, p.optimizer.iterations
+            )
+        } else {
+            String::new()
+        };
+        response.message = budget_note.clone();
         if !feasible {
-            response.message = if e.feasible {
+            let why = if e.feasible {
                 format!(
                     "the gait is feasible but its start or stop is not ({:?}); not applied",
                     walk.violations
                 )
             } else {
                 format!("no feasible gait found ({:?}); not applied", e.violations)
+            };
+            response.message = if budget_note.is_empty() {
+                why
+            } else {
+                format!("{budget_note}; {why}")
             };
             response.success = !r.apply;
             return ServiceOutcome::answer(response);
@@ -165,5 +182,59 @@ impl GaitService {
             response,
             apply: r.apply.then_some(plan),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::app::pipeline::context_for;
+
+    #[test]
+    fn days_of_work_are_refused_naming_the_bound() {
+        let r = OptimizeGaitRequest {
+            population: 10_000,
+            iterations: 100_000,
+            ..Default::default()
+        };
+        let e = request_params(&Params::default(), &r).expect_err("1e9 evaluations");
+        assert!(
+            e.starts_with("iterations (optimizer.iterations)")
+                && e.contains("max_evaluations = 100000"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn the_time_budget_ends_the_run_with_the_best_so_far() {
+        let mut params = Params::default();
+        params.node.optimize_timeout_s = 0.3;
+        params.optimizer.max_evaluations = 100_000_000;
+        params.optimizer.threads = 1;
+        let ctx = context_for(&params).expect("the embedded robot");
+        let mut service = GaitService::new(params, ctx);
+        let r = OptimizeGaitRequest {
+            iterations: 100_000,
+            seed: 3,
+            ..Default::default()
+        };
+        let started = std::time::Instant::now();
+        let out = service.optimise(&r);
+        let took = started.elapsed().as_secs_f64();
+        let a = &out.response;
+        assert!(a.success, "{}", a.message);
+        assert!(
+            a.message.contains("node.optimize_timeout_s = 0.3 s"),
+            "{}",
+            a.message
+        );
+        assert!(
+            a.iterations >= 1 && a.iterations < 100_000,
+            "{}",
+            a.iterations
+        );
+        assert_eq!(a.evaluations, 1 + 20 * a.iterations);
+        assert!(took < 30.0, "the budget of 0.3 s took {took} s");
+        assert!(out.apply.is_none(), "nothing to apply without `apply`");
     }
 }

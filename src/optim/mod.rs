@@ -113,6 +113,11 @@ pub struct IterationReport {
 pub trait Observer {
     /// Called after every iteration.
     fn on_iteration(&mut self, report: &IterationReport);
+    /// Whether the run should end now, after the iteration just reported (a budget, a cancel);
+    /// the result is then the best so far. Asked after every [`Observer::on_iteration`].
+    fn should_stop(&mut self) -> bool {
+        false
+    }
 }
 
 /// An observer that does nothing.
@@ -233,6 +238,9 @@ pub fn run<P: Problem, O: Optimizer + ?Sized>(
         };
         observer.on_iteration(&report);
         history.push(report);
+        if observer.should_stop() {
+            break;
+        }
     }
     RunResult {
         best,
