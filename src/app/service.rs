@@ -102,6 +102,11 @@ impl GaitService {
         }
     }
 
+    /// The configured parameters (a request's zero fields keep these).
+    pub fn params(&self) -> &Params {
+        &self.params
+    }
+
     /// Answer `r`.
     pub fn optimise(&mut self, r: &OptimizeGaitRequest) -> ServiceOutcome {
         let p = match request_params(&self.params, r) {

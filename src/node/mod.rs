@@ -42,6 +42,10 @@ use std::time::{Duration, Instant};
 /// The ROS 2 node name.
 pub(crate) const NODE_NAME: &str = "re_gait";
 
+/// Malformed requests read in one wake-up before the loop yields (each is logged and dropped;
+/// the bound keeps a flood of them from holding the node's thread).
+const MALFORMED_PER_WAKE: u32 = 100;
+
 const WALK: Token = Token(1);
 const OPTIMIZE: Token = Token(2);
 const WAKE: Token = Token(3);
@@ -397,7 +401,22 @@ struct Shell {
 
 impl Shell {
     fn serve_walk(&mut self) {
-        while let Ok(Some((id, req))) = self.walk_srv.receive_request() {
+        let mut malformed = 0;
+        loop {
+            let (id, req) = match self.walk_srv.receive_request() {
+                Ok(Some(r)) => r,
+                Ok(None) => break,
+                Err(e) => {
+                    // A request that cannot be read is dropped; the ones behind it still count.
+                    self.log
+                        .warn(&format!("/walk: a malformed request dropped: {e}"));
+                    malformed += 1;
+                    if malformed > MALFORMED_PER_WAKE {
+                        break;
+                    }
+                    continue;
+                }
+            };
             let resp = services::walk(&self.commands, req.data);
             self.log.info(&format!(
                 "/walk {}: {} ({})",
@@ -413,7 +432,21 @@ impl Shell {
     }
 
     fn serve_optimize(&mut self, worker: &mut services::Worker) {
-        while let Ok(Some((id, req))) = self.opt_srv.receive_request() {
+        let mut malformed = 0;
+        loop {
+            let (id, req) = match self.opt_srv.receive_request() {
+                Ok(Some(r)) => r,
+                Ok(None) => break,
+                Err(e) => {
+                    self.log
+                        .warn(&format!("/optimize_gait: a malformed request dropped: {e}"));
+                    malformed += 1;
+                    if malformed > MALFORMED_PER_WAKE {
+                        break;
+                    }
+                    continue;
+                }
+            };
             match worker.submit(id, req) {
                 Ok(()) => self.log.info("/optimize_gait: optimising"),
                 Err(why) => {

@@ -46,7 +46,17 @@ impl Optimised {
 pub trait GaitOptimiser: Send + 'static {
     /// Optimise for `request` (0 or false fields: keep the configured value).
     fn optimise(&mut self, request: &OptimizeGaitRequest) -> Optimised;
+
+    /// A check of a request's values that the node runs when the request arrives, before the
+    /// busy rule, so that a bad request gets the error that names its field even while an
+    /// optimisation runs. `None`: only the node's own finiteness check.
+    fn validator(&self) -> Option<Validator> {
+        None
+    }
 }
+
+/// Checks a request's values; the error names the field and the bound.
+pub type Validator = Box<dyn Fn(&OptimizeGaitRequest) -> Result<(), String> + Send>;
 
 impl<F> GaitOptimiser for F
 where
@@ -69,6 +79,13 @@ impl GaitOptimiser for crate::app::service::GaitService {
             response: outcome.response,
             apply,
         }
+    }
+
+    fn validator(&self) -> Option<Validator> {
+        let params = self.params().clone();
+        Some(Box::new(move |r| {
+            crate::app::service::request_params(&params, r).map(|_| ())
+        }))
     }
 }
 
@@ -108,6 +125,7 @@ pub(crate) struct Worker {
     jobs: Sender<Job>,
     done: Receiver<Done>,
     busy_since: Option<Instant>,
+    validator: Option<Validator>,
 }
 
 impl Worker {
@@ -116,6 +134,7 @@ impl Worker {
         mut optimiser: Box<dyn GaitOptimiser>,
         waker: Arc<Waker>,
     ) -> std::io::Result<Self> {
+        let validator = optimiser.validator();
         let (jobs, job_rx) = mpsc::channel::<Job>();
         let (done_tx, done) = mpsc::channel::<Done>();
         std::thread::Builder::new()
@@ -142,6 +161,7 @@ impl Worker {
             jobs,
             done,
             busy_since: None,
+            validator,
         })
     }
 
@@ -156,6 +176,10 @@ impl Worker {
         id: RmwRequestId,
         request: OptimizeGaitRequest,
     ) -> Result<(), String> {
+        check_finite(&request)?;
+        if let Some(check) = &self.validator {
+            check(&request)?;
+        }
         if let Some(since) = self.busy_since {
             return Err(format!(
                 "busy: an optimisation has been running for {:.1} s; requests are not queued, \
@@ -163,7 +187,6 @@ impl Worker {
                 since.elapsed().as_secs_f64()
             ));
         }
-        check_finite(&request)?;
         self.jobs
             .send(Job { id, request })
             .map_err(|_| "the optimiser thread has stopped".to_string())?;
@@ -280,6 +303,57 @@ mod tests {
         };
         assert!(check_finite(&r).expect_err("NaN").contains("step_height"));
         check_finite(&OptimizeGaitRequest::default()).expect("zeros are fine");
+    }
+
+    /// While an optimisation runs, a bad request is refused for its field, not as busy; a valid
+    /// one is refused as busy.
+    #[test]
+    fn a_bad_request_names_its_field_even_while_busy() {
+        use crate::app::service::GaitService;
+        use ros2_client::dds::rustdds::mio1::{Poll, Token};
+        /// The library's service, held until released, so the worker stays busy.
+        struct Held {
+            service: GaitService,
+            release: std::sync::Mutex<Receiver<()>>,
+        }
+        impl GaitOptimiser for Held {
+            fn optimise(&mut self, _: &OptimizeGaitRequest) -> Optimised {
+                let _ = self
+                    .release
+                    .lock()
+                    .map(|r| r.recv_timeout(Duration::from_secs(10)));
+                Optimised::answer(OptimizeGaitResponse::default())
+            }
+            fn validator(&self) -> Option<Validator> {
+                GaitOptimiser::validator(&self.service)
+            }
+        }
+        let params = crate::app::params::Params::default();
+        let ctx = crate::app::pipeline::context_for(&params).expect("the embedded robot");
+        let (release_tx, release_rx) = mpsc::channel::<()>();
+        let held = Held {
+            service: GaitService::new(params, ctx),
+            release: std::sync::Mutex::new(release_rx),
+        };
+        let poll = Poll::new().expect("poll");
+        let waker = Arc::new(Waker::new(poll.registry(), Token(9)).expect("waker"));
+        let mut worker = Worker::spawn(Box::new(held), waker).expect("worker");
+        worker
+            .submit(RmwRequestId::default(), OptimizeGaitRequest::default())
+            .expect("the first request starts");
+        let bad = OptimizeGaitRequest {
+            step_period: 50.0,
+            ..Default::default()
+        };
+        let e = worker
+            .submit(RmwRequestId::default(), bad)
+            .expect_err("out of bounds");
+        assert!(e.starts_with("step_period (gait.step_period_s)"), "{e}");
+        let e = worker
+            .submit(RmwRequestId::default(), OptimizeGaitRequest::default())
+            .expect_err("busy");
+        assert!(e.starts_with("busy"), "{e}");
+        release_tx.send(()).expect("release the optimiser");
     }
 
     #[test]
