@@ -2,7 +2,8 @@
 # Units are in the names; the bound of each value is in the comment. Unknown keys are errors.
 re_gait:
   ros__parameters:
-    urdf: ""                     # empty: the embedded urdf/robo_erectus.urdf; else a file path
+    urdf: ""                     # empty: the embedded urdf/robo_erectus.urdf; embedded:robo_erectus or
+                                 # embedded:re_sagittal7: a built-in robot; else a file path (must exist)
     # The robot's roles. Without this section the names of the checked-in URDFs are used (as
     # below for robo_erectus.urdf; a planar leg such as re_sagittal7.urdf's gets ~ in the slots it
     # lacks). Give it for a URDF with other names; keys left out take the values below. Checked

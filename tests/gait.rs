@@ -12,10 +12,10 @@ use re_gait::model::{Placement, Robot, Side};
 use std::sync::Arc;
 
 fn urdf_path(params: &Params) -> String {
-    let rel = if params.urdf.is_empty() {
-        "urdf/robo_erectus.urdf"
-    } else {
-        params.urdf.as_str()
+    let rel = match params.urdf.strip_prefix("embedded:") {
+        _ if params.urdf.is_empty() => "urdf/robo_erectus.urdf".to_string(),
+        Some(name) => format!("urdf/{name}.urdf"),
+        None => params.urdf.clone(),
     };
     format!("{}/{}", env!("CARGO_MANIFEST_DIR"), rel)
 }

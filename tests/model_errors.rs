@@ -248,8 +248,14 @@ fn inverted_limits() {
         r#"<limit lower="0" upper="2""#,
         r#"<limit lower="2" upper="0""#,
     ));
-    assert!(matches!(err, ModelError::Joint { .. }), "{err:?}");
-    assert_mentions(&shown, &["'knee'", "inverted limits", "lower 2", "upper 0"]);
+    assert!(
+        matches!(err, ModelError::Limit { field: "lower", .. }),
+        "{err:?}"
+    );
+    assert_mentions(
+        &shown,
+        &["'knee'", "inverted limits", "lower = 2", "upper = 0"],
+    );
 }
 
 #[test]
@@ -267,7 +273,129 @@ fn zero_effort_limit() {
         r#"upper="2" effort="3""#,
         r#"upper="2" effort="0""#,
     ));
-    assert_mentions(&shown, &["'knee'", "effort limit 0"]);
+    assert_mentions(&shown, &["'knee'", "limit effort = 0", "(0, 1000] N m"]);
+}
+
+/// The knee's `<limit>` in `VALID`.
+const KNEE_LIMIT: &str = r#"<limit lower="0" upper="2" effort="3" velocity="5"/>"#;
+
+/// `VALID` with the knee's `<limit>` attribute `field` set to `value`.
+fn knee_limit(field: &str, value: &str) -> String {
+    let from = format!(r#"{field}="{}""#, attr(KNEE_LIMIT, field));
+    edited(
+        KNEE_LIMIT,
+        &KNEE_LIMIT.replacen(&from, &format!(r#"{field}="{value}""#), 1),
+    )
+}
+
+fn attr<'a>(tag: &'a str, field: &str) -> &'a str {
+    let start = tag.find(&format!("{field}=\"")).expect("attribute") + field.len() + 2;
+    let len = tag[start..].find('"').expect("closing quote");
+    &tag[start..start + len]
+}
+
+/// Each bad `<limit>` value is refused with the joint, the attribute, the value and the bound.
+#[test]
+fn limits_out_of_bounds_are_refused_naming_joint_field_and_bound() {
+    let cases: [(&str, &str, &[&str]); 11] = [
+        ("velocity", "0", &["limit velocity = 0", "(0, 100] rad/s"]),
+        ("velocity", "-5", &["limit velocity = -5", "(0, 100] rad/s"]),
+        ("velocity", "NaN", &["limit velocity = NaN", "finite"]),
+        ("velocity", "inf", &["limit velocity = inf", "finite"]),
+        (
+            "velocity",
+            "1e300",
+            &["limit velocity = 1e300", "(0, 100] rad/s"],
+        ),
+        (
+            "velocity",
+            "100.5",
+            &["limit velocity = 100.5", "(0, 100] rad/s"],
+        ),
+        ("effort", "NaN", &["limit effort = NaN", "(0, 1000] N m"]),
+        (
+            "effort",
+            "1e300",
+            &["limit effort = 1e300", "(0, 1000] N m"],
+        ),
+        ("effort", "1001", &["limit effort = 1001", "(0, 1000] N m"]),
+        ("lower", "NaN", &["limit lower = NaN", "finite"]),
+        ("upper", "1e300", &["limit upper = 1e300", "12.5664 rad"]),
+    ];
+    for (field, value, parts) in cases {
+        let (err, shown) = refused(&knee_limit(field, value));
+        match &err {
+            ModelError::Limit {
+                joint, field: f, ..
+            } => {
+                assert_eq!(joint, "knee", "{shown}");
+                assert_eq!(*f, field, "{shown}");
+            }
+            other => panic!("{field}={value}: expected a limit error, got {other:?}"),
+        }
+        assert_mentions(&shown, &["joint 'knee'"]);
+        assert_mentions(&shown, parts);
+    }
+}
+
+/// The bounds themselves are accepted: the largest effort and velocity, two turns each way.
+#[test]
+fn limits_at_their_bounds_load() {
+    let text = edited(
+        KNEE_LIMIT,
+        r#"<limit lower="-12.566" upper="12.566" effort="1000" velocity="100"/>"#,
+    );
+    let robot = Robot::from_urdf_str(&text).expect("limits at their bounds load");
+    let knee = &robot.joints()[1].limits;
+    assert_eq!((knee.effort, knee.velocity), (1000.0, 100.0));
+    assert_eq!((knee.lower, knee.upper), (-12.566, 12.566));
+}
+
+/// `VALID` with the knee continuous and its `<limit>` replaced by `limit`.
+fn continuous_knee(limit: &str) -> String {
+    edited(
+        r#"<joint name="knee" type="revolute">"#,
+        r#"<joint name="knee" type="continuous">"#,
+    )
+    .replacen(KNEE_LIMIT, limit, 1)
+}
+
+/// A continuous joint has no position limits: whatever `lower`/`upper` say (here nothing, and
+/// an inverted pair) it loads with infinite ones, but it still needs effort and velocity.
+#[test]
+fn a_continuous_joint_loads_without_position_limits() {
+    for limit in [
+        r#"<limit effort="3" velocity="5"/>"#,
+        r#"<limit lower="2" upper="-2" effort="3" velocity="5"/>"#,
+    ] {
+        let robot = Robot::from_urdf_str(&continuous_knee(limit)).expect("continuous loads");
+        let knee = &robot.joints()[1];
+        assert_eq!(knee.name, "knee");
+        assert_eq!(knee.limits.lower, f64::NEG_INFINITY);
+        assert_eq!(knee.limits.upper, f64::INFINITY);
+        assert_eq!((knee.limits.effort, knee.limits.velocity), (3.0, 5.0));
+    }
+    for (limit, field, shown_value) in [
+        (
+            r#"<limit effort="3" velocity="1e300"/>"#,
+            "velocity",
+            "velocity = 1e300",
+        ),
+        // No <limit> at all: nothing bounds the joint's speed.
+        ("", "velocity", "velocity = 0"),
+        (
+            r#"<limit effort="NaN" velocity="5"/>"#,
+            "effort",
+            "effort = NaN",
+        ),
+    ] {
+        let (err, shown) = refused(&continuous_knee(limit));
+        assert!(
+            matches!(&err, ModelError::Limit { field: f, .. } if *f == field),
+            "{err:?}"
+        );
+        assert_mentions(&shown, &["'knee'", shown_value]);
+    }
 }
 
 #[test]

@@ -20,10 +20,10 @@ use common::{BIN, TempDir, output_ok};
 /// checked-in file.
 fn problem(params: &Params) -> GaitProblem {
     let mut params = params.clone();
-    let rel = if params.urdf.is_empty() {
-        "urdf/robo_erectus.urdf"
-    } else {
-        params.urdf.as_str()
+    let rel = match params.urdf.strip_prefix("embedded:") {
+        _ if params.urdf.is_empty() => "urdf/robo_erectus.urdf".to_string(),
+        Some(name) => format!("urdf/{name}.urdf"),
+        None => params.urdf.clone(),
     };
     params.urdf = format!("{}/{}", env!("CARGO_MANIFEST_DIR"), rel);
     problem_for(&params, None).expect("problem")

@@ -481,7 +481,9 @@ impl NodeParams {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, Default)]
 #[serde(deny_unknown_fields, default)]
 pub struct Params {
-    /// The URDF file; empty: the embedded Robo-Erectus.
+    /// The URDF file; empty: the embedded Robo-Erectus; `embedded:robo_erectus` or
+    /// `embedded:re_sagittal7`: a robot built into the program
+    /// ([`super::pipeline::EMBEDDED_ROBOTS`]). A file path must name an existing file.
     pub urdf: String,
     /// The standing pose.
     pub stand: StandParams,
@@ -593,6 +595,7 @@ impl Params {
             0.15,
             "m",
         )?;
+        super::pipeline::check_urdf_value(&self.urdf)?;
         validate_gait(&self.gait)?;
         validate_cost(&self.cost)?;
         self.optimizer.validate()?;
@@ -659,7 +662,7 @@ impl Params {
     /// and the paper's idealisations: no servo model, no posture bound, no landing clearance.
     pub fn paper() -> Params {
         let mut p = Params {
-            urdf: "urdf/re_sagittal7.urdf".into(),
+            urdf: "embedded:re_sagittal7".into(),
             ..Default::default()
         };
         p.optimizer.algorithm = Algorithm::Pbilc;

@@ -28,12 +28,13 @@ pub enum AppError {
     #[error(transparent)]
     Params(#[from] ParamError),
     /// The URDF cannot be loaded, or lacks what the gait needs.
-    #[error("{what}: {source}")]
+    #[error("{what}: {reason}")]
     Model {
         /// Which robot.
         what: String,
-        /// Why.
-        source: ModelError,
+        /// Why: shown in the message, and so not an error source (which would show it twice on
+        /// the command line's one line).
+        reason: ModelError,
     },
     /// The gait cannot be built (the stand or a footprint out of reach, degenerate timing).
     #[error(transparent)]
@@ -73,38 +74,81 @@ pub fn preset(name: &str) -> Result<Params, AppError> {
     }
 }
 
-/// Load the URDF at `path`, or the embedded Robo-Erectus.
-pub fn load_robot(path: Option<&Path>) -> Result<Robot, AppError> {
-    match path {
-        Some(p) => Robot::from_urdf_file(p).map_err(|source| AppError::Model {
-            what: format!("loading {}", p.display()),
-            source,
-        }),
-        None => Robot::from_urdf_str(ROBO_ERECTUS_URDF).map_err(|source| AppError::Model {
-            what: "loading the embedded robo_erectus.urdf".into(),
-            source,
-        }),
+/// How a params `urdf` value names a robot built into the program: `embedded:robo_erectus` or
+/// `embedded:re_sagittal7` (see [`EMBEDDED_ROBOTS`]). Any other non-empty value is a file path.
+pub const EMBEDDED_PREFIX: &str = "embedded:";
+
+/// The robots built into the program, by the name that follows [`EMBEDDED_PREFIX`]: they load
+/// from any working directory.
+pub const EMBEDDED_ROBOTS: [(&str, &str); 2] = [
+    ("robo_erectus", ROBO_ERECTUS_URDF),
+    ("re_sagittal7", SAGITTAL_URDF),
+];
+
+/// The URDF text of the embedded robot `name` (without the prefix).
+pub fn embedded_urdf(name: &str) -> Option<&'static str> {
+    EMBEDDED_ROBOTS
+        .iter()
+        .find(|(n, _)| *n == name)
+        .map(|(_, text)| *text)
+}
+
+/// Check a params `urdf` value that names an embedded robot (one that starts with
+/// [`EMBEDDED_PREFIX`]) names one that exists; file paths are checked when they are read.
+pub fn check_urdf_value(urdf: &str) -> Result<(), ParamError> {
+    match urdf.strip_prefix(EMBEDDED_PREFIX) {
+        Some(name) if embedded_urdf(name).is_none() => Err(unknown_embedded(urdf)),
+        _ => Ok(()),
     }
 }
 
-/// Load the URDF the params name: a file, or one of the two checked-in robots (embedded, so the
-/// program works from any directory).
+fn unknown_embedded(urdf: &str) -> ParamError {
+    let known: Vec<String> = EMBEDDED_ROBOTS
+        .iter()
+        .map(|(n, _)| format!("{EMBEDDED_PREFIX}{n}"))
+        .collect();
+    ParamError::Bound {
+        field: "urdf".into(),
+        value: format!("{urdf:?}"),
+        bound: format!(
+            "names no embedded robot (known: {}; or give a file path)",
+            known.join(", ")
+        ),
+    }
+}
+
+/// Load the URDF at `path`, or the embedded Robo-Erectus. A path is always read from the file
+/// system: a missing file is an error that names it, whatever its name.
+pub fn load_robot(path: Option<&Path>) -> Result<Robot, AppError> {
+    match path {
+        Some(p) => Robot::from_urdf_file(p).map_err(|reason| AppError::Model {
+            what: format!("loading {}", p.display()),
+            reason,
+        }),
+        None => load_embedded("robo_erectus"),
+    }
+}
+
+fn load_embedded(name: &str) -> Result<Robot, AppError> {
+    let text =
+        embedded_urdf(name).ok_or_else(|| unknown_embedded(&format!("{EMBEDDED_PREFIX}{name}")))?;
+    Robot::from_urdf_str(text).map_err(|reason| AppError::Model {
+        what: format!("loading the embedded {name}.urdf"),
+        reason,
+    })
+}
+
+/// Load the URDF the params name: empty, the embedded Robo-Erectus; `embedded:NAME`, one of the
+/// [`EMBEDDED_ROBOTS`]; anything else, that file (which must exist: no fallback).
 pub fn robot_for(params: &Params) -> Result<Robot, AppError> {
     let u = params.urdf.as_str();
     if u.is_empty() {
         return load_robot(None);
     }
-    let path = Path::new(u);
-    if !path.exists() && path.file_name().is_some_and(|f| f == "re_sagittal7.urdf") {
-        return Robot::from_urdf_str(SAGITTAL_URDF).map_err(|source| AppError::Model {
-            what: "loading the embedded re_sagittal7.urdf".into(),
-            source,
-        });
+    match u.strip_prefix(EMBEDDED_PREFIX) {
+        Some(name) => load_embedded(name),
+        None => load_robot(Some(Path::new(u))),
     }
-    if !path.exists() && path.file_name().is_some_and(|f| f == "robo_erectus.urdf") {
-        return load_robot(None);
-    }
-    load_robot(Some(path))
 }
 
 /// The robot context for `params`: their robot, its roles (the `robot` section) checked against
@@ -263,7 +307,7 @@ pub fn gait_of_file(
     file: &GaitFile,
 ) -> Result<(GaitPlan, CostSettings), AppError> {
     if file.robot == "re_sagittal7" && params.urdf.is_empty() {
-        params.urdf = "urdf/re_sagittal7.urdf".into();
+        params.urdf = format!("{EMBEDDED_PREFIX}re_sagittal7");
     }
     params.stand.pelvis_drop_m = file.pelvis_drop_m;
     let ctx = context_for(&params)?;

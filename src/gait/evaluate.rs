@@ -708,11 +708,11 @@ mod tests {
     use crate::model::{Robot, RobotRoles};
 
     /// The default step's plan from its first guess, on the checked-in robot with servos 100
-    /// times stronger and faster (so that the guess meets every bound).
+    /// times stronger and the fastest a URDF may give (so that the guess meets every bound).
     fn plan() -> GaitPlan {
         let urdf = include_str!("../../urdf/robo_erectus.urdf")
             .replace("effort=\"2.94\"", "effort=\"294\"")
-            .replace("velocity=\"5.24\"", "velocity=\"524\"");
+            .replace("velocity=\"5.24\"", "velocity=\"100\"");
         let robot = Arc::new(Robot::from_urdf_str(&urdf).expect("the checked-in URDF"));
         let ctx =
             Arc::new(GaitContext::standing(robot, &RobotRoles::default(), 0.03).expect("stand"));

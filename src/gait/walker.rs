@@ -52,9 +52,9 @@ pub enum WalkError {
     /// The gait cannot be walked from and back to the stand.
     #[error("gait refused: {0}")]
     Infeasible(String),
-    /// The gait belongs to another robot or stand.
-    #[error("gait refused: it was built for another robot or stand pose")]
-    Mismatch,
+    /// The gait belongs to another robot: another name, other joints or other limits.
+    #[error("gait refused: it was built for another robot ({0})")]
+    Mismatch(String),
 }
 
 /// Half-width of the central difference that gives the rates of the servo give, s.
@@ -262,11 +262,8 @@ impl Walker {
     /// Use `plan` from now on: at once when standing (and start walking when `walk`), or through
     /// a stop and a fresh start when walking. The plan must have been checked with [`check_walk`].
     pub fn apply(&mut self, plan: Arc<GaitPlan>, walk: bool, t: f64) -> Result<(), WalkError> {
-        let same = self.ctx.as_ref().is_some_and(|c| {
-            Arc::ptr_eq(c, plan.context()) || c.robot.name() == plan.context().robot.name()
-        });
-        if !same || plan.context().robot.dof() != self.robot.dof() {
-            return Err(WalkError::Mismatch);
+        if let Some(why) = self.plan_mismatch(&plan) {
+            return Err(WalkError::Mismatch(why));
         }
         match self.mode {
             Mode::Standing { .. } => {
@@ -282,6 +279,57 @@ impl Walker {
             }
         }
         Ok(())
+    }
+
+    /// Why `plan` cannot be streamed on this walker's robot, if it cannot: the robots must have
+    /// the same name and the same actuated joints, in the same order, with the same limits (a
+    /// plan made for other limits would be streamed against the wrong guards).
+    fn plan_mismatch(&self, plan: &GaitPlan) -> Option<String> {
+        let Some(ctx) = &self.ctx else {
+            return Some("this walker's robot has no feet to walk on".into());
+        };
+        let theirs = &plan.context().robot;
+        if Arc::ptr_eq(ctx, plan.context()) || Arc::ptr_eq(&self.robot, theirs) {
+            return None;
+        }
+        let ours = &self.robot;
+        if theirs.name() != ours.name() {
+            return Some(format!(
+                "the gait's robot is '{}', this one is '{}'",
+                theirs.name(),
+                ours.name()
+            ));
+        }
+        if theirs.dof() != ours.dof() {
+            return Some(format!(
+                "the gait's robot has {} actuated joints, this one {}",
+                theirs.dof(),
+                ours.dof()
+            ));
+        }
+        for (k, (a, b)) in theirs.joints().iter().zip(ours.joints()).enumerate() {
+            if a.name != b.name {
+                return Some(format!(
+                    "actuated joint {k} is '{}' in the gait's robot, '{}' in this one",
+                    a.name, b.name
+                ));
+            }
+            if a.limits != b.limits {
+                let show = |l: &crate::model::JointLimits| {
+                    format!(
+                        "[{}, {}] rad, {} rad/s, {} N m",
+                        l.lower, l.upper, l.velocity, l.effort
+                    )
+                };
+                return Some(format!(
+                    "joint '{}' has limits {} in the gait's robot, {} in this one",
+                    a.name,
+                    show(&a.limits),
+                    show(&b.limits)
+                ));
+            }
+        }
+        None
     }
 
     /// The setpoint at time `t` (s); pure, no allocation.

@@ -40,6 +40,18 @@ pub enum ModelError {
         /// The rule it breaks.
         message: String,
     },
+    /// A joint's `<limit>` value is out of its bounds.
+    #[error("joint '{joint}': limit {field} = {}: {bound}", shown(.value))]
+    Limit {
+        /// The joint.
+        joint: String,
+        /// The attribute of `<limit>`: `lower`, `upper`, `velocity` or `effort`.
+        field: &'static str,
+        /// Its value in the URDF.
+        value: f64,
+        /// The bound it breaks, with its unit.
+        bound: String,
+    },
     /// The gait needs a joint or link the URDF lacks.
     #[error("URDF lacks the {what} '{name}' that the gait needs")]
     Missing {
@@ -78,6 +90,10 @@ pub enum ModelError {
         /// The number of actuated joints.
         expected: usize,
     },
+}
+
+fn shown(value: &f64) -> String {
+    super::urdf::fmt_value(*value)
 }
 
 fn origin_suffix(origin: &Option<PathBuf>) -> String {

@@ -1,7 +1,8 @@
 //! Loading a robot from URDF: the only module that sees `urdf_rs` types. It converts them into
 //! [`Robot`], orders the links parent before child, and refuses what is not physical: non-positive
-//! masses, inertias that are not positive definite or break the triangle inequality, inverted or
-//! non-finite limits, joint kinds we do not model, and anything that is not a single tree.
+//! masses, inertias that are not positive definite or break the triangle inequality, inverted,
+//! non-finite or implausible limits ([`MAX_EFFORT_NM`], [`MAX_VELOCITY_RAD_S`],
+//! [`MAX_POSITION_RAD`]), joint kinds we do not model, and anything that is not a single tree.
 
 use super::error::ModelError;
 use super::robot::{ActuatedJoint, CollisionBox, JointKind, JointLimits, Link, LinkJoint, Robot};
@@ -219,43 +220,79 @@ fn convert_joint(
     })
 }
 
-fn joint_err(j: &urdf_rs::Joint, message: String) -> ModelError {
-    ModelError::Joint {
+/// The largest effort limit accepted, N m. A kid-size humanoid's servos hold a few N m (the
+/// checked-in robots say 2.94 N m; the strongest hobby and Dynamixel-class servos of that size
+/// stall below 10 N m), so 1000 N m leaves two orders of magnitude of headroom and still refuses
+/// placeholders such as `1e300` and unit slips (N mm for N m) that would switch the torque
+/// constraint off.
+pub const MAX_EFFORT_NM: f64 = 1000.0;
+
+/// The largest velocity limit accepted, rad/s. Such servos turn at 5-10 rad/s without load (the
+/// checked-in robots say 5.24 rad/s); 100 rad/s (about 950 rpm) is above any geared servo and
+/// refuses placeholders that would switch the per-tick rate guard off.
+pub const MAX_VELOCITY_RAD_S: f64 = 100.0;
+
+/// The largest magnitude of a revolute joint's position limit, rad: two turns either way. A joint
+/// that turns further is a `continuous` joint, which has no position limits.
+pub const MAX_POSITION_RAD: f64 = 4.0 * std::f64::consts::PI;
+
+fn limit_err(j: &urdf_rs::Joint, field: &'static str, value: f64, bound: String) -> ModelError {
+    ModelError::Limit {
         joint: j.name.clone(),
-        message,
+        field,
+        value,
+        bound,
     }
 }
 
+/// The `<limit>` of an actuated joint. A revolute joint's `lower` and `upper` must be finite,
+/// within [`MAX_POSITION_RAD`] and ordered; a continuous joint's are ignored (it has none, as
+/// the URDF specification says) and become infinite. Both kinds need `effort` in
+/// (0, [`MAX_EFFORT_NM`]] and `velocity` in (0, [`MAX_VELOCITY_RAD_S`]]: the torque constraint
+/// and the servo stream's rate guard depend on them.
 fn convert_limits(j: &urdf_rs::Joint) -> Result<JointLimits, ModelError> {
     let l = &j.limit;
     let (lower, upper) = if j.joint_type == urdf_rs::JointType::Continuous {
         (-f64::INFINITY, f64::INFINITY)
     } else {
-        if !(l.lower.is_finite() && l.upper.is_finite()) {
-            return Err(joint_err(j, "lower and upper limits must be finite".into()));
+        for (field, v) in [("lower", l.lower), ("upper", l.upper)] {
+            if !(v.is_finite() && v.abs() <= MAX_POSITION_RAD) {
+                return Err(limit_err(
+                    j,
+                    field,
+                    v,
+                    format!(
+                        "must be finite and within +-{MAX_POSITION_RAD:.4} rad (two turns; a \
+                         joint that turns further is continuous)"
+                    ),
+                ));
+            }
         }
         if l.lower >= l.upper {
-            return Err(joint_err(
+            return Err(limit_err(
                 j,
+                "lower",
+                l.lower,
                 format!(
-                    "inverted limits: lower {} must be below upper {}",
-                    l.lower, l.upper
+                    "must be below upper = {} rad (inverted limits)",
+                    fmt_value(l.upper)
                 ),
             ));
         }
         (l.lower, l.upper)
     };
-    if !(l.velocity.is_finite() && l.velocity > 0.0) {
-        return Err(joint_err(
-            j,
-            format!("velocity limit {} must be finite and > 0", l.velocity),
-        ));
-    }
-    if !(l.effort.is_finite() && l.effort > 0.0) {
-        return Err(joint_err(
-            j,
-            format!("effort limit {} must be finite and > 0", l.effort),
-        ));
+    for (field, v, max, unit) in [
+        ("velocity", l.velocity, MAX_VELOCITY_RAD_S, "rad/s"),
+        ("effort", l.effort, MAX_EFFORT_NM, "N m"),
+    ] {
+        if !(v.is_finite() && v > 0.0 && v <= max) {
+            return Err(limit_err(
+                j,
+                field,
+                v,
+                format!("must be finite and in (0, {max}] {unit}"),
+            ));
+        }
     }
     Ok(JointLimits {
         lower,
@@ -263,6 +300,16 @@ fn convert_limits(j: &urdf_rs::Joint) -> Result<JointLimits, ModelError> {
         velocity: l.velocity,
         effort: l.effort,
     })
+}
+
+/// A limit as an error shows it: plain for ordinary magnitudes, in exponent form for huge or
+/// tiny ones (`1e300`, not three hundred digits).
+pub(super) fn fmt_value(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() || (1e-4..1e6).contains(&v.abs()) {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
+    }
 }
 
 fn inertia_err(link: &str, message: String) -> ModelError {
