@@ -49,14 +49,14 @@ pub enum AppError {
     #[error(transparent)]
     Optimizer(#[from] EdaError),
     /// A file cannot be read or written.
-    #[error("{what} {path}: {source}")]
+    #[error("{what} {path}: {reason}")]
     Io {
         /// Reading or writing.
         what: &'static str,
         /// The file.
         path: String,
-        /// Why.
-        source: std::io::Error,
+        /// Why (in the message, not as a chained source, so it is printed once).
+        reason: std::io::Error,
     },
     /// Inputs that do not belong together (a gait for another robot).
     #[error("{0}")]
@@ -337,10 +337,10 @@ pub fn optimize_within(
 
 /// Read a gait file.
 pub fn read_gait(path: &Path) -> Result<GaitFile, AppError> {
-    let text = std::fs::read_to_string(path).map_err(|source| AppError::Io {
+    let text = std::fs::read_to_string(path).map_err(|reason| AppError::Io {
         what: "reading",
         path: path.display().to_string(),
-        source,
+        reason,
     })?;
     Ok(GaitFile::from_yaml(&text)?)
 }
@@ -370,10 +370,10 @@ pub fn gait_of_file(
 }
 
 fn write_file(path: &Path, text: &str) -> Result<(), AppError> {
-    std::fs::write(path, text).map_err(|source| AppError::Io {
+    std::fs::write(path, text).map_err(|reason| AppError::Io {
         what: "writing",
         path: path.display().to_string(),
-        source,
+        reason,
     })
 }
 
@@ -386,10 +386,10 @@ pub fn write_outputs(
     plan: &GaitPlan,
     settings: &CostSettings,
 ) -> Result<Evaluation, AppError> {
-    std::fs::create_dir_all(dir).map_err(|source| AppError::Io {
+    std::fs::create_dir_all(dir).map_err(|reason| AppError::Io {
         what: "creating",
         path: dir.display().to_string(),
-        source,
+        reason,
     })?;
     let w = |name: &str, text: &str| write_file(&dir.join(name), text);
     w("gait.yaml", &file.to_yaml()?)?;
