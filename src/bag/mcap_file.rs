@@ -233,27 +233,90 @@ pub(crate) struct McapChannel {
     pub(crate) qos_yaml: String,
 }
 
-/// Reads an MCAP file front to back without its summary, so it works on a file cut off anywhere:
-/// it yields every message of every complete chunk (each chunk's CRC checked before any of its
-/// messages is given out) and then stops, setting [`Self::truncated`].
+/// The most bytes one record of a file, or one chunk's decompressed content, may take. A length
+/// read from a file is checked against it (and against what is left of the file) before anything
+/// is allocated, so a few bytes declaring a huge record cannot make a reader take the memory.
+pub(crate) const MAX_RECORD_BYTES: u64 = 128 << 20;
+
+/// A chunk that was left out because its bytes are damaged.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub(crate) struct SkippedChunk {
+    /// The file.
+    pub(crate) file: String,
+    /// 1-based among the file's chunks.
+    pub(crate) index: u64,
+    /// Byte offset of the chunk record in the file.
+    pub(crate) offset: u64,
+    /// What is wrong with it.
+    pub(crate) reason: String,
+}
+
+impl std::fmt::Display for SkippedChunk {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{}: chunk {} (at byte {}) skipped: {}",
+            self.file, self.index, self.offset, self.reason
+        )
+    }
+}
+
+fn record_name(opcode: u8) -> String {
+    use mcap::records::op;
+    let name = match opcode {
+        op::HEADER => "header",
+        op::FOOTER => "footer",
+        op::SCHEMA => "schema",
+        op::CHANNEL => "channel",
+        op::MESSAGE => "message",
+        op::CHUNK => "chunk",
+        op::MESSAGE_INDEX => "message index",
+        op::CHUNK_INDEX => "chunk index",
+        op::ATTACHMENT => "attachment",
+        op::ATTACHMENT_INDEX => "attachment index",
+        op::STATISTICS => "statistics",
+        op::METADATA => "metadata",
+        op::METADATA_INDEX => "metadata index",
+        op::SUMMARY_OFFSET => "summary offset",
+        op::DATA_END => "data end",
+        _ => return format!("opcode 0x{opcode:02x}"),
+    };
+    name.to_string()
+}
+
+/// Reads an MCAP file front to back without its summary, record by record, so it works on a file
+/// cut off anywhere: it yields every message of every complete chunk (each chunk's CRC checked
+/// before any of its messages is given out) and then stops, setting [`Self::truncated`]. A chunk
+/// whose bytes are damaged is left out and listed in [`Self::skipped`]; the others are read.
+/// Every length a record declares is checked against the rest of the file and
+/// [`MAX_RECORD_BYTES`] before it is read.
 pub(crate) struct McapMessages {
     path: PathBuf,
-    file: File,
-    reader: LinearReader,
+    file: std::io::BufReader<File>,
+    /// The file's size.
+    len: u64,
+    /// Where the next record starts.
+    pos: u64,
+    /// Chunks met so far.
+    chunks: u64,
+    /// Messages of the last chunk read, not yet given out.
+    queue: std::collections::VecDeque<McapRecord>,
     schemas: HashMap<u16, (String, String)>,
     /// Channels seen so far, by id.
     pub(crate) channels: HashMap<u16, McapChannel>,
     /// The file ended inside a record (or had no footer): what was yielded is every complete
     /// chunk.
     pub(crate) truncated: bool,
+    /// Damaged chunks left out, in file order.
+    pub(crate) skipped: Vec<SkippedChunk>,
     done: bool,
-    eof: bool,
 }
 
 impl McapMessages {
     /// Open `path`; an error when it is not an MCAP file.
     pub(crate) fn open(path: &Path) -> Result<McapMessages, BagError> {
         let mut file = File::open(path).map_err(|e| BagError::io(path, e))?;
+        let len = file.metadata().map_err(|e| BagError::io(path, e))?.len();
         let mut magic = [0u8; 8];
         let n = file.read(&mut magic).map_err(|e| BagError::io(path, e))?;
         if n < 8 || magic != *mcap::MAGIC {
@@ -262,21 +325,18 @@ impl McapMessages {
                 path.display()
             )));
         }
-        let file = File::open(path).map_err(|e| BagError::io(path, e))?;
-        let reader = LinearReader::new_with_options(
-            LinearReaderOptions::default()
-                .with_prevalidate_chunk_crcs(true)
-                .with_record_length_limit(1 << 30),
-        );
         Ok(McapMessages {
             path: path.to_path_buf(),
-            file,
-            reader,
+            file: std::io::BufReader::new(file),
+            len,
+            pos: 8,
+            chunks: 0,
+            queue: Default::default(),
             schemas: HashMap::new(),
             channels: HashMap::new(),
             truncated: false,
+            skipped: Vec::new(),
             done: false,
-            eof: false,
         })
     }
 
@@ -327,59 +387,144 @@ impl McapMessages {
         }
         Ok(None)
     }
+
+    /// Read the next top-level record.
+    fn step(&mut self) -> Result<(), BagError> {
+        use mcap::records::op;
+        let offset = self.pos;
+        let left = self.len.saturating_sub(offset);
+        if left < 9 {
+            // No footer, or cut inside a record's opcode and length.
+            self.truncated = true;
+            self.done = true;
+            return Ok(());
+        }
+        let mut head = [0u8; 9];
+        self.file
+            .read_exact(&mut head)
+            .map_err(|e| BagError::io(&self.path, e))?;
+        let opcode = head[0];
+        let declared = u64::from_le_bytes(head[1..].try_into().expect("8 bytes"));
+        let after = left - 9;
+        if declared > MAX_RECORD_BYTES {
+            return Err(BagError::Invalid(format!(
+                "{}: the {} record at byte {offset} declares {declared} bytes, more than the \
+                 {MAX_RECORD_BYTES} a record may have (the file has {after} bytes after it): \
+                 refused",
+                self.path.display(),
+                record_name(opcode),
+            )));
+        }
+        if declared > after {
+            // The file was cut inside this record.
+            self.truncated = true;
+            self.done = true;
+            return Ok(());
+        }
+        let mut body = vec![0u8; declared as usize];
+        self.file
+            .read_exact(&mut body)
+            .map_err(|e| BagError::io(&self.path, e))?;
+        self.pos = offset + 9 + declared;
+        match opcode {
+            op::CHUNK => {
+                self.chunks += 1;
+                if let Err(reason) = self.chunk(&head, &body) {
+                    self.skipped.push(SkippedChunk {
+                        file: self.path.display().to_string(),
+                        index: self.chunks,
+                        offset,
+                        reason,
+                    });
+                }
+            }
+            op::DATA_END | op::FOOTER => self.done = true,
+            _ => {
+                let record = mcap::parse_record(opcode, &body).map_err(|e| {
+                    BagError::Invalid(format!(
+                        "{}: the {} record at byte {offset}: {e}",
+                        self.path.display(),
+                        record_name(opcode)
+                    ))
+                })?;
+                if let Some(m) = self.handle(record)? {
+                    self.queue.push_back(m);
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Decode a whole chunk record (`head` is its opcode and length); its messages go to the
+    /// queue only when all of it is sound.
+    fn chunk(&mut self, head: &[u8; 9], body: &[u8]) -> Result<(), String> {
+        // start, end, uncompressed size, CRC, compression (u32 length + text), compressed size.
+        if body.len() < 40 {
+            return Err(format!(
+                "its header needs 40 bytes, the record has {}",
+                body.len()
+            ));
+        }
+        let uncompressed = u64::from_le_bytes(body[16..24].try_into().expect("8 bytes"));
+        if uncompressed > MAX_RECORD_BYTES {
+            return Err(format!(
+                "it declares {uncompressed} bytes of content, more than the {MAX_RECORD_BYTES} \
+                 a chunk may have"
+            ));
+        }
+        let mut reader = LinearReader::new_with_options(
+            LinearReaderOptions::default()
+                .with_skip_start_magic(true)
+                .with_skip_end_magic(true)
+                .with_prevalidate_chunk_crcs(true)
+                .with_record_length_limit(MAX_RECORD_BYTES as usize),
+        );
+        let mut input: &[u8] = head;
+        let mut rest: &[u8] = body;
+        let mut records = Vec::new();
+        while let Some(event) = reader.next_event() {
+            match event.map_err(|e| e.to_string())? {
+                LinearReadEvent::ReadRequest(need) => {
+                    if input.is_empty() {
+                        input = std::mem::take(&mut rest);
+                    }
+                    let k = need.min(input.len());
+                    reader.insert(k)[..k].copy_from_slice(&input[..k]);
+                    reader.notify_read(k);
+                    input = &input[k..];
+                }
+                LinearReadEvent::Record { data, opcode } => {
+                    let r = mcap::parse_record(opcode, data).map_err(|e| e.to_string())?;
+                    records.push(r.into_owned());
+                }
+            }
+        }
+        let mut messages = Vec::new();
+        for r in records {
+            if let Some(m) = self.handle(r).map_err(|e| e.to_string())? {
+                messages.push(m);
+            }
+        }
+        self.queue.extend(messages);
+        Ok(())
+    }
 }
 
 impl Iterator for McapMessages {
     type Item = Result<McapRecord, BagError>;
 
     fn next(&mut self) -> Option<Self::Item> {
-        while !self.done {
-            let parsed = match self.reader.next_event()? {
-                Ok(LinearReadEvent::ReadRequest(need)) => {
-                    let buf = self.reader.insert(need);
-                    let n = match self.file.read(buf) {
-                        Ok(n) => n,
-                        Err(e) => {
-                            self.done = true;
-                            return Some(Err(BagError::io(&self.path, e)));
-                        }
-                    };
-                    self.eof |= n == 0;
-                    self.reader.notify_read(n);
-                    continue;
-                }
-                Ok(LinearReadEvent::Record { data, opcode }) => {
-                    mcap::parse_record(opcode, data).map(|r| r.into_owned())
-                }
-                Err(mcap::McapError::UnexpectedEof) => {
-                    self.truncated = true;
-                    self.done = true;
-                    return None;
-                }
-                Err(e) => Err(e),
-            };
-            match parsed {
-                Ok(record) => match self.handle(record) {
-                    Ok(Some(m)) => return Some(Ok(m)),
-                    Ok(None) => {}
-                    Err(e) => {
-                        self.done = true;
-                        return Some(Err(e));
-                    }
-                },
-                // Whatever the reader makes of a record that the end of the file cut short
-                // (which error depends on where the cut is), it is the truncation.
-                Err(_) if self.eof => {
-                    self.truncated = true;
-                    self.done = true;
-                    return None;
-                }
-                Err(e) => {
-                    self.done = true;
-                    return Some(Err(BagError::mcap(&self.path, e)));
-                }
+        loop {
+            if let Some(m) = self.queue.pop_front() {
+                return Some(Ok(m));
+            }
+            if self.done {
+                return None;
+            }
+            if let Err(e) = self.step() {
+                self.done = true;
+                return Some(Err(e));
             }
         }
-        None
     }
 }

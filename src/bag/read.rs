@@ -2,7 +2,7 @@
 //! messages in time order; [`Summary`] is what `re-gait bag info` prints.
 
 use super::BagError;
-use super::mcap_file::McapMessages;
+use super::mcap_file::{McapMessages, SkippedChunk};
 use super::metadata::BagInfo;
 use super::sqlite::SqliteFile;
 use std::collections::HashMap;
@@ -69,12 +69,14 @@ pub struct Bag {
 }
 
 /// How a scan ended.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub(crate) struct ScanEnd {
     /// A storage file ended inside a record: every complete chunk was read, the rest is lost.
     pub(crate) truncated: bool,
     /// Messages on topics that `metadata.yaml` does not list (skipped).
     pub(crate) unlisted: u64,
+    /// Damaged chunks left out (the others were read).
+    pub(crate) skipped: Vec<SkippedChunk>,
 }
 
 impl Bag {
@@ -115,12 +117,7 @@ impl Bag {
         }
         let mut files = Vec::new();
         for f in &info.relative_file_paths {
-            // rosbag2 has written paths with and without the directory's name in front.
-            let name = Path::new(f)
-                .file_name()
-                .map(PathBuf::from)
-                .unwrap_or_default();
-            let path = dir.join(name);
+            let path = dir.join(storage_file_name(dir, f)?);
             if !path.is_file() {
                 return Err(BagError::Invalid(format!(
                     "{}: storage file {f} listed in metadata.yaml is missing",
@@ -196,6 +193,7 @@ impl Bag {
                         }
                     }
                     end.truncated |= it.truncated;
+                    end.skipped.append(&mut it.skipped);
                 }
                 Storage::Sqlite => {
                     let db = SqliteFile::open(path)?;
@@ -311,10 +309,16 @@ impl Bag {
             );
         }
         let listed: u64 = self.topics.iter().map(|t| t.listed_count).sum();
-        if listed != total && !s.end.truncated {
+        if listed != total && !s.end.truncated && s.end.skipped.is_empty() {
             let _ = writeln!(
                 o,
                 "Note:              metadata.yaml lists {listed} messages, the storage holds {total}"
+            );
+        }
+        for c in &s.end.skipped {
+            let _ = writeln!(
+                o,
+                "Note:              {c}; the counts above are of the other chunks"
             );
         }
         if s.end.unlisted > 0 {
@@ -325,6 +329,25 @@ impl Bag {
             );
         }
         o
+    }
+}
+
+/// The name, inside the bag directory `dir`, of a storage file that `metadata.yaml` lists as
+/// `listed`. rosbag2 has written paths with and without the directory's name in front, so a
+/// relative path of plain names is taken by its last name; a path that leaves the directory
+/// (`..`, an absolute path) is refused.
+pub(crate) fn storage_file_name(dir: &Path, listed: &str) -> Result<PathBuf, BagError> {
+    use std::path::Component;
+    let path = Path::new(listed);
+    let plain = path
+        .components()
+        .all(|c| matches!(c, Component::Normal(_) | Component::CurDir));
+    match path.file_name() {
+        Some(name) if plain => Ok(PathBuf::from(name)),
+        _ => Err(BagError::Invalid(format!(
+            "{}: metadata.yaml lists the storage file {listed:?}, which is not inside the bag directory (storage files are named relative to it, without `..`)",
+            dir.display()
+        ))),
     }
 }
 
@@ -352,4 +375,31 @@ fn human_bytes(n: u64) -> String {
         u += 1;
     }
     format!("{v:.1} {}", units[u])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn storage_files_are_named_inside_the_bag_directory() {
+        let dir = Path::new("/bags/b");
+        for (listed, name) in [
+            ("b_0.mcap", "b_0.mcap"),
+            ("b/b_0.mcap", "b_0.mcap"),
+            ("./b_0.db3", "b_0.db3"),
+        ] {
+            let got = storage_file_name(dir, listed).expect(listed);
+            assert_eq!(got, PathBuf::from(name), "{listed}");
+        }
+        for listed in ["../../x.mcap", "b/../x.mcap", "/tmp/x.mcap", "..", ""] {
+            let e = storage_file_name(dir, listed)
+                .expect_err(listed)
+                .to_string();
+            assert!(
+                e.contains(&format!("{listed:?}")) && e.contains("not inside the bag directory"),
+                "{listed}: {e}"
+            );
+        }
+    }
 }

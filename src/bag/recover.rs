@@ -5,10 +5,22 @@ use super::mcap_file::{BagWriter, McapMessages, WriterTopic};
 use super::metadata::BagInfo;
 use std::path::{Path, PathBuf};
 
+/// What [`recover`] wrote.
+#[derive(Clone, Debug)]
+pub struct Recovered {
+    /// The new bag's metadata.
+    pub info: BagInfo,
+    /// The source was cut off (every complete chunk was kept).
+    pub truncated: bool,
+    /// Damaged chunks of the source that were left out, one line each (file, chunk, offset,
+    /// reason).
+    pub skipped: Vec<String>,
+}
+
 /// Write a closed copy of a bag whose recorder was killed: every message of every complete
 /// chunk of its MCAP file (found through `metadata.yaml`, or the only `.mcap` file in `src`),
 /// with its schemas, channels and QoS, into the new directory `out`. Returns the new metadata.
-pub fn recover(src: &Path, out: &Path) -> Result<(BagInfo, bool), BagError> {
+pub fn recover(src: &Path, out: &Path) -> Result<Recovered, BagError> {
     let file = match BagInfo::read(src) {
         Ok(info) => {
             if info.storage_identifier != "mcap" || info.relative_file_paths.len() != 1 {
@@ -17,11 +29,10 @@ pub fn recover(src: &Path, out: &Path) -> Result<(BagInfo, bool), BagError> {
                     src.display()
                 )));
             }
-            let name = Path::new(&info.relative_file_paths[0])
-                .file_name()
-                .map(PathBuf::from)
-                .unwrap_or_default();
-            src.join(name)
+            src.join(super::read::storage_file_name(
+                src,
+                &info.relative_file_paths[0],
+            )?)
         }
         Err(_) => {
             let mut found: Vec<PathBuf> = std::fs::read_dir(src)
@@ -72,6 +83,9 @@ pub fn recover(src: &Path, out: &Path) -> Result<(BagInfo, bool), BagError> {
             writer.write(i, m.log_time, &m.data)?;
         }
     }
-    let truncated = read.truncated;
-    Ok((writer.finish()?, truncated))
+    Ok(Recovered {
+        info: writer.finish()?,
+        truncated: read.truncated,
+        skipped: read.skipped.iter().map(|c| c.to_string()).collect(),
+    })
 }

@@ -81,6 +81,8 @@ pub struct ReplayReport {
     pub passes: u64,
     /// A storage file was cut off; its complete chunks were played.
     pub truncated: bool,
+    /// Damaged chunks left out (found in the first pass), one line each.
+    pub skipped: Vec<String>,
 }
 
 fn qos_for(topic: &TopicInfo) -> QosProfile {
@@ -249,8 +251,10 @@ pub fn replay(
     let chosen_reader = chosen.clone();
     let reader = std::thread::Builder::new()
         .name("re_gait player reader".into())
-        .spawn(move || -> bool {
+        .spawn(move || -> (bool, Vec<String>) {
             let mut truncated = false;
+            // From the first pass only: with --loop the later passes find the same.
+            let mut skipped: Option<Vec<String>> = None;
             loop {
                 let r = bag.for_each(|m| {
                     if chosen_reader[m.topic] && tx.send(Ok(Some(m))).is_err() {
@@ -259,14 +263,19 @@ pub fn replay(
                     Ok(!stop_reader.load(Ordering::Relaxed))
                 });
                 match r {
-                    Ok(end) => truncated |= end.truncated,
+                    Ok(end) => {
+                        truncated |= end.truncated;
+                        skipped.get_or_insert_with(|| {
+                            end.skipped.iter().map(|c| c.to_string()).collect()
+                        });
+                    }
                     Err(e) => {
                         let _ = tx.send(Err(e));
-                        return truncated;
+                        return (truncated, skipped.unwrap_or_default());
                     }
                 }
                 if tx.send(Ok(None)).is_err() || !repeat || stop_reader.load(Ordering::Relaxed) {
-                    return truncated;
+                    return (truncated, skipped.unwrap_or_default());
                 }
             }
         })
@@ -316,7 +325,7 @@ pub fn replay(
     }
     stop.store(true, Ordering::Relaxed);
     drop(rx);
-    report.truncated = reader.join().unwrap_or(false);
+    (report.truncated, report.skipped) = reader.join().unwrap_or_default();
     // Reliable delivery of the last messages needs the writers alive a little longer.
     std::thread::sleep(Duration::from_millis(500));
     result?;

@@ -43,14 +43,19 @@ pub fn run_bag(a: BagArgs) -> Result<()> {
                 s.push("_recovered");
                 PathBuf::from(s)
             });
-            let (info, truncated) = recover::recover(&dir, &out)?;
+            let r = recover::recover(&dir, &out)?;
+            for c in &r.skipped {
+                println!("{c}");
+            }
             println!(
                 "{}: {} messages written to {}{}",
                 dir.display(),
-                info.message_count,
+                r.info.message_count,
                 out.display(),
-                if truncated {
+                if r.truncated {
                     " (the source was cut off: every complete chunk was kept)"
+                } else if !r.skipped.is_empty() {
+                    " (the damaged chunks listed above were left out, every other was kept)"
                 } else {
                     " (the source was complete)"
                 }

@@ -64,6 +64,9 @@ pub fn run(a: ReplayArgs) -> Result<()> {
             .context("installing signal handlers")?;
     }
     let r = replay::replay(bag, &opts, stop).map_err(|e: bag::BagError| anyhow::anyhow!(e))?;
+    for c in &r.skipped {
+        eprintln!("re-gait replay: {c}");
+    }
     let counts: Vec<String> = r
         .published
         .iter()
