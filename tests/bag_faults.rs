@@ -79,6 +79,8 @@ fn write_mcap(path: &Path, chunks: u64, per_chunk: u64) -> Vec<(u64, u64)> {
 }
 
 /// Run re-gait; (success, stdout, stderr, peak RSS in KiB) measured with `wait4`.
+// The child is reaped by `wait4` (which also gives its peak RSS), not by `Child::wait`.
+#[allow(clippy::zombie_processes)]
 fn run_measured(args: &[&Path]) -> (bool, String, String, i64) {
     let mut child = Command::new(BIN)
         .args(args)
