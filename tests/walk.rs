@@ -3,8 +3,7 @@
 //! walker's state machine.
 
 use re_gait::app::params::Params;
-use re_gait::gait::actuator::ServoModel;
-use re_gait::gait::evaluate::{Balance, CostSettings, record};
+use re_gait::gait::evaluate::{CostSettings, record};
 use re_gait::gait::walk::{Stage, Walk};
 use re_gait::gait::walker::{CHECK_STEPS, WalkError, check_walk, shift_duration};
 use re_gait::gait::{GaitContext, GaitPlan, GaitSample, KeyPoses, Setpoint, StandPose, Walker};
@@ -26,19 +25,9 @@ fn plan() -> Arc<GaitPlan> {
     Arc::new(GaitPlan::new(ctx, spec, key).expect("plan"))
 }
 
+/// The product's cost settings (the params' defaults, the servo model among them).
 fn settings() -> CostSettings {
-    CostSettings {
-        zmp_weight: 0.5,
-        zmp_scale_m: 0.01,
-        torque_scale_nm: 1.0,
-        samples_per_step: 100,
-        min_zmp_margin_m: 0.005,
-        balance: Balance::Full,
-        max_pelvis_tilt_rad: 10f64.to_radians(),
-        constraint_margin: 0.0,
-        servo_stall_error_rad: ServoModel::default().stall_error_rad,
-        rotor_inertia_kg_m2: ServoModel::default().rotor_inertia_kg_m2,
-    }
+    CostSettings::default()
 }
 
 fn motion(plan: &Arc<GaitPlan>, steps: i64) -> Walk {

@@ -399,24 +399,38 @@ struct Shell {
     record: Option<crate::bag::Tap>,
 }
 
+/// The next request waiting at a server. One that cannot be read is logged and dropped, and the
+/// next one is read, so a malformed request stalls none behind it; `None` when none is waiting,
+/// or once `malformed` (counted over one wake-up) exceeds [`MALFORMED_PER_WAKE`].
+fn next_request<T, E: std::fmt::Display>(
+    log: &Log,
+    service: &str,
+    mut receive: impl FnMut() -> Result<Option<T>, E>,
+    malformed: &mut u32,
+) -> Option<T> {
+    loop {
+        match receive() {
+            Ok(request) => return request,
+            Err(e) => {
+                log.warn(&format!("{service}: a malformed request dropped: {e}"));
+                *malformed += 1;
+                if *malformed > MALFORMED_PER_WAKE {
+                    return None;
+                }
+            }
+        }
+    }
+}
+
 impl Shell {
     fn serve_walk(&mut self) {
         let mut malformed = 0;
-        loop {
-            let (id, req) = match self.walk_srv.receive_request() {
-                Ok(Some(r)) => r,
-                Ok(None) => break,
-                Err(e) => {
-                    // A request that cannot be read is dropped; the ones behind it still count.
-                    self.log
-                        .warn(&format!("/walk: a malformed request dropped: {e}"));
-                    malformed += 1;
-                    if malformed > MALFORMED_PER_WAKE {
-                        break;
-                    }
-                    continue;
-                }
-            };
+        while let Some((id, req)) = next_request(
+            &self.log,
+            "/walk",
+            || self.walk_srv.receive_request(),
+            &mut malformed,
+        ) {
             let resp = services::walk(&self.commands, req.data);
             self.log.info(&format!(
                 "/walk {}: {} ({})",
@@ -433,20 +447,12 @@ impl Shell {
 
     fn serve_optimize(&mut self, worker: &mut services::Worker) {
         let mut malformed = 0;
-        loop {
-            let (id, req) = match self.opt_srv.receive_request() {
-                Ok(Some(r)) => r,
-                Ok(None) => break,
-                Err(e) => {
-                    self.log
-                        .warn(&format!("/optimize_gait: a malformed request dropped: {e}"));
-                    malformed += 1;
-                    if malformed > MALFORMED_PER_WAKE {
-                        break;
-                    }
-                    continue;
-                }
-            };
+        while let Some((id, req)) = next_request(
+            &self.log,
+            "/optimize_gait",
+            || self.opt_srv.receive_request(),
+            &mut malformed,
+        ) {
             match worker.submit(id, req) {
                 Ok(()) => self.log.info("/optimize_gait: optimising"),
                 Err(why) => {
