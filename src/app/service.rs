@@ -141,9 +141,18 @@ impl GaitService {
         let e = &out.file.evaluation;
         let walk = check_walk(&plan, &p.cost, CHECK_STEPS);
         let feasible = e.feasible && walk.feasible;
+        let budget_note = if out.timed_out {
+            format!(
+                "stopped at the time budget node.optimize_timeout_s = {} s after {} of {} \
+                 iterations: the best so far",
+                p.node.optimize_timeout_s, out.file.optimizer.iterations, p.optimizer.iterations
+            )
+        } else {
+            String::new()
+        };
         let mut response = OptimizeGaitResponse {
             success: true,
-            message: String::new(),
+            message: budget_note.clone(),
             feasible,
             cost: e.cost,
             zmp_cost: e.zmp_cost,
@@ -155,16 +164,6 @@ impl GaitService {
             joint_names: self.ctx.robot.joint_names(),
             key_poses: plan.key_poses().poses.iter().flatten().copied().collect(),
         };
-        let budget_note = if out.timed_out {
-            format!(
-                "stopped at the time budget node.optimize_timeout_s = {} s after {} of {} \
-                 iterations: the best so far",
-                p.node.optimize_timeout_s, out.file.optimizer.iterations, p.optimizer.iterations
-            )
-        } else {
-            String::new()
-        };
-        response.message = budget_note.clone();
         if !feasible {
             let why = if e.feasible {
                 format!(
