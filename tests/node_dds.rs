@@ -318,6 +318,12 @@ fn bad_input_exits_non_zero_with_one_clear_line() {
         let range = dir.file("range.yaml", &node_params("      servo_rate_hz: 5000\n"));
         let malformed = dir.file("malformed.yaml", "re_gait: [\n");
         let typed = dir.file("typed.yaml", &node_params("      lookahead_points: many\n"));
+        // 101 walking samples a tick at 1 kHz: each takes tens of microseconds here, so the tick
+        // needs several periods.
+        let heavy = dir.file(
+            "heavy.yaml",
+            &node_params("      servo_rate_hz: 1000\n      lookahead_points: 100\n"),
+        );
         let urdf = fs::read_to_string(checked_in_urdf("robo_erectus.urdf")).expect("urdf");
         let no_ankle = dir.file(
             "no_ankle.urdf",
@@ -343,6 +349,10 @@ fn bad_input_exits_non_zero_with_one_clear_line() {
             ),
             Case::new(params(&malformed), "malformed.yaml"),
             Case::new(params(&typed), "many"),
+            Case::new(
+                params(&heavy),
+                "node.servo_rate_hz = 1000 with node.lookahead_points = 100: a walking tick takes",
+            ),
             Case::new(
                 params(&"/nonexistent/p.yaml".into()),
                 "cannot read params file",

@@ -15,7 +15,7 @@ mod common;
 
 use common::{
     NO_GAIT, NODE_DOMAINS, Proc, TempDir, checked_in_urdf, free_domain, node_command, node_params,
-    peer, serial, urdf_joint_names, with_timeout,
+    peer, peer_json, serial, urdf_joint_names, with_timeout,
 };
 use serde_json::{Value, json};
 use std::collections::BTreeSet;
@@ -28,15 +28,24 @@ const PERIOD: f64 = 1.0 / RATE;
 
 /// The node at 100 Hz with the Cyclone service mapping, from a params file.
 fn start_node(dir: &TempDir) -> (Proc, u16) {
+    start_node_with(dir, "", &[])
+}
+
+/// [`start_node`] with more `node:` params lines (`extra`, indented) and environment variables
+/// (the test-only fault injection, `RE_GAIT_FAULT_INJECTION`).
+fn start_node_with(dir: &TempDir, extra: &str, env: &[(&str, &str)]) -> (Proc, u16) {
     let params = dir.file(
         "params.yaml",
-        &node_params("      servo_rate_hz: 100\n      service_mapping: cyclone\n"),
+        &node_params(&format!(
+            "      servo_rate_hz: 100\n      service_mapping: cyclone\n{extra}"
+        )),
     );
     let domain = free_domain(NODE_DOMAINS);
-    (
-        Proc::spawn(node_command(domain, &params), dir, "node"),
-        domain,
-    )
+    let mut cmd = node_command(domain, &params);
+    for (k, v) in env {
+        cmd.env(k, v);
+    }
+    (Proc::spawn(cmd, dir, "node"), domain)
 }
 
 /// One setpoint as the peer recorded it: point 0 of a trajectory message joined with the /zmp
@@ -85,7 +94,9 @@ fn session(domain: u16, script: &Value, node: &Proc, dir: &TempDir, limit: Durat
         .arg("--script")
         .arg(&script_path)
         .arg("--stream")
-        .arg(&stream);
+        .arg(&stream)
+        .arg("--node-pid")
+        .arg(node.pid().to_string());
     let report = Proc::spawn(cmd, dir, "session").json(limit, Some(node));
     let text = fs::read_to_string(&stream).expect("stream file");
     let floats = |v: &Value| -> Vec<f64> {
@@ -617,4 +628,379 @@ fn no_jump_catches_a_jump() {
         no_jump(&stream(0.01)).is_err(),
         "a 0.01 rad jump went unseen"
     );
+}
+
+/// The URDF velocity limits of the streamed joints, in order.
+fn velocity_limits() -> Vec<f64> {
+    let text = fs::read_to_string(checked_in_urdf("robo_erectus.urdf")).expect("urdf");
+    text.lines()
+        .filter(|l| l.contains("<limit "))
+        .map(|l| {
+            l.split("velocity=\"")
+                .nth(1)
+                .and_then(|v| v.split('"').next())
+                .and_then(|v| v.parse().ok())
+                .expect("a velocity limit")
+        })
+        .collect()
+}
+
+/// NO SETPOINT MOVES FASTER THAN ITS JOINT CAN: between consecutive setpoints (stamp order) each
+/// joint moves at most its velocity limit times (Δstamp + 50 ms). The 50 ms cover this machine's
+/// preemptions between a tick's sampling and its stamp; at the 5.24 rad/s of these joints the
+/// bound is then at least 0.31 rad per 10 ms tick, 6 times what a walk moves, and a 0.5 rad jump
+/// in one tick breaks it.
+fn within_velocity_limits(samples: &[Sample]) -> Result<(), String> {
+    let vmax = velocity_limits();
+    let mut bad = Vec::new();
+    for w in samples.windows(2) {
+        let dt = (w[1].stamp_ns - w[0].stamp_ns) as f64 * 1e-9 + 0.05;
+        for (j, v) in vmax.iter().enumerate() {
+            let dq = (w[1].q[j] - w[0].q[j]).abs();
+            if dq > v * dt && bad.len() < 10 {
+                bad.push(format!(
+                    "joint {j} moves {dq:.4} rad at stamp {} (bound {:.4})",
+                    w[1].stamp_ns,
+                    v * dt
+                ));
+            }
+        }
+    }
+    if bad.is_empty() {
+        Ok(())
+    } else {
+        Err(bad.join("\n"))
+    }
+}
+
+/// The longest run of consecutive setpoints that are all the same pose and still.
+fn longest_hold(samples: &[&Sample]) -> usize {
+    let (mut best, mut run) = (0, 0);
+    for w in samples.windows(2) {
+        let still = w[1].v.iter().all(|v| *v == 0.0);
+        if still && w[1].q == w[0].q {
+            run += 1;
+            best = best.max(run);
+        } else {
+            run = 0;
+        }
+    }
+    best
+}
+
+/// A fault on the servo thread while walking (`fault`, injected by the test-only hook) trips the
+/// rate guard: the stream holds its last good setpoint (not the stand: no jump there in one
+/// tick), the walk stops, the node logs ERROR with the reason, `/walk true` is refused while it
+/// holds, and once the walker stands the stream returns to the stand at a quarter of the velocity
+/// limits; then `/walk true` walks again. No setpoint ever moves faster than its joint can.
+fn fault_holds_then_returns(fault: &str, reason: &str) {
+    let dir = TempDir::new("fault");
+    let (node, domain) = start_node_with(&dir, "", &[("RE_GAIT_FAULT_INJECTION", fault)]);
+    let script = json!([
+        {"record": 1.0},
+        {"optimize_gait": {"iterations": 5, "seed": 3, "apply": true}, "timeout": 60},
+        {"record": 1.3},
+        {"walk": true, "timeout": 5},
+        {"record": 6.0},
+        {"walk": true, "timeout": 5},
+        {"record": 0.8},
+    ]);
+    let s = session(domain, &script, &node, &dir, Duration::from_secs(95));
+    let r = s.response(1);
+    assert_eq!(r["success"], true, "{r}");
+    let r = s.response(3);
+    assert_eq!(r["success"], false, "/walk true while holding: {r}");
+    assert!(
+        r["message"]
+            .as_str()
+            .is_some_and(|m| m.contains("holds after a fault")),
+        "{r}"
+    );
+    within_velocity_limits(&s.samples).expect("a setpoint jumped");
+    let after = s.during(|i| (2..=4).contains(&i));
+    let hold = longest_hold(&after);
+    assert!(hold >= 30, "the stream held one pose for only {hold} ticks");
+    let stand = s.samples[0].q.clone();
+    let back = s.during(|i| i == 4);
+    let tail = &back[back.len().saturating_sub(20)..];
+    all_at(tail, &stand, 1e-6).expect("back at the stand");
+    // Held is not the stand: the guard kept the pose the walk had reached.
+    let held = after
+        .windows(2)
+        .find(|w| w[0].q == w[1].q && distance(&w[0].q, &stand) > 1e-3);
+    assert!(
+        held.is_some(),
+        "the stream never held a pose away from the stand"
+    );
+    let r = s.response(5);
+    assert_eq!(r["success"], true, "/walk true after the return: {r}");
+    let log = node.stderr();
+    assert!(
+        log.contains("[ERROR]") && log.contains(reason),
+        "no ERROR naming '{reason}':\n{log}"
+    );
+    assert!(!log.contains("panicked"), "{log}");
+}
+
+#[test]
+#[ignore = "needs the peers: bash tests/run_all.sh"]
+fn a_jump_trips_the_rate_guard_which_holds_then_returns_to_the_stand() {
+    let _one = serial();
+    with_timeout(Duration::from_secs(100), || {
+        fault_holds_then_returns("jump@1.0", "would move");
+    });
+}
+
+#[test]
+#[ignore = "needs the peers: bash tests/run_all.sh"]
+fn an_ik_failure_holds_the_last_setpoint_never_jumping_to_the_stand() {
+    let _one = serial();
+    with_timeout(Duration::from_secs(100), || {
+        fault_holds_then_returns("ik@1.0", "no setpoint");
+    });
+}
+
+/// A panic on the servo thread (injected) is caught: the node logs ERROR and exits non-zero
+/// (within about a second: the session ends 1.6 s after the walk began, the panic comes at 0.5 s,
+/// and by then the node has gone), so that launch's respawn or systemd restarts it.
+#[test]
+#[ignore = "needs the peers: bash tests/run_all.sh"]
+fn a_servo_panic_is_reported_and_the_node_exits_non_zero() {
+    let _one = serial();
+    with_timeout(Duration::from_secs(100), || {
+        let dir = TempDir::new("panic");
+        let (mut node, domain) =
+            start_node_with(&dir, "", &[("RE_GAIT_FAULT_INJECTION", "panic@0.5")]);
+        let script = json!([
+            {"record": 1.0},
+            {"optimize_gait": {"iterations": 5, "seed": 3, "apply": true}, "timeout": 60},
+            {"record": 1.6},
+        ]);
+        let s = session(domain, &script, &node, &dir, Duration::from_secs(95));
+        assert_eq!(s.response(1)["success"], true);
+        let code = node
+            .wait(Duration::from_millis(10))
+            .unwrap_or_else(|| panic!("still running 1.1 s after the panic: {}", node.stderr()));
+        assert!(
+            code.is_some_and(|c| c != 0),
+            "exit {code:?}: {}",
+            node.stderr()
+        );
+        let log = node.stderr();
+        assert!(
+            log.contains("[ERROR]") && log.contains("servo thread panicked"),
+            "{log}"
+        );
+    });
+}
+
+/// SIGTERM while walking is a controlled stop: the walk finishes through its closing step into
+/// the stand, the stand is streamed, the bag is closed (rosbags reads it, its last trajectory
+/// message at the stand), and the node exits 0 within `node.shutdown_timeout_s`.
+#[test]
+#[ignore = "needs the peers: bash tests/run_all.sh"]
+fn sigterm_while_walking_stops_at_the_stand_and_closes_the_bag() {
+    let _one = serial();
+    with_timeout(Duration::from_secs(100), || {
+        let dir = TempDir::new("sigterm");
+        let bag = dir.join("bag");
+        let rec = format!("      record_dir: {}\n", bag.display());
+        let (mut node, domain) = start_node_with(&dir, &rec, &[]);
+        let script = json!([
+            {"record": 1.0},
+            {"optimize_gait": {"iterations": 5, "seed": 3, "apply": true}, "timeout": 60},
+            {"record": 2.0},
+            {"signal": libc::SIGTERM},
+            {"record": 4.0},
+        ]);
+        let s = session(domain, &script, &node, &dir, Duration::from_secs(95));
+        assert_eq!(s.response(1)["success"], true);
+        let code = node.wait_exit(Duration::from_secs(1));
+        assert_eq!(code, Some(0), "{}", node.stderr());
+        let walking = s.during(|i| i == 2);
+        assert!(
+            walking.iter().any(|x| x.gait_time.is_some_and(|g| g > 1.0)),
+            "not walking when the signal came"
+        );
+        let stand = s.samples[0].q.clone();
+        let after = s.during(|i| i >= 3);
+        let last = after.last().expect("setpoints after the signal");
+        assert!(
+            distance(&last.q, &stand) <= 1e-6,
+            "the stream ended {:e} rad from the stand",
+            distance(&last.q, &stand)
+        );
+        assert!(
+            after.len() > 30,
+            "only {} setpoints after the signal: no closing step",
+            after.len()
+        );
+        within_velocity_limits(&s.samples).expect("a setpoint jumped");
+        if let Err(e) = no_jump(&s.samples) {
+            panic!("jumps in the stream:\n{e}");
+        }
+        let out = peer_json("bag_read.py", &[bag.to_str().expect("path")]);
+        let traj = &out["topics"]["/joint_trajectory"];
+        let count = traj["count"].as_u64().unwrap_or(0);
+        assert!(count > 100, "{count} trajectory messages in the bag");
+        assert_eq!(
+            traj["decoded"].as_u64(),
+            Some(count),
+            "undecodable messages"
+        );
+        // Everything the subscriber received while walking and stopping is in the bag too.
+        assert!(
+            count >= s.during(|i| i >= 2).len() as u64,
+            "the bag has {count} trajectory messages, the subscriber received more"
+        );
+        assert!(
+            node.stderr().contains("shutdown: standing"),
+            "{}",
+            node.stderr()
+        );
+    });
+}
+
+/// The operator's stop wins: `/walk false` while an `/optimize_gait` with `apply` runs makes the
+/// apply set the gait but stay standing, and the answer says so; `/walk true` then walks with it.
+#[test]
+#[ignore = "needs the peers: bash tests/run_all.sh"]
+fn walk_false_during_an_apply_keeps_the_robot_standing() {
+    let _one = serial();
+    with_timeout(Duration::from_secs(100), || {
+        let dir = TempDir::new("stopwins");
+        let (node, domain) = start_node(&dir);
+        let script = json!([
+            {"record": 1.0},
+            {"optimize_gait": {"iterations": 40, "seed": 3, "apply": true}, "timeout": 60,
+             "wait": false},
+            {"record": 0.3},
+            {"walk": false, "timeout": 5},
+            {"await": 1},
+            {"record": 2.0},
+            {"walk": true, "timeout": 5},
+            {"record": 2.0},
+        ]);
+        let s = session(domain, &script, &node, &dir, Duration::from_secs(95));
+        let r = s.response(1);
+        assert_eq!(r["success"], true, "{r}");
+        assert!(
+            r["message"]
+                .as_str()
+                .is_some_and(|m| m.contains("applied, but standing")),
+            "{r}"
+        );
+        assert_eq!(s.response(3)["success"], true);
+        let stand = s.samples[0].q.clone();
+        all_at(&s.during(|i| i <= 5), &stand, 1e-12).expect("standing after the apply");
+        assert_eq!(s.response(6)["success"], true, "the applied gait walks");
+        let moved = s
+            .during(|i| i == 7)
+            .iter()
+            .map(|x| distance(&x.q, &stand))
+            .fold(0.0, f64::max);
+        assert!(moved > 1e-3, "the joints never left the stand: {moved}");
+    });
+}
+
+/// Gait A walking, gait B applied mid-walk: the switch goes through a stop and a fresh start, with
+/// no jump anywhere.
+#[test]
+#[ignore = "needs the peers: bash tests/run_all.sh"]
+fn a_second_gait_applied_mid_walk_switches_without_a_jump() {
+    let _one = serial();
+    with_timeout(Duration::from_secs(100), || {
+        let dir = TempDir::new("switch");
+        let (node, domain) = start_node(&dir);
+        let script = json!([
+            {"record": 1.0},
+            {"optimize_gait": {"iterations": 5, "seed": 3, "apply": true}, "timeout": 60},
+            {"record": 2.0},
+            {"optimize_gait": {"iterations": 5, "seed": 7, "apply": true}, "timeout": 60},
+            {"record": 8.0},
+        ]);
+        let s = session(domain, &script, &node, &dir, Duration::from_secs(95));
+        assert_eq!(s.response(1)["success"], true);
+        assert_eq!(s.response(3)["success"], true);
+        // Walking at the end, with the second gait: gait_time restarted after the switch.
+        let end = s.during(|i| i == 4);
+        let times: Vec<f64> = end.iter().filter_map(|x| x.gait_time).collect();
+        assert!(
+            times.windows(2).any(|w| w[1] < w[0]) || times.first() < Some(&1.0),
+            "no fresh start after the switch"
+        );
+        assert!(times.last() > Some(&1.0), "not walking at the end");
+        within_velocity_limits(&s.samples).expect("a setpoint jumped");
+        if let Err(e) = no_jump(&s.samples) {
+            panic!("jumps in the stream:\n{e}");
+        }
+    });
+}
+
+/// Overload (each tick injected 1.5 periods longer, so every wake-up is late) does not leave
+/// commands unread: `/walk false` is answered and carried out.
+#[test]
+#[ignore = "needs the peers: bash tests/run_all.sh"]
+fn under_overload_walk_false_is_still_carried_out() {
+    let _one = serial();
+    with_timeout(Duration::from_secs(100), || {
+        let dir = TempDir::new("overload");
+        let (node, domain) = start_node_with(&dir, "", &[("RE_GAIT_FAULT_INJECTION", "stall@1.0")]);
+        let script = json!([
+            {"record": 1.0},
+            {"optimize_gait": {"iterations": 5, "seed": 3, "apply": true}, "timeout": 60},
+            {"record": 2.0},
+            {"walk": false, "timeout": 5},
+            {"record": 8.0},
+        ]);
+        let s = session(domain, &script, &node, &dir, Duration::from_secs(95));
+        let r = s.response(3);
+        assert_eq!(r["success"], true, "/walk false under overload: {r}");
+        let stand = s.samples[0].q.clone();
+        let end = s.during(|i| i == 4);
+        let last = end.last().expect("setpoints");
+        assert!(distance(&last.q, &stand) <= 1e-6, "not standing at the end");
+    });
+}
+
+/// A command reached after its asker stopped waiting is dropped, not carried out late: one tick
+/// frozen for 2 s (injected) holds up a `/walk false`; its caller is told it was not carried out,
+/// and the walk goes on; the node reports the dropped command.
+#[test]
+#[ignore = "needs the peers: bash tests/run_all.sh"]
+fn a_command_past_its_deadline_is_dropped_not_run_late() {
+    let _one = serial();
+    with_timeout(Duration::from_secs(100), || {
+        let dir = TempDir::new("expired");
+        let (node, domain) =
+            start_node_with(&dir, "", &[("RE_GAIT_FAULT_INJECTION", "freeze@1.0")]);
+        let script = json!([
+            {"record": 1.0},
+            {"optimize_gait": {"iterations": 5, "seed": 3, "apply": true}, "timeout": 60},
+            {"record": 1.2},
+            {"walk": false, "timeout": 5},
+            {"record": 4.0},
+        ]);
+        let s = session(domain, &script, &node, &dir, Duration::from_secs(95));
+        let r = s.response(3);
+        assert_eq!(r["success"], false, "{r}");
+        assert!(
+            r["message"]
+                .as_str()
+                .is_some_and(|m| m.contains("not carried out")),
+            "{r}"
+        );
+        let end = s.during(|i| i == 4);
+        let times: Vec<f64> = end.iter().filter_map(|x| x.gait_time).collect();
+        assert!(
+            times.last() > Some(&5.0),
+            "the walk did not go on: gait_time {:?}",
+            times.last()
+        );
+        assert!(
+            node.stderr().contains("servo commands dropped"),
+            "{}",
+            node.stderr()
+        );
+    });
 }

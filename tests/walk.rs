@@ -165,20 +165,20 @@ fn walker_states() {
     let mut w = Walker::standing(ctx.robot.clone(), &RobotRoles::default(), ctx.stand.clone());
     assert_eq!(w.request_walk(true, 0.0), Err(WalkError::NoGait));
     let mut sp = Setpoint::new(ctx.robot.dof());
-    w.sample(0.0, &mut sp);
+    assert!(w.sample(0.0, &mut sp), "a setpoint");
     let stand_q = sp.positions.clone();
     // A gait built on another context (same robot) is accepted by name; apply and walk.
     w.apply(p.clone(), true, 1.0).expect("apply");
     assert_eq!(w.state(), WalkState::Walking);
-    w.update(1.0);
-    w.sample(1.0, &mut sp);
+    w.update(1.0).expect("update");
+    assert!(w.sample(1.0, &mut sp), "a setpoint");
     assert_eq!(
         sp.positions, stand_q,
         "the walk starts exactly at the stand"
     );
     let mid = 1.0 + shift_duration(&p) + 0.2;
-    w.update(mid);
-    w.sample(mid, &mut sp);
+    w.update(mid).expect("update");
+    assert!(w.sample(mid, &mut sp), "a setpoint");
     assert!(sp.positions != stand_q);
     assert_eq!(sp.phase, Phase::LeftStance);
     w.request_walk(false, mid).expect("stop");
@@ -186,10 +186,10 @@ fn walker_states() {
     let mut t = mid;
     while w.state() != WalkState::Standing && t < mid + 20.0 {
         t += 0.01;
-        w.update(t);
+        w.update(t).expect("update");
     }
     assert_eq!(w.state(), WalkState::Standing);
-    w.sample(t, &mut sp);
+    assert!(w.sample(t, &mut sp), "a setpoint");
     for (a, b) in sp.positions.iter().zip(&stand_q) {
         assert!((a - b).abs() < 1e-9);
     }
@@ -198,8 +198,8 @@ fn walker_states() {
     let limits: Vec<_> = ctx.robot.joints().iter().map(|j| j.limits).collect();
     for k in 0..3000 {
         let tk = t + k as f64 * 0.002;
-        w.update(tk);
-        w.sample(tk, &mut sp);
+        w.update(tk).expect("update");
+        assert!(w.sample(tk, &mut sp), "a setpoint");
         for (j, l) in limits.iter().enumerate() {
             assert!(sp.positions[j] >= l.lower && sp.positions[j] <= l.upper);
             assert!(sp.velocities[j].abs() <= l.velocity);
@@ -305,7 +305,7 @@ fn walker_streams_servo_commands_continuously() {
     let mut w = Walker::standing(ctx.robot.clone(), &RobotRoles::default(), ctx.stand.clone());
     w.set_settings(settings());
     let mut sp = Setpoint::new(ctx.robot.dof());
-    w.sample(0.0, &mut sp);
+    assert!(w.sample(0.0, &mut sp), "a setpoint");
     let give: Vec<f64> = sp
         .positions
         .iter()
@@ -340,12 +340,12 @@ fn walker_streams_servo_commands_continuously() {
     let mut stopped = false;
     while t < 30.0 {
         t += 0.001;
-        w.update(t);
+        w.update(t).expect("update");
         if !stopped && t > 1.0 + shift_duration(&p) + 3.0 * p.spec().step_period_s {
             w.request_walk(false, t).expect("stop");
             stopped = true;
         }
-        w.sample(t, &mut sp);
+        assert!(w.sample(t, &mut sp), "a setpoint");
         for (j, l) in limits.iter().enumerate() {
             worst = worst.max((sp.positions[j] - last[j]).abs());
             assert!(
@@ -365,7 +365,7 @@ fn walker_streams_servo_commands_continuously() {
         "a command jumps by {worst} rad in 1 ms (the servo band is {} rad)",
         servo.stall_error_rad
     );
-    w.sample(t + 1.0, &mut sp);
+    assert!(w.sample(t + 1.0, &mut sp), "a setpoint");
     let stand_cmd: Vec<f64> = ctx.stand.q.iter().zip(&give).map(|(q, g)| q + g).collect();
     for (j, (a, b)) in sp.positions.iter().zip(&stand_cmd).enumerate() {
         assert!(
@@ -373,4 +373,104 @@ fn walker_streams_servo_commands_continuously() {
             "joint {j}: stand command {a} after the walk, {b} before"
         );
     }
+}
+
+/// A gait of the same robot whose start is impossible: its apex pose stands on a straight left
+/// leg (hip pitch, knee and ankle pitch at zero), which lifts the pelvis by the stand's 30 mm knee
+/// bend, tipped sideways at the ankle by 0.4 rad so that the right hip rises further: the right
+/// sole cannot reach the floor beside the left one.
+fn unstartable(p: &Arc<GaitPlan>) -> Arc<GaitPlan> {
+    let ctx = p.context().clone();
+    let mut key = p.key_poses().clone();
+    let joint = |name: &str| {
+        ctx.robot
+            .joints()
+            .iter()
+            .position(|j| j.name == name)
+            .expect(name)
+    };
+    for name in ["left_hip_pitch", "left_knee", "left_ankle_pitch"] {
+        key.poses[1][joint(name)] = 0.0;
+    }
+    key.poses[1][joint("left_ankle_roll")] = 0.4;
+    let bad = Arc::new(GaitPlan::new(ctx, *p.spec(), key).expect("a plan"));
+    assert!(
+        Walk::new(bad.clone(), 0.0, shift_duration(&bad)).is_err(),
+        "the test's gait was meant to be unstartable"
+    );
+    bad
+}
+
+/// Applying a gait the walker cannot start changes nothing: standing, the gait stays what it was
+/// (none here) and the walker stands; walking, the walk goes on with its gait, no stop pending,
+/// no gait waiting to be switched to.
+#[test]
+fn a_gait_that_cannot_start_is_refused_and_changes_nothing() {
+    let p = plan();
+    let bad = unstartable(&p);
+    let ctx = p.context().clone();
+    let mut w = Walker::standing(ctx.robot.clone(), &RobotRoles::default(), ctx.stand.clone());
+    let e = w.apply(bad.clone(), true, 0.0).expect_err("cannot start");
+    assert!(matches!(e, WalkError::Infeasible(_)), "{e:?}");
+    assert!(w.gait().is_none(), "the refused gait was kept");
+    assert_eq!(w.state(), WalkState::Standing);
+    // Walking with a good gait, the bad one is refused at once and the walk goes on.
+    w.apply(p.clone(), true, 0.0).expect("apply");
+    let e = w.apply(bad, true, 0.5).expect_err("cannot start");
+    assert!(matches!(e, WalkError::Infeasible(_)), "{e:?}");
+    assert_eq!(w.state(), WalkState::Walking, "a stop was left pending");
+    let mut t = 0.5;
+    while t < 10.0 {
+        t += 0.01;
+        w.update(t).expect("the walk goes on");
+        assert_eq!(w.state(), WalkState::Walking, "at {t}");
+    }
+    assert!(Arc::ptr_eq(w.gait().expect("a gait"), &p));
+}
+
+/// The servo stream's rate guard (src/node/guard.rs) lets a command move by at most its joint's
+/// URDF velocity limit per tick. A whole walk of the start gait, servo give included (its rate
+/// adds to the plan's), stays inside that at 1 kHz, so the guard never trips on a walk that was
+/// checked; the worst joint uses less than 90 % of its limit.
+#[test]
+fn commands_change_per_tick_within_the_velocity_limits() {
+    let p = plan();
+    let ctx = p.context().clone();
+    let mut w = Walker::standing(ctx.robot.clone(), &RobotRoles::default(), ctx.stand.clone());
+    w.set_settings(settings());
+    let mut sp = Setpoint::new(ctx.robot.dof());
+    assert!(w.sample(0.0, &mut sp), "a setpoint");
+    w.apply(p.clone(), true, 0.0).expect("apply");
+    let limits: Vec<_> = ctx.robot.joints().iter().map(|j| j.limits).collect();
+    let mut last = sp.positions.clone();
+    let (mut worst, mut at, mut joint) = (0.0_f64, 0.0, 0);
+    let dt = 0.001;
+    let mut t = 0.0;
+    let stop_at = shift_duration(&p) + 5.5 * p.spec().step_period_s;
+    let mut stopped = false;
+    while t < 30.0 {
+        t += dt;
+        w.update(t).expect("update");
+        if !stopped && t > stop_at {
+            w.request_walk(false, t).expect("stop");
+            stopped = true;
+        }
+        assert!(w.sample(t, &mut sp), "a setpoint at {t}");
+        for (j, l) in limits.iter().enumerate() {
+            let r = (sp.positions[j] - last[j]).abs() / (l.velocity * dt);
+            if r > worst {
+                (worst, at, joint) = (r, t, j);
+            }
+        }
+        last.copy_from_slice(&sp.positions);
+        if stopped && w.state() == WalkState::Standing {
+            break;
+        }
+    }
+    assert_eq!(w.state(), WalkState::Standing, "the walk did not end");
+    assert!(
+        worst < 0.9,
+        "joint {} moves {worst:.3} of its velocity limit in one tick at {at:.3} s",
+        ctx.robot.joints()[joint].name
+    );
 }

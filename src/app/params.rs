@@ -461,6 +461,11 @@ pub struct NodeParams {
     /// the iteration under way and the best so far is answered (and applied, with `apply`, only
     /// if feasible), the message saying so. Default 60, bounds [0.1, 3600].
     pub optimize_timeout_s: f64,
+    /// Longest controlled shutdown, s: on SIGINT or SIGTERM while walking the node stops as
+    /// `/walk false` does (the step under way, a closing step, the settle into the stand), streams
+    /// the stand for a few ticks, closes the bag and exits 0; past this budget it stops streaming
+    /// wherever the walk is. A second signal exits at once. Default 3, bounds [0.1, 30].
+    pub shutdown_timeout_s: f64,
 }
 
 impl Default for NodeParams {
@@ -475,6 +480,7 @@ impl Default for NodeParams {
             record_compression: Compression::Zstd,
             record_chunk_kib: 1024,
             optimize_timeout_s: 60.0,
+            shutdown_timeout_s: 3.0,
         }
     }
 }
@@ -508,6 +514,13 @@ impl NodeParams {
             self.optimize_timeout_s,
             0.1,
             3600.0,
+            "s",
+        )?;
+        check(
+            "node.shutdown_timeout_s",
+            self.shutdown_timeout_s,
+            0.1,
+            30.0,
             "s",
         )
     }

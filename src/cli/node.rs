@@ -7,18 +7,21 @@
 use super::model::load_robot;
 use anyhow::{Context, Result, bail};
 use re_gait::app::params::Params;
+use re_gait::app::problem::GaitProblem;
 use re_gait::app::service::GaitService;
 use re_gait::gait::mirror::Mirror;
 use re_gait::gait::{StandPose, Walker};
 use re_gait::node::{self, GaitOptimiser, NodeSetup, Shutdown, config};
+use re_gait::optim::Problem;
 use signal_hook::consts::{SIGINT, SIGTERM};
 use std::ffi::OsString;
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Duration;
 
-/// How long shutdown may take before the process exits regardless (the contract is 1 s).
-const SHUTDOWN_GRACE: Duration = Duration::from_millis(900);
+/// How much longer than `node.shutdown_timeout_s` the whole shutdown (the stop, then closing the
+/// bag and the DDS side) may take before the process exits regardless, with status 1.
+const SHUTDOWN_GRACE: Duration = Duration::from_millis(1500);
 
 /// Options of `re-gait node`.
 #[derive(clap::Args, Debug, Default)]
@@ -112,8 +115,8 @@ fn params_path(args: &NodeArgs, ros: &RosArgs) -> Result<Option<PathBuf>> {
 }
 
 /// Stop the node on SIGINT or SIGTERM; exit at once on a second one, and regardless if shutting
-/// down takes longer than the grace period.
-fn handle_signals(shutdown: Arc<Shutdown>) -> Result<()> {
+/// down takes longer than `budget` and the grace period.
+fn handle_signals(shutdown: Arc<Shutdown>, budget: Duration) -> Result<()> {
     let mut signals = signal_hook::iterator::Signals::new([SIGINT, SIGTERM])
         .context("installing signal handlers")?;
     std::thread::Builder::new()
@@ -126,10 +129,10 @@ fn handle_signals(shutdown: Arc<Shutdown>) -> Result<()> {
                     std::process::exit(130);
                 }
                 shutdown.request();
-                std::thread::spawn(|| {
-                    std::thread::sleep(SHUTDOWN_GRACE);
+                std::thread::spawn(move || {
+                    std::thread::sleep(budget + SHUTDOWN_GRACE);
                     eprintln!("re-gait: shutdown took too long; exiting now");
-                    std::process::exit(0);
+                    std::process::exit(1);
                 });
             }
         })
@@ -139,8 +142,6 @@ fn handle_signals(shutdown: Arc<Shutdown>) -> Result<()> {
 
 /// Run the node.
 pub fn run(args: NodeArgs, ros: RosArgs) -> Result<()> {
-    let shutdown = Shutdown::new();
-    handle_signals(Arc::clone(&shutdown))?;
     let mut all = match params_path(&args, &ros)? {
         Some(p) => Params::from_file(&p)?,
         None => Params::default(),
@@ -149,6 +150,11 @@ pub fn run(args: NodeArgs, ros: RosArgs) -> Result<()> {
         all.node.record_dir = dir.to_string_lossy().into_owned();
     }
     let params = all.node.clone();
+    let shutdown = Shutdown::new();
+    handle_signals(
+        Arc::clone(&shutdown),
+        Duration::from_secs_f64(params.shutdown_timeout_s),
+    )?;
     let domain_id = config::domain_id_from_env()?;
     let mapping = params.service_mapping.resolve_from_env();
     let robot = match args.urdf.as_deref() {
@@ -169,6 +175,11 @@ pub fn run(args: NodeArgs, ros: RosArgs) -> Result<()> {
         "the robot has no feet to walk on (the sole frames of robot.left_sole and \
          robot.right_sole, with foot boxes or robot.sole_rectangle)",
     )?;
+    // The optimiser's starting gait times a walking tick before the stream starts.
+    let timing_gait = GaitProblem::from_params(ctx.clone(), &all, None)
+        .ok()
+        .and_then(|p| p.plan(p.initial()))
+        .map(Arc::new);
     let optimiser: Box<dyn GaitOptimiser> = Box::new(GaitService::new(all, ctx));
     let notes = ros
         .ignored
@@ -183,6 +194,7 @@ pub fn run(args: NodeArgs, ros: RosArgs) -> Result<()> {
         optimiser,
         shutdown,
         notes,
+        timing_gait,
     })?;
     Ok(())
 }

@@ -211,13 +211,15 @@ impl Walker {
         }
     }
 
-    /// Advance the state machine to time `t` (s, monotonic).
-    pub fn update(&mut self, t: f64) {
+    /// Advance the state machine to time `t` (s, monotonic). When a stop ends here and a walk was
+    /// asked for meanwhile (or a new gait applied with `walk`), the walk starts again; if it
+    /// cannot, the walker stays standing and the error says why.
+    pub fn update(&mut self, t: f64) -> Result<(), WalkError> {
         let Mode::Walking { motion, t0 } = &self.mode else {
-            return;
+            return Ok(());
         };
         if motion.stage(t - t0) != Stage::Stopped {
-            return;
+            return Ok(());
         }
         let origin_x = motion.final_origin_x().unwrap_or(0.0);
         self.mode = Mode::Standing { origin_x };
@@ -225,8 +227,9 @@ impl Walker {
             self.gait = Some(g);
         }
         if std::mem::take(&mut self.restart) {
-            let _ = self.request_walk(true, t);
+            self.request_walk(true, t)?;
         }
+        Ok(())
     }
 
     /// Ask to walk (true) or to stop at the next double support and stand (false).
@@ -259,22 +262,43 @@ impl Walker {
         }
     }
 
+    /// Stand at once, without a closing step: for when the stream no longer follows the walk
+    /// (the servo loop's guard holds it after a fault). A pending gait becomes the gait; a
+    /// pending restart is forgotten.
+    pub fn halt(&mut self) {
+        if let Mode::Walking { motion, .. } = &self.mode {
+            let origin_x = motion.final_origin_x().unwrap_or(0.0);
+            self.mode = Mode::Standing { origin_x };
+        }
+        if let Some(g) = self.next_gait.take() {
+            self.gait = Some(g);
+        }
+        self.restart = false;
+    }
+
     /// Use `plan` from now on: at once when standing (and start walking when `walk`), or through
     /// a stop and a fresh start when walking. The plan must have been checked with [`check_walk`].
     pub fn apply(&mut self, plan: Arc<GaitPlan>, walk: bool, t: f64) -> Result<(), WalkError> {
         if let Some(why) = self.plan_mismatch(&plan) {
             return Err(WalkError::Mismatch(why));
         }
+        // Nothing changes unless the whole request can be carried out.
         match self.mode {
-            Mode::Standing { .. } => {
-                self.gait = Some(plan);
+            Mode::Standing { origin_x } => {
                 if walk {
-                    self.request_walk(true, t)?;
+                    let motion = Box::new(walk_for(&plan, origin_x, 0)?);
+                    self.mode = Mode::Walking { motion, t0: t };
                 }
+                self.gait = Some(plan);
             }
             Mode::Walking { .. } => {
-                self.next_gait = Some(plan);
+                if walk {
+                    // Refuse now a gait that could not start after the stop, rather than stop
+                    // and stand.
+                    walk_for(&plan, 0.0, 0)?;
+                }
                 self.request_walk(false, t)?;
+                self.next_gait = Some(plan);
                 self.restart = walk;
             }
         }
@@ -332,24 +356,34 @@ impl Walker {
         None
     }
 
-    /// The setpoint at time `t` (s); pure, no allocation.
-    pub fn sample(&self, t: f64, out: &mut Setpoint) {
+    /// The setpoint at time `t` (s); pure, no allocation. False when there is none: the
+    /// kinematics of the walk failed there (which a checked gait never does); `out` is then left
+    /// as it was, and the caller decides what to hold (never a jump to the stand).
+    #[must_use]
+    pub fn sample(&self, t: f64, out: &mut Setpoint) -> bool {
         match &self.mode {
             Mode::Standing { origin_x } => {
                 out.clone_from(&self.stand_sample);
                 out.zmp[0] += origin_x;
                 out.desired_zmp[0] += origin_x;
                 out.com[0] += origin_x;
+                true
             }
             Mode::Walking { motion, t0 } => self.sample_motion(motion, t - t0, out),
         }
     }
 
-    fn sample_motion(&self, motion: &Walk, u: f64, out: &mut Setpoint) {
+    /// The setpoint `u` s into `motion` (a walk of a checked gait), exactly as [`Self::sample`]
+    /// streams it while walking; for timing the stream before it starts.
+    #[must_use]
+    pub fn sample_walk(&self, motion: &Walk, u: f64, out: &mut Setpoint) -> bool {
+        self.sample_motion(motion, u, out)
+    }
+
+    fn sample_motion(&self, motion: &Walk, u: f64, out: &mut Setpoint) -> bool {
         let mut guard = self.scratch.borrow_mut();
         let Some(scratch) = guard.as_mut() else {
-            out.clone_from(&self.stand_sample);
-            return;
+            return false;
         };
         let servo = self.settings.servo();
         // With a servo model the commands move with the load as well as with the angles: their
@@ -371,10 +405,7 @@ impl Walker {
         ok &= diagnose(motion, &self.settings, scratch, u.max(0.0));
         let (smp, d) = scratch.last();
         if !ok {
-            // Kinematics failed (cannot happen for a checked gait): hold the stand rather than
-            // stream anything unchecked.
-            out.clone_from(&self.stand_sample);
-            return;
+            return false;
         }
         servo.commands(&self.robot, &smp.q, scratch.torques(), &mut out.positions);
         out.velocities.copy_from_slice(&smp.qd);
@@ -392,6 +423,7 @@ impl Walker {
         out.margin = d.margin;
         out.phase = smp.phase;
         out.gait_time = u.max(0.0);
+        true
     }
 }
 

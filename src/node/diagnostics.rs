@@ -2,7 +2,9 @@
 //! status, `re_gait: servo`, built from the servo loop's counters: the walker state, whether an
 //! optimisation runs, the configured and achieved rate, missed ticks, refused publishes, values the
 //! last-line guard had to hold inside the URDF limits, the worst wake-up lateness, the ZMP margin
-//! and the cost of the last optimisation.
+//! and the cost of the last optimisation; and the faults ([`Faults`]): ERROR while the rate guard
+//! holds the stream or after the servo thread panicked, WARN for a guard trip since recovered, a
+//! walk that could not start again, and commands dropped because their askers stopped waiting.
 
 use super::servo::ServoStats;
 use crate::gait::WalkState;
@@ -11,7 +13,7 @@ use std::sync::atomic::Ordering;
 use std::time::Instant;
 
 /// The counters at one moment.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub(crate) struct Snapshot {
     /// When taken.
     pub(crate) at: Instant,
@@ -31,6 +33,38 @@ pub(crate) struct Snapshot {
     pub(crate) margin_m: f64,
     /// Last walker state.
     pub(crate) state: WalkState,
+    /// The faults so far.
+    pub(crate) faults: Faults,
+}
+
+/// The servo loop's fault counters at one moment.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub(crate) struct Faults {
+    /// Times the rate guard tripped.
+    pub(crate) guard_trips: u64,
+    /// The guard holds the stream (or is bringing it back to the stand).
+    pub(crate) holding: bool,
+    /// Walks that could not start again after a stop.
+    pub(crate) restart_failures: u64,
+    /// Commands dropped past their deadline.
+    pub(crate) expired: u64,
+    /// The last fault in words.
+    pub(crate) last: String,
+    /// The servo thread's panic.
+    pub(crate) panic: Option<String>,
+}
+
+impl Faults {
+    fn take(stats: &ServoStats) -> Faults {
+        Faults {
+            guard_trips: stats.guard_trips.load(Ordering::Relaxed),
+            holding: stats.holding.load(Ordering::Relaxed),
+            restart_failures: stats.restart_failures.load(Ordering::Relaxed),
+            expired: stats.expired.load(Ordering::Relaxed),
+            last: stats.fault(),
+            panic: stats.panicked(),
+        }
+    }
 }
 
 impl Snapshot {
@@ -46,6 +80,7 @@ impl Snapshot {
             max_tick_s: stats.max_tick_ns.swap(0, Ordering::Relaxed) as f64 * 1e-9,
             margin_m: stats.margin(),
             state: stats.state(),
+            faults: Faults::take(stats),
         }
     }
 }
@@ -89,10 +124,31 @@ pub(crate) fn status(prev: &Snapshot, now: &Snapshot, ctx: &Context) -> Diagnost
             now.clamped
         ));
     }
+    let f = &now.faults;
+    if let Some(p) = &f.panic {
+        level = DiagnosticStatus::ERROR;
+        problems.push(format!("the servo thread panicked ({p}); the node exits"));
+    }
+    if f.holding {
+        level = DiagnosticStatus::ERROR;
+        problems.push(f.last.clone());
+    }
     let mut warn = |p: String| {
         level = level.max(DiagnosticStatus::WARN);
         problems.push(p);
     };
+    if !f.holding && f.guard_trips > prev.faults.guard_trips {
+        warn(format!("the rate guard tripped and recovered: {}", f.last));
+    }
+    if f.restart_failures > prev.faults.restart_failures {
+        warn(f.last.clone());
+    }
+    let expired_now = f.expired.saturating_sub(prev.faults.expired);
+    if expired_now > 0 {
+        warn(format!(
+            "{expired_now} commands dropped: their askers had stopped waiting"
+        ));
+    }
     if missed_now > 0 {
         warn(format!("{missed_now} ticks missed"));
     }
@@ -133,6 +189,10 @@ pub(crate) fn status(prev: &Snapshot, now: &Snapshot, ctx: &Context) -> Diagnost
             kv("missed_ticks", now.missed.to_string()),
             kv("publish_failures", now.publish_failures.to_string()),
             kv("limit_holds", now.clamped.to_string()),
+            kv("guard_trips", f.guard_trips.to_string()),
+            kv("holding", f.holding.to_string()),
+            kv("restart_failures", f.restart_failures.to_string()),
+            kv("expired_commands", f.expired.to_string()),
             kv("max_wake_late_ms", format!("{:.3}", now.max_late_s * 1e3)),
             kv("max_tick_ms", format!("{:.3}", now.max_tick_s * 1e3)),
             kv("realtime", ctx.realtime.to_string()),
@@ -173,6 +233,7 @@ mod tests {
             max_tick_s: 0.0,
             margin_m: 0.02,
             state: WalkState::Standing,
+            faults: Faults::default(),
         }
     }
 
@@ -233,5 +294,41 @@ mod tests {
             status(&snap(t0, 0), &now, &ctx()).level,
             DiagnosticStatus::ERROR
         );
+    }
+
+    #[test]
+    fn a_held_stream_is_an_error_and_a_recovered_one_a_warning() {
+        let t0 = Instant::now();
+        let prev = snap(t0, 0);
+        let mut now = snap(t0 + Duration::from_secs(1), 100);
+        now.faults.guard_trips = 1;
+        now.faults.holding = true;
+        now.faults.last = "stream held: joint 'x' would move".into();
+        let s = status(&prev, &now, &ctx());
+        assert_eq!(s.level, DiagnosticStatus::ERROR);
+        assert!(s.message.contains("joint 'x'"), "{}", s.message);
+        assert_eq!(value(&s, "guard_trips"), "1");
+        now.faults.holding = false;
+        let s = status(&prev, &now, &ctx());
+        assert_eq!(s.level, DiagnosticStatus::WARN);
+        assert!(s.message.contains("tripped and recovered"), "{}", s.message);
+        // The next window, with nothing new, is OK again.
+        let mut later = snap(t0 + Duration::from_secs(2), 200);
+        later.faults = now.faults.clone();
+        assert_eq!(status(&now, &later, &ctx()).level, DiagnosticStatus::OK);
+    }
+
+    #[test]
+    fn a_panic_and_dropped_commands_are_reported() {
+        let t0 = Instant::now();
+        let mut now = snap(t0 + Duration::from_secs(1), 100);
+        now.faults.expired = 2;
+        let s = status(&snap(t0, 0), &now, &ctx());
+        assert_eq!(s.level, DiagnosticStatus::WARN);
+        assert!(s.message.contains("2 commands dropped"), "{}", s.message);
+        now.faults.panic = Some("boom".into());
+        let s = status(&snap(t0, 0), &now, &ctx());
+        assert_eq!(s.level, DiagnosticStatus::ERROR);
+        assert!(s.message.contains("panicked (boom)"), "{}", s.message);
     }
 }

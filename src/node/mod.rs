@@ -12,6 +12,7 @@
 
 pub mod config;
 pub(crate) mod diagnostics;
+mod guard;
 mod recording;
 pub(crate) mod services;
 pub(crate) mod servo;
@@ -21,7 +22,7 @@ pub use services::{GaitOptimiser, Optimised};
 pub use servo::WalkerChange;
 
 use crate::exec;
-use crate::gait::Walker;
+use crate::gait::{GaitPlan, WalkState, Walker};
 use crate::msgs::{
     DiagnosticArray, JointTrajectory, OptimizeGait, OptimizeGaitRequest, OptimizeGaitResponse,
     RosMessage, RosService, SetBool, SetBoolRequest, SetBoolResponse, Time, ZmpState,
@@ -59,6 +60,14 @@ pub enum NodeError {
     /// The recording cannot be started.
     #[error("--record: {0}")]
     Record(String),
+    /// The servo rate and the look-ahead ask for more than this machine can sample in a tick.
+    #[error("{0}")]
+    TickBudget(String),
+    /// The servo thread panicked; the stream has stopped.
+    #[error(
+        "the servo thread panicked: {0}; the stream stopped, exiting so that the node can be restarted"
+    )]
+    ServoPanic(String),
     /// The DDS side could not be set up.
     #[error("DDS setup ({what}): {message}")]
     Dds {
@@ -140,6 +149,11 @@ impl Log {
     pub(crate) fn warn(&self, msg: &str) {
         self.write(LogLevel::Warn, "WARN", msg);
     }
+
+    /// Something failed.
+    pub(crate) fn error(&self, msg: &str) {
+        self.write(LogLevel::Error, "ERROR", msg);
+    }
 }
 
 /// Everything the node is started with.
@@ -158,6 +172,39 @@ pub struct NodeSetup {
     pub shutdown: Arc<Shutdown>,
     /// Warnings from startup to put on rosout once it exists (e.g. ignored `--ros-args`).
     pub notes: Vec<String>,
+    /// A gait like the ones the node will stream (e.g. the optimiser's starting one), to time a
+    /// walking tick before the stream starts; `None`: no check.
+    pub timing_gait: Option<Arc<GaitPlan>>,
+}
+
+/// Refuse a servo rate and look-ahead whose walking tick takes more than
+/// [`servo::TICK_BUDGET_SHARE`] of the period to sample here (timed with `gait`).
+fn check_tick_budget(
+    walker: &Walker,
+    gait: &Arc<GaitPlan>,
+    params: &NodeParams,
+) -> Result<Option<Duration>, NodeError> {
+    let period = 1.0 / params.servo_rate_hz;
+    let points = params.lookahead_points as usize;
+    let Some(took) = servo::walking_tick_time(walker, gait, points, period) else {
+        return Ok(None);
+    };
+    let budget = servo::TICK_BUDGET_SHARE * period;
+    let per_point = took.as_secs_f64() / (points + 1) as f64;
+    if took.as_secs_f64() > budget {
+        let fit = ((budget / per_point).floor() as i64 - 1).max(0);
+        return Err(NodeError::TickBudget(format!(
+            "node.servo_rate_hz = {} with node.lookahead_points = {points}: a walking tick takes \
+             {:.3} ms to sample on this machine ({:.1} us a point), over {:.0} % of the {:.3} ms \
+             period; lower the rate or use at most {fit} look-ahead points at this rate",
+            params.servo_rate_hz,
+            took.as_secs_f64() * 1e3,
+            per_point * 1e6,
+            servo::TICK_BUDGET_SHARE * 100.0,
+            period * 1e3,
+        )));
+    }
+    Ok(Some(took))
 }
 
 /// The ros2-client mapping for ours.
@@ -234,6 +281,14 @@ where
 
 /// Run the node until `setup.shutdown` is requested.
 pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
+    let inject = servo::Injection::from_env().map_err(|e| NodeError::Dds {
+        what: "fault injection",
+        message: e,
+    })?;
+    let tick_time = match &setup.timing_gait {
+        Some(g) => check_tick_budget(&setup.walker, g, &setup.params)?,
+        None => None,
+    };
     let ctx = Context::with_options(ContextOptions::new().domain_id(setup.domain_id))
         .map_err(dds("the DDS participant"))?;
     let node_name = NodeName::new("/", NODE_NAME).map_err(dds("the node name"))?;
@@ -266,8 +321,8 @@ pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
         .map_err(dds("polling /walk"))?;
     reg.register(&mut opt_srv, OPTIMIZE, Interest::READABLE)
         .map_err(dds("polling /optimize_gait"))?;
-    let mut worker =
-        services::Worker::spawn(setup.optimiser, waker).map_err(dds("the optimiser thread"))?;
+    let mut worker = services::Worker::spawn(setup.optimiser, Arc::clone(&waker))
+        .map_err(dds("the optimiser thread"))?;
 
     let robot = Arc::clone(setup.walker.robot());
     let (recorder, servo_tap, diag_tap) = recording::start(&setup.params)?;
@@ -285,6 +340,11 @@ pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
         stats: Arc::clone(&stats),
         commands: command_rx,
         record: servo_tap,
+        inject,
+        // The node's thread learns at once that the loop has ended (it polls for the panic).
+        on_exit: Box::new(move |_| {
+            let _ = waker.wake();
+        }),
     }
     .spawn()
     .map_err(dds("the servo thread"))?;
@@ -308,6 +368,13 @@ pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
             r.dir.display(),
             setup.params.record_compression.name(),
             setup.params.record_chunk_kib
+        ));
+    }
+    if let Some(took) = tick_time {
+        log.info(&format!(
+            "a walking tick samples in {:.3} ms here, {:.0} % of the period",
+            took.as_secs_f64() * 1e3,
+            took.as_secs_f64() * setup.params.servo_rate_hz * 100.0
         ));
     }
     if let Err(e) = &realtime {
@@ -336,7 +403,12 @@ pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
     let period = Duration::from_secs_f64(setup.params.diagnostics_period_s);
     let mut next_diag = Instant::now() + period;
     let mut events = Events::with_capacity(16);
+    let mut panicked = None;
     while !setup.shutdown.is_requested() {
+        if let Some(p) = shell.stats.panicked() {
+            panicked = Some(p);
+            break;
+        }
         let timeout = next_diag.saturating_duration_since(Instant::now());
         if let Err(e) = poll.poll(&mut events, Some(timeout))
             && e.kind() != std::io::ErrorKind::Interrupted
@@ -358,7 +430,17 @@ pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
             next_diag = (next_diag + period).max(now);
         }
     }
-    shell.log.info("shutting down");
+    if let Some(p) = &panicked {
+        shell.log.error(&format!(
+            "the servo thread panicked: {p}; the stream has stopped, exiting"
+        ));
+        shell.publish_diagnostics(worker.busy());
+        // Let the ERROR reach /rosout's and /diagnostics' readers before the process goes.
+        std::thread::sleep(Duration::from_millis(200));
+    } else {
+        shell.log.info("shutting down");
+        shell.stop_for_shutdown(Duration::from_secs_f64(setup.params.shutdown_timeout_s));
+    }
     let Shell {
         commands,
         log,
@@ -383,7 +465,10 @@ pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
             Err(e) => log.warn(&format!("bag {}: {e}", dir.display())),
         }
     }
-    Ok(())
+    match panicked {
+        Some(p) => Err(NodeError::ServoPanic(p)),
+        None => Ok(()),
+    }
 }
 
 /// The node-thread side: servers, diagnostics, and the line to the servo loop.
@@ -422,7 +507,47 @@ fn next_request<T, E: std::fmt::Display>(
     }
 }
 
+/// Ticks of the stand streamed after a controlled stop before the stream ends (at most 0.1 s of
+/// them).
+const STAND_TICKS_AT_EXIT: f64 = 10.0;
+
 impl Shell {
+    /// The controlled end of a walk: stop as `/walk false` does, wait for the stand (and for the
+    /// guard to finish any return to it), stream it a few ticks, all within `budget`. Standing
+    /// already, it returns at once.
+    fn stop_for_shutdown(&mut self, budget: Duration) {
+        let st = Arc::clone(&self.stats);
+        let settled = || st.state() == WalkState::Standing && !st.holding.load(Ordering::Relaxed);
+        if settled() {
+            return;
+        }
+        let until = Instant::now() + budget;
+        let resp = services::walk(&self.commands, false);
+        self.log.info(&format!(
+            "shutdown while {}: stopping first ({})",
+            st.state().name(),
+            resp.message
+        ));
+        while !settled() && Instant::now() < until && st.panicked().is_none() {
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        if !settled() {
+            self.log.warn(&format!(
+                "shutdown: not standing after {:.1} s (node.shutdown_timeout_s); the stream \
+                 ends where the walk is",
+                budget.as_secs_f64()
+            ));
+            return;
+        }
+        let rate = self.diag_ctx.rate_hz;
+        let ticks = STAND_TICKS_AT_EXIT.min((0.1 * rate).ceil()).max(1.0) as u64;
+        let stood = st.ticks.load(Ordering::Relaxed);
+        while st.ticks.load(Ordering::Relaxed) < stood + ticks && Instant::now() < until {
+            std::thread::sleep(Duration::from_millis(2));
+        }
+        self.log.info("shutdown: standing");
+    }
+
     fn serve_walk(&mut self) {
         let mut malformed = 0;
         while let Some((id, req)) = next_request(
@@ -453,7 +578,8 @@ impl Shell {
             || self.opt_srv.receive_request(),
             &mut malformed,
         ) {
-            match worker.submit(id, req) {
+            let stops = self.stats.stops.load(Ordering::Relaxed);
+            match worker.submit(id, req, stops) {
                 Ok(()) => self.log.info("/optimize_gait: optimising"),
                 Err(why) => {
                     self.log.warn(&format!("/optimize_gait refused: {why}"));
@@ -490,6 +616,22 @@ impl Shell {
 
     fn publish_diagnostics(&mut self, optimising: bool) {
         let now = diagnostics::Snapshot::take(&self.stats);
+        let (was, is) = (&self.prev.faults, &now.faults);
+        if is.guard_trips > was.guard_trips {
+            self.log.error(&is.last);
+        } else if is.restart_failures > was.restart_failures {
+            self.log.warn(&is.last);
+        }
+        if was.holding && !is.holding {
+            self.log
+                .info("the stream is back at the stand after the fault; /walk is accepted again");
+        }
+        if is.expired > was.expired {
+            self.log.warn(&format!(
+                "{} servo commands dropped: their askers had stopped waiting",
+                is.expired - was.expired
+            ));
+        }
         self.diag_ctx.optimising = optimising;
         let status = diagnostics::status(&self.prev, &now, &self.diag_ctx);
         self.prev = now;

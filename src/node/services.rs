@@ -6,7 +6,9 @@
 //!   refused at once as busy** (success false, a message saying so): requests are not queued, so
 //!   no caller waits an unknown time for an optimisation it cannot see. With `apply` and a result
 //!   fit to stream, the optimiser's [`WalkerChange`] is run on the servo thread before the answer
-//!   is sent, so success means the gait is streaming.
+//!   is sent, so success means the gait is streaming. **The operator's stop wins:** if a
+//!   `/walk false` was carried out after the request arrived, the gait is applied but the robot
+//!   stays standing (or stops), and the answer's message says so.
 
 use super::servo::{ServoCommand, WalkerChange};
 use crate::gait::WalkState;
@@ -19,8 +21,12 @@ use std::sync::mpsc::{self, Receiver, Sender, SyncSender, TryRecvError};
 use std::time::{Duration, Instant};
 
 /// How long a service waits for the servo loop to take a command (it takes them between ticks,
-/// within microseconds unless a tick is running).
+/// within microseconds unless a tick is running). The loop drops a command it reaches later.
 const SERVO_ANSWER_TIMEOUT: Duration = Duration::from_millis(500);
+
+/// How much longer than the command's deadline the asker waits for the answer: the loop checks
+/// the deadline before it starts a command, and a gait change takes a few milliseconds.
+const SERVO_ANSWER_GRACE: Duration = Duration::from_millis(200);
 
 /// The result of one optimisation.
 pub struct Optimised {
@@ -73,7 +79,7 @@ impl GaitOptimiser for crate::app::service::GaitService {
     fn optimise(&mut self, request: &OptimizeGaitRequest) -> Optimised {
         let outcome = crate::app::service::GaitService::optimise(self, request);
         let apply = outcome.apply.map(|plan| -> WalkerChange {
-            Box::new(move |w, t| w.apply(plan, true, t).map_err(|e| e.to_string()))
+            Box::new(move |w, t, walk| w.apply(plan, walk, t).map_err(|e| e.to_string()))
         });
         Optimised {
             response: outcome.response,
@@ -111,6 +117,8 @@ pub(crate) struct Done {
     pub(crate) id: RmwRequestId,
     /// Whether the caller asked to apply.
     pub(crate) apply: bool,
+    /// The servo loop's count of `/walk false` when the request arrived.
+    pub(crate) stops_before: u64,
     /// What the optimiser produced.
     pub(crate) outcome: Optimised,
 }
@@ -118,6 +126,7 @@ pub(crate) struct Done {
 struct Job {
     id: RmwRequestId,
     request: OptimizeGaitRequest,
+    stops_before: u64,
 }
 
 /// The worker thread and the busy rule.
@@ -147,6 +156,7 @@ impl Worker {
                         .send(Done {
                             id: job.id,
                             apply,
+                            stops_before: job.stops_before,
                             outcome,
                         })
                         .is_err()
@@ -171,10 +181,12 @@ impl Worker {
     }
 
     /// Start an optimisation, or say why not (the message of the refusal to send now).
+    /// `stops_before` is the servo loop's count of `/walk false` now.
     pub(crate) fn submit(
         &mut self,
         id: RmwRequestId,
         request: OptimizeGaitRequest,
+        stops_before: u64,
     ) -> Result<(), String> {
         check_finite(&request)?;
         if let Some(check) = &self.validator {
@@ -188,7 +200,11 @@ impl Worker {
             ));
         }
         self.jobs
-            .send(Job { id, request })
+            .send(Job {
+                id,
+                request,
+                stops_before,
+            })
             .map_err(|_| "the optimiser thread has stopped".to_string())?;
         self.busy_since = Some(Instant::now());
         Ok(())
@@ -217,11 +233,7 @@ fn run_guarded(optimiser: &mut dyn GaitOptimiser, request: &OptimizeGaitRequest)
     match catch_unwind(AssertUnwindSafe(|| optimiser.optimise(request))) {
         Ok(o) => o,
         Err(p) => {
-            let what = p
-                .downcast_ref::<&str>()
-                .map(|s| s.to_string())
-                .or_else(|| p.downcast_ref::<String>().cloned())
-                .unwrap_or_else(|| "unknown cause".into());
+            let what = super::servo::panic_message(p.as_ref());
             let mut r = OptimizeGaitResponse::refused(format!("the optimiser failed: {what}"));
             r.elapsed = started.elapsed().as_secs_f64();
             Optimised::answer(r)
@@ -244,13 +256,29 @@ pub(crate) fn finish(done: Done, servo: &Sender<ServoCommand>) -> OptimizeGaitRe
         return response;
     };
     let (reply, answer) = mpsc::sync_channel(1);
+    let deadline = Instant::now() + SERVO_ANSWER_TIMEOUT;
     let outcome = servo
-        .send(ServoCommand::Change { change, reply })
+        .send(ServoCommand::Change {
+            change,
+            stops_before: done.stops_before,
+            deadline,
+            reply,
+        })
         .map_err(|_| "the servo loop has stopped".to_string())
-        .and_then(|()| wait_servo(&answer));
-    if let Err(e) = outcome.and_then(|r| r) {
-        response.success = false;
-        response.message = format!("optimised, but not applied: {e}");
+        .and_then(|()| wait_servo(&answer, deadline));
+    match outcome.and_then(|r| r) {
+        Ok(true) => {}
+        Ok(false) => {
+            response.message = format!(
+                "{}; applied, but standing: /walk false came while it ran (call /walk true to \
+                 walk with it)",
+                response.message
+            );
+        }
+        Err(e) => {
+            response.success = false;
+            response.message = format!("optimised, but not applied: {e}");
+        }
     }
     response
 }
@@ -258,17 +286,22 @@ pub(crate) fn finish(done: Done, servo: &Sender<ServoCommand>) -> OptimizeGaitRe
 /// Answer `/walk`.
 pub(crate) fn walk(servo: &Sender<ServoCommand>, on: bool) -> SetBoolResponse {
     let (reply, answer): (SyncSender<_>, Receiver<_>) = mpsc::sync_channel(1);
+    let deadline = Instant::now() + SERVO_ANSWER_TIMEOUT;
     let sent = servo
-        .send(ServoCommand::Walk { walk: on, reply })
+        .send(ServoCommand::Walk {
+            walk: on,
+            deadline,
+            reply,
+        })
         .map_err(|_| "the servo loop has stopped".to_string());
-    match sent.and_then(|()| wait_servo(&answer)) {
+    match sent.and_then(|()| wait_servo(&answer, deadline)) {
         Ok((Ok(()), state)) => SetBoolResponse {
             success: true,
             message: describe(state).into(),
         },
         Ok((Err(e), _)) => SetBoolResponse {
             success: false,
-            message: e.to_string(),
+            message: e,
         },
         Err(e) => SetBoolResponse {
             success: false,
@@ -277,10 +310,16 @@ pub(crate) fn walk(servo: &Sender<ServoCommand>, on: bool) -> SetBoolResponse {
     }
 }
 
-fn wait_servo<T>(answer: &Receiver<T>) -> Result<T, String> {
-    answer
-        .recv_timeout(SERVO_ANSWER_TIMEOUT)
-        .map_err(|_| "the servo loop did not answer".to_string())
+/// The loop's answer to a command given `deadline`. Past it (and a grace for the command under
+/// way) the loop will not start the command any more, so "did not answer" means not carried out.
+fn wait_servo<T>(answer: &Receiver<T>, deadline: Instant) -> Result<T, String> {
+    let wait = (deadline + SERVO_ANSWER_GRACE).saturating_duration_since(Instant::now());
+    answer.recv_timeout(wait).map_err(|_| {
+        format!(
+            "the servo loop did not answer within {} ms (not carried out)",
+            SERVO_ANSWER_TIMEOUT.as_millis()
+        )
+    })
 }
 
 fn describe(state: WalkState) -> &'static str {
@@ -339,18 +378,18 @@ mod tests {
         let waker = Arc::new(Waker::new(poll.registry(), Token(9)).expect("waker"));
         let mut worker = Worker::spawn(Box::new(held), waker).expect("worker");
         worker
-            .submit(RmwRequestId::default(), OptimizeGaitRequest::default())
+            .submit(RmwRequestId::default(), OptimizeGaitRequest::default(), 0)
             .expect("the first request starts");
         let bad = OptimizeGaitRequest {
             step_period: 50.0,
             ..Default::default()
         };
         let e = worker
-            .submit(RmwRequestId::default(), bad)
+            .submit(RmwRequestId::default(), bad, 0)
             .expect_err("out of bounds");
         assert!(e.starts_with("step_period (gait.step_period_s)"), "{e}");
         let e = worker
-            .submit(RmwRequestId::default(), OptimizeGaitRequest::default())
+            .submit(RmwRequestId::default(), OptimizeGaitRequest::default(), 0)
             .expect_err("busy");
         assert!(e.starts_with("busy"), "{e}");
         release_tx.send(()).expect("release the optimiser");
@@ -370,6 +409,7 @@ mod tests {
         let done = Done {
             id: RmwRequestId::default(),
             apply: true,
+            stops_before: 0,
             outcome: Optimised::answer(OptimizeGaitResponse {
                 success: true,
                 feasible: true,

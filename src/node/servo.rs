@@ -1,23 +1,30 @@
 //! The servo loop: on its own thread, once per tick at absolute deadlines
-//! (`start + k / servo_rate_hz`, so there is no drift), it advances the [`Walker`], samples the
-//! setpoint at the tick and at each look-ahead point, and publishes `/joint_trajectory` and
-//! `/zmp` with one stamp. The messages are allocated once and refilled in place; a publish never
-//! waits (reliable, keep-last, volatile, `WhenFull::Fail`: a full send window drops the sample
-//! and counts it). Between ticks the thread waits on its command channel, so `/walk` and gait
-//! changes take effect promptly at any rate. Everything it reports goes through atomics; it never
-//! takes a lock another thread can hold for long, and never logs.
+//! (`start + k / servo_rate_hz`, so there is no drift), it takes the commands waiting for it,
+//! advances the [`Walker`], samples the setpoint at the tick and at each look-ahead point, puts
+//! the message through the last guard ([`super::guard`]: the URDF limits, then each joint's
+//! change per tick against its velocity limit), and publishes `/joint_trajectory` and `/zmp` with
+//! one stamp. The messages are allocated once and refilled in place; a publish never waits
+//! (`WhenFull::Fail`: a full send window drops the sample and counts it). Between ticks the
+//! thread waits on its command channel, so `/walk` and gait changes take effect promptly at any
+//! rate; a command whose asker has stopped waiting is dropped, never carried out late.
+//! Everything it reports goes through atomics (and, for the rare fault message, a lock it only
+//! tries); it never logs. A panic on the thread is caught and handed to the node, which reports
+//! it and exits non-zero.
 
-use crate::gait::walker::WalkError;
-use crate::gait::{Setpoint, WalkState, Walker};
+use super::guard::{Guard, Mode as GuardMode};
+use crate::gait::walk::Walk;
+use crate::gait::walker::shift_duration;
+use crate::gait::{GaitPlan, Setpoint, WalkState, Walker};
 use crate::model::JointLimits;
 use crate::msgs::{
     Duration as WireDuration, JointTrajectory, JointTrajectoryPoint, Time, ZmpState,
 };
 use ros2_client::Publisher;
 use serde::{Serialize, Serializer};
-use std::sync::Arc;
-use std::sync::atomic::{AtomicU8, AtomicU64, Ordering};
-use std::sync::mpsc::{Receiver, RecvTimeoutError, SyncSender};
+use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::sync::atomic::{AtomicBool, AtomicU8, AtomicU64, Ordering};
+use std::sync::mpsc::{Receiver, RecvTimeoutError, SyncSender, TryRecvError};
+use std::sync::{Arc, Mutex, PoisonError};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
@@ -33,27 +40,36 @@ impl<T: Serialize> Serialize for Shared<T> {
 }
 
 /// A change to the walker made on the servo thread between two ticks, given the time (s since the
-/// loop started) it takes effect. Supplied by the optimiser for `apply`. It runs on the servo
-/// thread, so it should only move prebuilt data in: whatever it replaces is freed there too,
-/// unless it sends that back to another thread.
-pub type WalkerChange = Box<dyn FnOnce(&mut Walker, f64) -> Result<(), String> + Send>;
+/// loop started) it takes effect and whether it may start walking (false when the operator asked
+/// to stop after the change was requested). Supplied by the optimiser for `apply`. It runs on the
+/// servo thread, so it should only move prebuilt data in: whatever it replaces is freed there
+/// too, unless it sends that back to another thread.
+pub type WalkerChange = Box<dyn FnOnce(&mut Walker, f64, bool) -> Result<(), String> + Send>;
 
-/// What other threads ask of the loop. Each carries where to send the answer (a channel of
-/// capacity 1 that the loop fills with `try_send`, so it never waits on the asker).
+/// What other threads ask of the loop. Each carries the deadline of the answer its asker waits
+/// for (past it the command is dropped and counted, not carried out) and where to send the answer
+/// (a channel of capacity 1 that the loop fills with `try_send`, so it never waits on the asker).
 pub(crate) enum ServoCommand {
     /// `/walk`: walk (true) or stop at the next double support (false).
     Walk {
         /// The request.
         walk: bool,
+        /// Carry it out only before this.
+        deadline: Instant,
         /// The outcome and the state right after it.
-        reply: SyncSender<(Result<(), WalkError>, WalkState)>,
+        reply: SyncSender<(Result<(), String>, WalkState)>,
     },
     /// Apply a gait (from `/optimize_gait` with `apply`).
     Change {
         /// The change.
         change: WalkerChange,
-        /// Its outcome.
-        reply: SyncSender<Result<(), String>>,
+        /// [`ServoStats::stops`] when the optimisation was requested: a `/walk false` served
+        /// since then keeps the robot standing.
+        stops_before: u64,
+        /// Carry it out only before this.
+        deadline: Instant,
+        /// Its outcome: whether the robot walks with the new gait.
+        reply: SyncSender<Result<bool, String>>,
     },
 }
 
@@ -76,6 +92,20 @@ pub(crate) struct ServoStats {
     pub(crate) margin_bits: AtomicU64,
     /// [`WalkState`] of the last tick, as [`state_code`].
     pub(crate) state: AtomicU8,
+    /// `/walk false` requests carried out.
+    pub(crate) stops: AtomicU64,
+    /// Commands dropped because their asker had stopped waiting.
+    pub(crate) expired: AtomicU64,
+    /// Times the rate guard tripped (a jump or a tick without a setpoint).
+    pub(crate) guard_trips: AtomicU64,
+    /// Walks that could not start again after a stop (a pending restart or gait change).
+    pub(crate) restart_failures: AtomicU64,
+    /// The guard holds the stream or brings it back to the stand.
+    pub(crate) holding: AtomicBool,
+    /// The last fault, in words (guard trip or failed restart).
+    pub(crate) fault: Mutex<String>,
+    /// Set when the servo thread panicked: the panic's message.
+    pub(crate) panic: Mutex<Option<String>>,
 }
 
 impl ServoStats {
@@ -87,6 +117,30 @@ impl ServoStats {
     /// The last tick's walker state.
     pub(crate) fn state(&self) -> WalkState {
         state_from_code(self.state.load(Ordering::Relaxed))
+    }
+
+    /// The last fault message.
+    pub(crate) fn fault(&self) -> String {
+        self.fault
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .clone()
+    }
+
+    /// The servo thread's panic, if it panicked.
+    pub(crate) fn panicked(&self) -> Option<String> {
+        self.panic
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .clone()
+    }
+
+    /// Note a fault from the servo thread (dropped if a reader holds the lock this instant: the
+    /// counters still tell).
+    fn note(&self, what: String) {
+        if let Ok(mut f) = self.fault.try_lock() {
+            *f = what;
+        }
     }
 }
 
@@ -104,6 +158,66 @@ fn state_from_code(c: u8) -> WalkState {
         1 => WalkState::Walking,
         2 => WalkState::Stopping,
         _ => WalkState::Standing,
+    }
+}
+
+/// Faults the tests make happen on the servo thread, from the environment variable
+/// `RE_GAIT_FAULT_INJECTION` (`panic@S`, `ik@S`, `jump@S`, `stall@S`, `freeze@S`,
+/// comma-separated; S: seconds after the walk began). Read only by debug builds (the test
+/// profile's); a release build has no hook.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub(crate) struct Injection {
+    /// Panic on the servo thread.
+    pub(crate) panic_at: Option<f64>,
+    /// Make every sample from then on fail, as an IK failure does.
+    pub(crate) ik_at: Option<f64>,
+    /// Move the setpoints of the joint with the widest range by 0.5 rad (towards its farther
+    /// limit from the stand) from then on.
+    pub(crate) jump_at: Option<f64>,
+    /// Overload: every tick from then on takes 1.5 periods longer.
+    pub(crate) stall_at: Option<f64>,
+    /// One tick at that time takes 2 s.
+    pub(crate) freeze_at: Option<f64>,
+}
+
+impl Injection {
+    /// Parse `panic@S,ik@S,jump@S` (any subset).
+    pub(crate) fn parse(s: &str) -> Result<Injection, String> {
+        let mut out = Injection::default();
+        for part in s.split(',').map(str::trim).filter(|p| !p.is_empty()) {
+            let (what, at) = part
+                .split_once('@')
+                .ok_or_else(|| format!("fault '{part}': write what@seconds"))?;
+            let at: f64 = at
+                .parse()
+                .ok()
+                .filter(|v: &f64| v.is_finite() && *v >= 0.0)
+                .ok_or_else(|| format!("fault '{part}': seconds must be a number >= 0"))?;
+            match what {
+                "panic" => out.panic_at = Some(at),
+                "ik" => out.ik_at = Some(at),
+                "jump" => out.jump_at = Some(at),
+                "stall" => out.stall_at = Some(at),
+                "freeze" => out.freeze_at = Some(at),
+                _ => {
+                    return Err(format!(
+                        "fault '{part}': one of panic, ik, jump, stall, freeze"
+                    ));
+                }
+            }
+        }
+        Ok(out)
+    }
+
+    /// The faults asked for in the environment (none in a release build).
+    pub(crate) fn from_env() -> Result<Injection, String> {
+        if !cfg!(debug_assertions) {
+            return Ok(Injection::default());
+        }
+        match std::env::var("RE_GAIT_FAULT_INJECTION") {
+            Ok(s) => Injection::parse(&s).map_err(|e| format!("RE_GAIT_FAULT_INJECTION: {e}")),
+            Err(_) => Ok(Injection::default()),
+        }
     }
 }
 
@@ -132,6 +246,10 @@ pub(crate) struct Servo {
     /// The recorder's line, when recording: each tick's two messages are serialised into its
     /// preallocated buffers and handed over without waiting (a full pool drops and counts).
     pub(crate) record: Option<crate::bag::Tap>,
+    /// Faults to make happen (tests only).
+    pub(crate) inject: Injection,
+    /// Called once when the thread ends: with the panic's message if it panicked.
+    pub(crate) on_exit: Box<dyn FnOnce(Option<String>) + Send>,
 }
 
 impl Servo {
@@ -143,13 +261,29 @@ impl Servo {
             .name("re_gait servo".into())
             .spawn(move || {
                 let _ = tx.send(set_realtime(self.priority));
-                Loop::new(self).run()
+                let stats = Arc::clone(&self.stats);
+                let mut servo = self;
+                let on_exit = std::mem::replace(&mut servo.on_exit, Box::new(|_| {}));
+                let outcome = catch_unwind(AssertUnwindSafe(move || Loop::new(servo).run()));
+                let panic = outcome.err().map(|p| panic_message(p.as_ref()));
+                if let Some(m) = &panic {
+                    *stats.panic.lock().unwrap_or_else(PoisonError::into_inner) = Some(m.clone());
+                }
+                on_exit(panic);
             })?;
         let rt = rx
             .recv()
             .unwrap_or_else(|_| Err("the servo thread ended at once".into()));
         Ok((handle, rt))
     }
+}
+
+/// The message a panic was raised with.
+pub(crate) fn panic_message(p: &(dyn std::any::Any + Send)) -> String {
+    p.downcast_ref::<&str>()
+        .map(|s| s.to_string())
+        .or_else(|| p.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "unknown cause".into())
 }
 
 /// Ask for SCHED_FIFO at `priority` for the calling thread (0: leave it as it is).
@@ -172,6 +306,37 @@ fn set_realtime(priority: u32) -> Result<(), String> {
     }
 }
 
+/// Share of the period a walking tick's sampling may take: the rest is left for filling,
+/// publishing, recording and the machine's wake-up latency.
+pub(crate) const TICK_BUDGET_SHARE: f64 = 0.5;
+
+/// The time a walking tick of `points` look-ahead points takes to sample on this machine, for
+/// `plan`: the median over ticks spread across a start and two steps (the median, as one tick
+/// caught by a busy machine says nothing of the others). `None` when the plan cannot be walked.
+pub(crate) fn walking_tick_time(
+    walker: &Walker,
+    plan: &Arc<GaitPlan>,
+    points: usize,
+    period_s: f64,
+) -> Option<Duration> {
+    let motion = Walk::new(plan.clone(), 0.0, shift_duration(plan)).ok()?;
+    let span = shift_duration(plan) + 2.0 * plan.spec().step_period_s;
+    let mut sp = Setpoint::new(walker.dof());
+    const TICKS: usize = 21;
+    let mut took: Vec<Duration> = (0..TICKS)
+        .map(|i| {
+            let t = span * i as f64 / TICKS as f64;
+            let began = Instant::now();
+            for k in 0..=points {
+                let _ = walker.sample_walk(&motion, t + k as f64 * period_s, &mut sp);
+            }
+            began.elapsed()
+        })
+        .collect();
+    took.sort();
+    Some(took[TICKS / 2])
+}
+
 /// The running loop and its preallocated buffers.
 struct Loop {
     s: Servo,
@@ -182,16 +347,30 @@ struct Loop {
     ahead_sample: Setpoint,
     trajectory: Arc<JointTrajectory>,
     zmp: Arc<ZmpState>,
+    guard: Guard,
+    /// Loop time the current walk began (for the injected faults).
+    walk_began: Option<f64>,
+    /// The injected jump: which joint, by how much (rad).
+    jump: (usize, f64),
 }
+
+/// Commands taken in one tick at most (the rest wait for the next).
+const COMMANDS_PER_TICK: usize = 64;
 
 impl Loop {
     fn new(s: Servo) -> Loop {
         let period_ns = (1e9 / s.rate_hz).round() as u64;
         let period_s = period_ns as f64 * 1e-9;
         let dof = s.joint_names.len();
+        // Every value starts at the walker's first setpoint (the stand), so a value that is ever
+        // held (non-finite) holds the stand, never zero.
+        let mut first = Setpoint::new(dof);
+        if !s.walker.sample(0.0, &mut first) {
+            first.positions.clone_from(&s.walker.stand().q);
+        }
         let points = (0..s.lookahead_points)
             .map(|k| JointTrajectoryPoint {
-                positions: vec![0.0; dof],
+                positions: first.positions.clone(),
                 velocities: vec![0.0; dof],
                 accelerations: vec![0.0; dof],
                 effort: Vec::new(),
@@ -205,15 +384,37 @@ impl Loop {
         };
         let mut zmp = ZmpState::default();
         zmp.header.frame_id = "world".into();
+        let jump = s
+            .limits
+            .iter()
+            .enumerate()
+            .filter(|(_, l)| (l.upper - l.lower).is_finite())
+            .max_by(|a, b| (a.1.upper - a.1.lower).total_cmp(&(b.1.upper - b.1.lower)))
+            .map_or((0, 0.5), |(j, l)| {
+                let q = first.positions[j];
+                let room = (l.upper - q).max(q - l.lower);
+                let size = 0.5_f64.min(0.5 * room);
+                (
+                    j,
+                    if l.upper - q >= q - l.lower {
+                        size
+                    } else {
+                        -size
+                    },
+                )
+            });
         Loop {
-            now_sample: Setpoint::new(dof),
-            ahead_sample: Setpoint::new(dof),
+            jump,
+            guard: Guard::new(&s.limits, &first.positions, 0.0),
+            now_sample: first.clone(),
+            ahead_sample: first,
             s,
             period_ns,
             period_s,
             start: Instant::now(),
             trajectory: Arc::new(trajectory),
             zmp: Arc::new(zmp),
+            walk_began: None,
         }
     }
 
@@ -226,6 +427,10 @@ impl Loop {
         let mut k: u64 = 0;
         loop {
             if !self.wait_until(self.due(k)) {
+                return;
+            }
+            // A late wake-up returns before reading: take what waits now, every tick.
+            if !self.drain() {
                 return;
             }
             let late = Instant::now().saturating_duration_since(self.due(k));
@@ -248,6 +453,12 @@ impl Loop {
         }
     }
 
+    fn now_s(&self) -> f64 {
+        Instant::now()
+            .saturating_duration_since(self.start)
+            .as_secs_f64()
+    }
+
     /// Serve commands until `deadline`; false when the loop is to end.
     fn wait_until(&mut self, deadline: Instant) -> bool {
         loop {
@@ -257,7 +468,7 @@ impl Loop {
             }
             match self.s.commands.recv_timeout(deadline - now) {
                 Ok(cmd) => {
-                    let t = now.saturating_duration_since(self.start).as_secs_f64();
+                    let t = self.now_s();
                     self.serve(cmd, t);
                 }
                 Err(RecvTimeoutError::Timeout) => return true,
@@ -266,24 +477,98 @@ impl Loop {
         }
     }
 
+    /// Serve the commands waiting now (at most [`COMMANDS_PER_TICK`]); false when the loop is
+    /// to end.
+    fn drain(&mut self) -> bool {
+        for _ in 0..COMMANDS_PER_TICK {
+            match self.s.commands.try_recv() {
+                Ok(cmd) => {
+                    let t = self.now_s();
+                    self.serve(cmd, t);
+                }
+                Err(TryRecvError::Empty) => return true,
+                Err(TryRecvError::Disconnected) => return false,
+            }
+        }
+        true
+    }
+
     fn serve(&mut self, cmd: ServoCommand, t: f64) {
+        let held = self.guard.mode() != GuardMode::Pass;
+        let stats = &self.s.stats;
         match cmd {
-            ServoCommand::Walk { walk, reply } => {
-                let r = self.s.walker.request_walk(walk, t);
+            ServoCommand::Walk { deadline, .. } | ServoCommand::Change { deadline, .. }
+                if Instant::now() > deadline =>
+            {
+                // Its asker has been told it timed out: carrying it out now would surprise them.
+                stats.expired.fetch_add(1, Ordering::Relaxed);
+            }
+            ServoCommand::Walk { walk, reply, .. } => {
+                let r = if walk && held {
+                    Err(HELD.to_string())
+                } else {
+                    self.s
+                        .walker
+                        .request_walk(walk, t)
+                        .map_err(|e| e.to_string())
+                };
+                if !walk {
+                    stats.stops.fetch_add(1, Ordering::Relaxed);
+                }
                 // The asker may have given up; then there is no one to tell.
                 let _ = reply.try_send((r, self.s.walker.state()));
             }
-            ServoCommand::Change { change, reply } => {
-                let r = change(&mut self.s.walker, t);
+            ServoCommand::Change {
+                change,
+                stops_before,
+                reply,
+                ..
+            } => {
+                let r = if held {
+                    Err(HELD.to_string())
+                } else {
+                    let walk = stats.stops.load(Ordering::Relaxed) == stops_before;
+                    change(&mut self.s.walker, t, walk).map(|()| walk)
+                };
                 let _ = reply.try_send(r);
             }
         }
     }
 
+    /// Whether the injected fault `at` (s after the walk began) is due at `t`.
+    fn injected(&self, at: Option<f64>, t: f64) -> bool {
+        matches!((at, self.walk_began), (Some(at), Some(began)) if t - began >= at)
+    }
+
     fn tick(&mut self, t: f64) {
+        if let Err(e) = self.s.walker.update(t) {
+            self.s
+                .stats
+                .restart_failures
+                .fetch_add(1, Ordering::Relaxed);
+            self.s.stats.note(format!(
+                "the walk could not start again after the stop: {e}"
+            ));
+        }
+        match (self.s.walker.state(), self.walk_began) {
+            (WalkState::Standing, _) => self.walk_began = None,
+            (_, None) => self.walk_began = Some(t),
+            _ => {}
+        }
+        if self.injected(self.s.inject.panic_at, t) {
+            panic!("injected fault: servo thread panic");
+        }
+        if self.injected(self.s.inject.stall_at, t) {
+            std::thread::sleep(Duration::from_secs_f64(1.5 * self.period_s));
+        }
+        if self.injected(self.s.inject.freeze_at, t) {
+            self.s.inject.freeze_at = None;
+            std::thread::sleep(Duration::from_secs(2));
+        }
+        let ik = self.injected(self.s.inject.ik_at, t);
+        let jump = self.injected(self.s.inject.jump_at, t);
         let walker = &mut self.s.walker;
-        walker.update(t);
-        walker.sample(t, &mut self.now_sample);
+        let sampled = walker.sample(t, &mut self.now_sample) && !ik;
         let stamp = Time::now();
         let Some(traj) = Arc::get_mut(&mut self.trajectory) else {
             // Unreachable while the writer drops its handle in `publish`; never block on it.
@@ -294,11 +579,60 @@ impl Loop {
             return;
         };
         traj.header.stamp = stamp;
+        let t0 = t + self.period_s;
         let mut clamped = 0;
-        for (k, point) in traj.points.iter_mut().enumerate() {
-            let tk = t + (k as f64 + 1.0) * self.period_s;
-            walker.sample(tk, &mut self.ahead_sample);
-            clamped += fill_point(point, &self.ahead_sample, &self.s.limits);
+        let mode = self.guard.mode();
+        if mode == GuardMode::Pass {
+            let mut trouble = (!sampled).then(|| format!("no setpoint at {t:.3} s"));
+            for (k, point) in traj.points.iter_mut().enumerate() {
+                if trouble.is_some() {
+                    break;
+                }
+                let tk = t + (k as f64 + 1.0) * self.period_s;
+                if !walker.sample(tk, &mut self.ahead_sample) || ik {
+                    trouble = Some(format!(
+                        "no setpoint at {tk:.3} s (the walk's kinematics failed)"
+                    ));
+                    break;
+                }
+                if jump {
+                    self.ahead_sample.positions[self.jump.0] += self.jump.1;
+                }
+                clamped += fill_point(point, &self.ahead_sample, &self.s.limits);
+            }
+            let trouble = trouble.or_else(|| {
+                self.guard
+                    .check(&traj.points, t0, self.period_s, &self.s.joint_names)
+            });
+            if let Some(why) = trouble {
+                self.guard.trip(t);
+                self.guard.fill_hold(&mut traj.points, t0);
+                let st = &self.s.stats;
+                st.guard_trips.fetch_add(1, Ordering::Relaxed);
+                st.holding.store(true, Ordering::Relaxed);
+                st.note(format!(
+                    "stream held at its last good setpoint and the walk stopped: {why}"
+                ));
+                if walker.request_walk(false, t).is_err() {
+                    walker.halt();
+                }
+            }
+        } else {
+            self.guard
+                .may_return(t, walker.state() == WalkState::Standing);
+            if self.guard.mode() == GuardMode::Return {
+                for (k, point) in traj.points.iter_mut().enumerate() {
+                    let tk = t + (k as f64 + 1.0) * self.period_s;
+                    if walker.sample(tk, &mut self.ahead_sample) {
+                        clamped += fill_point(point, &self.ahead_sample, &self.s.limits);
+                    }
+                }
+                if self.guard.fill_return(&mut traj.points, t0, self.period_s) {
+                    self.s.stats.holding.store(false, Ordering::Relaxed);
+                }
+            } else {
+                self.guard.fill_hold(&mut traj.points, t0);
+            }
         }
         if let Some(z) = Arc::get_mut(&mut self.zmp) {
             fill_zmp(z, &self.now_sample, stamp);
@@ -320,10 +654,14 @@ impl Loop {
         st.margin_bits
             .store(self.now_sample.margin.to_bits(), Ordering::Relaxed);
         st.state
-            .store(state_code(walker.state()), Ordering::Relaxed);
+            .store(state_code(self.s.walker.state()), Ordering::Relaxed);
         st.ticks.fetch_add(1, Ordering::Relaxed);
     }
 }
+
+/// The answer to a walk or a gait while the guard holds the stream.
+const HELD: &str = "refused: the stream holds after a fault (see /diagnostics) and returns to \
+                    the stand by itself; ask again when it stands";
 
 /// Copy a setpoint into a trajectory point, holding every value inside the URDF limits (a
 /// non-finite value keeps the previous tick's). Returns how many values had to be held.
@@ -436,6 +774,30 @@ mod tests {
         );
         assert_eq!((z.com_x, z.com_y, z.com_z), (0.5, 0.6, 0.7));
         assert_eq!((z.margin, z.phase, z.gait_time), (0.02, 1, 1.5));
+    }
+
+    #[test]
+    fn injected_faults_parse_and_bad_ones_are_named() {
+        let i = Injection::parse("panic@2.5, jump@1").expect("parse");
+        assert_eq!(i.panic_at, Some(2.5));
+        assert_eq!(i.jump_at, Some(1.0));
+        assert_eq!(i.ik_at, None);
+        assert_eq!(Injection::parse("").expect("empty"), Injection::default());
+        assert!(
+            Injection::parse("melt@1")
+                .expect_err("kind")
+                .contains("one of")
+        );
+        assert!(
+            Injection::parse("ik@-1")
+                .expect_err("time")
+                .contains(">= 0")
+        );
+        assert!(
+            Injection::parse("ik")
+                .expect_err("form")
+                .contains("what@seconds")
+        );
     }
 
     #[test]

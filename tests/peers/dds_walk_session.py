@@ -11,7 +11,11 @@ SCRIPT is a JSON list of steps, run in order:
     {"walk": true|false}
     {"busy": [{...}, {...}]}                        two requests written back to back; waits for
                                                     the answer to the second only
-Each request step may carry "timeout" (s, default 60) for its answer.
+    {"signal": N}                                   send signal N to --node-pid, go on at once
+    {"await": i}                                    wait for the answer of step i (sent with
+                                                    "wait": false), filling in step i's entry
+Each request step may carry "timeout" (s, default 60) for its answer, and "wait": false to go on
+without waiting for it (a later "await" step collects it).
 
 Every trajectory message (point 0: the setpoint; positions, velocities, accelerations) is written
 to OUT.jsonl joined with the /zmp message of the same stamp (phase, gait_time), tagged with the
@@ -22,6 +26,7 @@ limit problems. Non-float numbers in requests: "nan", "inf", "-inf" as strings.
 
 import json
 import math
+import os
 import sys
 import time
 
@@ -50,6 +55,7 @@ def main():
     ap.add_argument("--script", required=True, help="JSON file with the steps")
     ap.add_argument("--stream", required=True, help="JSON-lines output of every setpoint")
     ap.add_argument("--timeout", type=float, default=20.0, help="discovery, s")
+    ap.add_argument("--node-pid", type=int, default=0, help="whom a signal step signals")
     args = ap.parse_args()
     with open(args.script) as f:
         steps = json.load(f)
@@ -123,12 +129,37 @@ def main():
         pump()
 
     log = []
+    pending = {}     # step index -> (service, seqs, sent, timeout)
+
+    def collect(entry, service, seqs, sent, timeout):
+        end = sent + timeout
+        while (service, seqs[-1]) not in answers and time.monotonic() < end:
+            pump()
+        got = answers.get((service, seqs[-1]))
+        if got is None:
+            entry["answered"] = False
+        else:
+            entry["answered"] = True
+            entry["latency_s"] = got[0] - sent
+            entry["response"] = got[1]
+        first = answers.get((service, seqs[0])) if len(seqs) > 1 else None
+        if first is not None:
+            entry["first_response"] = first[1]
+
     for step, s in enumerate(steps):
         entry = {"step": s}
         if "record" in s:
             end = time.monotonic() + float(s["record"])
             while time.monotonic() < end:
                 pump()
+        elif "signal" in s:
+            os.kill(args.node_pid, int(s["signal"]))
+            entry["sent_s"] = time.monotonic() - t_begin
+        elif "await" in s:
+            i = int(s["await"])
+            service, seqs, sent, timeout = pending.pop(i)
+            collect(log[i], service, seqs, sent, timeout)
+            log[i]["end_s"] = time.monotonic() - t_begin
         else:
             if "walk" in s:
                 service, bodies = "walk", [("walk", bool(s["walk"]))]
@@ -146,19 +177,11 @@ def main():
                 msg = (SetBoolRequest(client_id, seq, body) if kind == "walk"
                        else gait_request(client_id, seq, body))
                 writers[service].write(msg)
-            end = sent + float(s.get("timeout", 60))
-            while (service, seqs[-1]) not in answers and time.monotonic() < end:
-                pump()
-            got = answers.get((service, seqs[-1]))
-            if got is None:
-                entry["answered"] = False
+            timeout = float(s.get("timeout", 60))
+            if s.get("wait", True):
+                collect(entry, service, seqs, sent, timeout)
             else:
-                entry["answered"] = True
-                entry["latency_s"] = got[0] - sent
-                entry["response"] = got[1]
-            first = answers.get((service, seqs[0])) if len(seqs) > 1 else None
-            if first is not None:
-                entry["first_response"] = first[1]
+                pending[step] = (service, seqs, sent, timeout)
         entry["end_s"] = time.monotonic() - t_begin
         log.append(entry)
     # Let the last messages of the window arrive.
