@@ -1004,3 +1004,37 @@ fn a_command_past_its_deadline_is_dropped_not_run_late() {
         );
     });
 }
+
+/// A truncated request is logged and dropped, and the valid requests behind it are answered
+/// promptly: a short `/optimize_gait` and a short `/walk`, each followed by a `/walk`.
+#[test]
+#[ignore = "needs the peers: bash tests/run_all.sh"]
+fn a_truncated_request_is_dropped_and_the_next_one_answered() {
+    let _one = serial();
+    with_timeout(Duration::from_secs(60), || {
+        let dir = TempDir::new("truncated");
+        let (node, domain) = start_node(&dir);
+        let script = json!([
+            {"record": 0.5},
+            {"truncated": "optimize_gait"},
+            {"walk": false, "timeout": 5},
+            {"truncated": "walk"},
+            {"walk": true, "timeout": 5},
+            {"record": 0.5},
+        ]);
+        let s = session(domain, &script, &node, &dir, Duration::from_secs(55));
+        for (i, answer) in [(2, "standing"), (4, NO_GAIT)] {
+            let step = &s.report["steps"][i];
+            assert_eq!(step["response"]["message"], answer, "{step}");
+            let latency = step["latency_s"].as_f64().expect("latency");
+            assert!(latency < 1.0, "answered after {latency} s: {step}");
+        }
+        let log = node.stderr();
+        for service in ["/optimize_gait", "/walk"] {
+            assert!(
+                log.contains(&format!("{service}: a malformed request dropped")),
+                "{service}: {log}"
+            );
+        }
+    });
+}

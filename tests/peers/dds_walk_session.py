@@ -12,6 +12,9 @@ SCRIPT is a JSON list of steps, run in order:
     {"busy": [{...}, {...}]}                        two requests written back to back; waits for
                                                     the answer to the second only
     {"signal": N}                                   send signal N to --node-pid, go on at once
+    {"truncated": "optimize_gait"|"walk"}           write a request whose body stops after its
+                                                    first field (from a second participant, whose
+                                                    type of the same name is that short), go on
     {"await": i}                                    wait for the answer of step i (sent with
                                                     "wait": false), filling in step i's entry
 Each request step may carry "timeout" (s, default 60) for its answer, and "wait": false to go on
@@ -33,8 +36,33 @@ import time
 from cyclonedds.domain import DomainParticipant
 from cyclonedds.util import duration
 
+from dataclasses import dataclass
+
+from cyclonedds.idl import IdlStruct
+from cyclonedds.idl.types import float64, int64, uint64
+from cyclonedds.pub import DataWriter
+from cyclonedds.topic import Topic
+
 from ddslib import (SERVICES, JointTrajectory, SetBoolRequest, ZmpState, argument_parser, gait_request,
                     new_client_id, reader, reliable, response_body, service_endpoints, wait_set)
+
+
+@dataclass
+class ShortGaitRequest(IdlStruct, typename="re_gait_msgs::srv::dds_::OptimizeGait_Request_"):
+    """The /optimize_gait request cut after step_length: 8 bytes of its 65-byte body."""
+    client_id: uint64
+    sequence: int64
+    step_length: float64
+
+
+@dataclass
+class ShortWalkRequest(IdlStruct, typename="std_srvs::srv::dds_::SetBool_Request_"):
+    """The /walk request without its body."""
+    client_id: uint64
+    sequence: int64
+
+
+SHORT = {"optimize_gait": ShortGaitRequest, "walk": ShortWalkRequest}
 from peerlib import stamp_ns, urdf_joints
 
 
@@ -130,6 +158,7 @@ def main():
 
     log = []
     pending = {}     # step index -> (service, seqs, sent, timeout)
+    short_writers = {}
 
     def collect(entry, service, seqs, sent, timeout):
         end = sent + timeout
@@ -152,6 +181,22 @@ def main():
             end = time.monotonic() + float(s["record"])
             while time.monotonic() < end:
                 pump()
+        elif "truncated" in s:
+            service = s["truncated"]
+            if service not in short_writers:
+                dp2 = DomainParticipant(args.domain)
+                short_writers[service] = DataWriter(
+                    dp2, Topic(dp2, f"rq/{service}Request", SHORT[service]), qos=srv_qos)
+                # Let the node's reader match the new writer.
+                end = time.monotonic() + 1.0
+                while time.monotonic() < end:
+                    pump()
+            seq += 1
+            if service == "walk":
+                short_writers[service].write(ShortWalkRequest(client_id, seq))
+            else:
+                short_writers[service].write(ShortGaitRequest(client_id, seq, 0.05))
+            entry["sent_s"] = time.monotonic() - t_begin
         elif "signal" in s:
             os.kill(args.node_pid, int(s["signal"]))
             entry["sent_s"] = time.monotonic() - t_begin
