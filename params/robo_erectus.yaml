@@ -67,6 +67,7 @@ re_gait:
       servo_rate_hz: 100.0       # [1, 1000] setpoint rate on /joint_trajectory and /zmp
       lookahead_points: 4        # [1, 100] trajectory points per message, (k+1)/rate apart
       service_mapping: auto      # auto (from RMW_IMPLEMENTATION) | enhanced | cyclone
+      stream_reliability: auto   # auto (reliable up to 273 Hz) | reliable | best_effort
       diagnostics_period_s: 1.0  # period of /diagnostics
       servo_priority: 50         # real-time priority of the servo thread when allowed
       optimize_timeout_s: 60.0   # [0.1, 3600] /optimize_gait answers the best so far after this

@@ -10,7 +10,7 @@ mod common;
 
 use common::{
     BIN, NO_GAIT, NODE_DOMAINS, Proc, TempDir, checked_in_urdf, free_domain, node_command,
-    node_params, peer, serial, urdf_joint_names, with_timeout,
+    node_params, peer, root, serial, urdf_joint_names, with_timeout,
 };
 use serde_json::Value;
 use std::fs;
@@ -30,24 +30,68 @@ fn dds_peer(script: &str, domain: u16, args: &[&str], dir: &TempDir, name: &str)
 }
 
 fn listen(domain: u16, rate: f64, dir: &TempDir) -> Proc {
-    let urdf = checked_in_urdf("robo_erectus.urdf").display().to_string();
-    let rate = rate.to_string();
-    dds_peer(
-        "dds_listen.py",
-        domain,
-        &[
+    Listener {
+        duration_s: 5.0,
+        ..Listener::new(rate)
+    }
+    .start(domain, dir, "listen")
+}
+
+/// A `dds_listen.py` subscriber.
+struct Listener {
+    /// The node's rate, Hz.
+    rate: f64,
+    /// Its measurement window, s.
+    duration_s: f64,
+    /// Best-effort stream readers (else reliable). Default: what the node offers at `rate` with
+    /// `node.stream_reliability: auto`, which a reliable reader would not match above 273 Hz.
+    best_effort: bool,
+    /// Its participant's lease, s (Cyclone's default 10 s when None).
+    lease_s: Option<u32>,
+}
+
+impl Listener {
+    fn new(rate: f64) -> Listener {
+        Listener {
+            rate,
+            duration_s: 5.0,
+            best_effort: !re_gait::app::params::StreamReliability::Auto.reliable_at(rate),
+            lease_s: None,
+        }
+    }
+
+    fn start(&self, domain: u16, dir: &TempDir, name: &str) -> Proc {
+        let urdf = checked_in_urdf("robo_erectus.urdf").display().to_string();
+        let (rate, duration) = (self.rate.to_string(), self.duration_s.to_string());
+        let mut cmd = peer("dds_listen.py");
+        cmd.arg("--domain").arg(domain.to_string()).args([
             "--urdf",
             &urdf,
             "--rate",
             &rate,
             "--duration",
-            "5",
+            &duration,
             "--warmup",
             "1",
-        ],
-        dir,
-        "listen",
-    )
+        ]);
+        if self.best_effort {
+            cmd.arg("--best-effort");
+        }
+        if let Some(lease) = self.lease_s {
+            let base = fs::read_to_string(root().join("tests/peers/cyclone_lo.xml")).expect("xml");
+            let xml = base.replace(
+                "<ParticipantIndex>auto</ParticipantIndex>",
+                &format!(
+                    "<ParticipantIndex>auto</ParticipantIndex>\n      \
+                     <LeaseDuration>{lease} s</LeaseDuration>"
+                ),
+            );
+            assert!(xml.contains("LeaseDuration"), "cannot set the lease");
+            let cfg = dir.file(&format!("{name}.xml"), &xml);
+            cmd.env("CYCLONEDDS_URI", format!("file://{}", cfg.display()));
+        }
+        Proc::spawn(cmd, dir, name)
+    }
 }
 
 /// How late a plain sleeping thread of this process wakes at 1 kHz (ms: p50, p99, max): the
@@ -385,4 +429,149 @@ fn without_leaf(urdf: &str, joint: &str, link: &str) -> String {
     };
     let s = cut(urdf, &format!(r#"<joint name="{joint}""#), "</joint>");
     cut(&s, &format!(r#"<link name="{link}">"#), "</link>")
+}
+
+/// What a healthy listener saw while other subscribers misbehaved: its trajectory count, the
+/// ticks the node published meanwhile (the sum of `achieved_rate_hz` over the once-a-second
+/// diagnostics), and the publishes the node had refused, first and last status of the window.
+fn healthy_view(v: &Value) -> (f64, f64, u64) {
+    let hist = v["diagnostics_history"]
+        .as_array()
+        .expect("diagnostics history");
+    assert!(hist.len() > 5, "{} diagnostics in the window", hist.len());
+    let num = |h: &Value, k: &str| -> f64 {
+        h[k].as_str()
+            .and_then(|x| x.parse().ok())
+            .unwrap_or_else(|| panic!("{k} in {h}"))
+    };
+    // The first and last status cover partial seconds of the window: leave them out of both.
+    let inner = &hist[1..hist.len() - 1];
+    let published: f64 = inner.iter().map(|h| num(h, "achieved_rate_hz")).sum();
+    let refused =
+        num(&hist[hist.len() - 1], "publish_failures") - num(&hist[0], "publish_failures");
+    let count = v["trajectory"]["count"].as_f64().expect("count");
+    (count, published, refused as u64)
+}
+
+/// One subscriber stopped with SIGSTOP for 60 s and another killed with SIGKILL must not stall
+/// the stream for a third: with the streams as `auto` offers them at `rate`, the healthy
+/// subscriber receives at least 99 % of what the node published (and the node refuses no
+/// publish). The stopped one has a 20 s lease (Fast DDS's default: it is dropped only that long
+/// after it stopped).
+fn stalled_peers_do_not_stall_the_stream(rate: f64) {
+    let dir = TempDir::new("stalled");
+    let params = dir.file(
+        "params.yaml",
+        &node_params(&format!(
+            "      servo_rate_hz: {rate}\n      servo_priority: 0\n"
+        )),
+    );
+    let domain = free_domain(NODE_DOMAINS);
+    let node = node(domain, &params, &dir);
+    let victim = |lease| Listener {
+        duration_s: 120.0,
+        lease_s: lease,
+        ..Listener::new(rate)
+    };
+    let stopped = victim(Some(20)).start(domain, &dir, "stopped");
+    let killed = victim(None).start(domain, &dir, "killed");
+    let mut healthy = Listener {
+        duration_s: 62.0,
+        ..Listener::new(rate)
+    }
+    .start(domain, &dir, "healthy");
+    // Discovery, and the healthy one's warm-up second.
+    std::thread::sleep(Duration::from_secs(3));
+    stopped.signal(libc::SIGSTOP);
+    killed.signal(libc::SIGKILL);
+    let v = healthy.json(Duration::from_secs(90), Some(&node));
+    stopped.signal(libc::SIGCONT);
+    let (count, published, refused) = healthy_view(&v);
+    eprintln!(
+        "{rate} Hz: the healthy subscriber got {count} of {published:.0} published ({:.2} %), {refused} refused",
+        100.0 * count / published
+    );
+    assert_eq!(
+        refused, 0,
+        "the node refused publishes while a subscriber was stopped"
+    );
+    assert!(
+        count >= 0.99 * published,
+        "the healthy subscriber got {count} of {published:.0} messages"
+    );
+    let log = stop(node, libc::SIGINT);
+    assert!(log.contains("/joint_trajectory and /zmp are"), "{log}");
+}
+
+#[test]
+#[ignore = "needs the peers: bash tests/run_all.sh"]
+fn at_100_hz_reliable_a_stopped_and_a_killed_subscriber_stall_no_one() {
+    let _one = serial();
+    with_timeout(Duration::from_secs(150), || {
+        stalled_peers_do_not_stall_the_stream(100.0);
+    });
+}
+
+#[test]
+#[ignore = "needs the peers: bash tests/run_all.sh"]
+fn at_1_khz_best_effort_a_stopped_and_a_killed_subscriber_stall_no_one() {
+    let _one = serial();
+    with_timeout(Duration::from_secs(150), || {
+        stalled_peers_do_not_stall_the_stream(1000.0);
+    });
+}
+
+/// Why `auto` turns best-effort above 273 Hz, shown against RustDDS itself: at 1 kHz with
+/// `stream_reliability: reliable`, one reliable subscriber stopped with SIGSTOP (lease 20 s) pins
+/// the writer's 8192-sample window after 8.2 s, and from then every publish is refused, for
+/// everyone, until its lease runs out. If RustDDS's window changes this test fails, and the
+/// threshold in `StreamReliability` must follow.
+#[test]
+#[ignore = "needs the peers: bash tests/run_all.sh"]
+fn at_1_khz_forced_reliable_a_stopped_subscriber_stalls_everyone() {
+    let _one = serial();
+    with_timeout(Duration::from_secs(120), || {
+        let dir = TempDir::new("pinned");
+        let params = dir.file(
+            "params.yaml",
+            &node_params(
+                "      servo_rate_hz: 1000\n      servo_priority: 0\n      \
+                 stream_reliability: reliable\n",
+            ),
+        );
+        let domain = free_domain(NODE_DOMAINS);
+        let node = node(domain, &params, &dir);
+        let reliable = |duration_s, lease_s| Listener {
+            duration_s,
+            best_effort: false,
+            lease_s,
+            ..Listener::new(1000.0)
+        };
+        let stopped = reliable(120.0, Some(20)).start(domain, &dir, "stopped");
+        let mut healthy = reliable(30.0, None).start(domain, &dir, "healthy");
+        std::thread::sleep(Duration::from_secs(3));
+        stopped.signal(libc::SIGSTOP);
+        let v = healthy.json(Duration::from_secs(60), Some(&node));
+        stopped.signal(libc::SIGCONT);
+        let hist = v["diagnostics_history"].as_array().expect("history");
+        let refused: Vec<u64> = hist
+            .iter()
+            .map(|h| {
+                h["publish_failures"]
+                    .as_str()
+                    .and_then(|x| x.parse().ok())
+                    .expect("n")
+            })
+            .collect();
+        eprintln!("refused publishes, once a second after the stop: {refused:?}");
+        let (count, published, total) = healthy_view(&v);
+        eprintln!("the healthy subscriber got {count} of {published:.0}; {total} refused");
+        // Pinned for about 20 - 8.2 s: thousands refused at 1 kHz.
+        assert!(
+            total > 2000,
+            "only {total} publishes refused: the window did not pin"
+        );
+        let log = stop(node, libc::SIGINT);
+        assert!(log.contains("less than a 30 s participant lease"), "{log}");
+    });
 }

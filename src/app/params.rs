@@ -377,6 +377,57 @@ pub enum ServiceMappingParam {
     Auto,
 }
 
+/// The reliability the node offers on `/joint_trajectory` and `/zmp`.
+///
+/// A reliable writer (ros2-client 0.12 over RustDDS 0.15) holds every sample a matched reliable
+/// reader has not acknowledged, up to a window of [`Self::RELIABLE_WINDOW`] samples, and then
+/// refuses every publish, for every reader, until that reader acknowledges or is dropped. A reader
+/// that stops acknowledging without leaving (its process stopped, its machine off the network) is
+/// dropped only when its participant's lease runs out (10 s for Cyclone DDS, 20 s for Fast DDS by
+/// default). So a reliable stream at rate R can be stalled once `RELIABLE_WINDOW / R` is shorter
+/// than such a lease; a best-effort one never.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StreamReliability {
+    /// Reliable where the window outlasts [`Self::LEASE_S`] (`servo_rate_hz` up to 273), so that
+    /// a reliable subscriber such as joint_trajectory_controller (which cannot match a best-effort
+    /// writer) gets the stream; best-effort above, where a stalled reader could stop it.
+    #[default]
+    Auto,
+    /// Always reliable: at rates above 273 Hz a stopped reliable reader can stall the stream
+    /// (the node warns at start).
+    Reliable,
+    /// Always best-effort (the ROS 2 sensor-data convention): no reader can stall the stream, and
+    /// only best-effort subscribers match.
+    BestEffort,
+}
+
+impl StreamReliability {
+    /// The reliable writer's window, samples (RustDDS's default resource limit, which
+    /// ros2-client's QoS profile cannot change).
+    pub const RELIABLE_WINDOW: f64 = 8192.0;
+    /// The longest participant lease a reliable stream must outlast, s.
+    pub const LEASE_S: f64 = 30.0;
+
+    /// Whether the streams are offered reliable at `rate_hz`.
+    pub fn reliable_at(self, rate_hz: f64) -> bool {
+        match self {
+            StreamReliability::Auto => Self::RELIABLE_WINDOW / rate_hz >= Self::LEASE_S,
+            StreamReliability::Reliable => true,
+            StreamReliability::BestEffort => false,
+        }
+    }
+
+    /// The name in the params file.
+    pub fn name(self) -> &'static str {
+        match self {
+            StreamReliability::Auto => "auto",
+            StreamReliability::Reliable => "reliable",
+            StreamReliability::BestEffort => "best_effort",
+        }
+    }
+}
+
 /// The two concrete mappings (what `auto` resolves to).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Mapping {
@@ -442,6 +493,9 @@ pub struct NodeParams {
     /// Service wire mapping: `enhanced`, `cyclone` or `auto` (default: from
     /// `RMW_IMPLEMENTATION`).
     pub service_mapping: ServiceMappingParam,
+    /// Reliability of `/joint_trajectory` and `/zmp`: `auto` (default: reliable up to 273 Hz,
+    /// best-effort above), `reliable` or `best_effort`; see [`StreamReliability`].
+    pub stream_reliability: StreamReliability,
     /// Period of `/diagnostics`, s. Default 1.0, bounds [0.1, 60].
     pub diagnostics_period_s: f64,
     /// Real-time (SCHED_FIFO) priority of the servo thread, as ros2_control's controller manager
@@ -474,6 +528,7 @@ impl Default for NodeParams {
             servo_rate_hz: 100.0,
             lookahead_points: 4,
             service_mapping: ServiceMappingParam::Auto,
+            stream_reliability: StreamReliability::Auto,
             diagnostics_period_s: 1.0,
             servo_priority: 50,
             record_dir: String::new(),
@@ -853,5 +908,20 @@ mod tests {
         assert_eq!(domain_id(Some("42")).expect("42"), 42);
         assert!(domain_id(Some("233")).is_err());
         assert!(domain_id(Some("x")).is_err());
+    }
+
+    /// `auto` is reliable exactly while RustDDS's 8192-sample window outlasts a 30 s lease:
+    /// 8192 / 30 = 273.07 Hz.
+    #[test]
+    fn auto_reliability_follows_the_window() {
+        let auto = StreamReliability::Auto;
+        assert!(auto.reliable_at(100.0) && auto.reliable_at(273.0));
+        assert!(!auto.reliable_at(274.0) && !auto.reliable_at(1000.0));
+        assert!(StreamReliability::Reliable.reliable_at(1000.0));
+        assert!(!StreamReliability::BestEffort.reliable_at(1.0));
+        let p: NodeParams =
+            serde_yaml::from_str("stream_reliability: best_effort\n").expect("parse");
+        assert_eq!(p.stream_reliability, StreamReliability::BestEffort);
+        assert!(serde_yaml::from_str::<NodeParams>("stream_reliability: sometimes\n").is_err());
     }
 }

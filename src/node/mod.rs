@@ -21,6 +21,7 @@ pub use config::{Mapping, NodeParams, ServiceMappingParam};
 pub use services::{GaitOptimiser, Optimised};
 pub use servo::WalkerChange;
 
+use crate::app::params::StreamReliability;
 use crate::exec;
 use crate::gait::{GaitPlan, WalkState, Walker};
 use crate::msgs::{
@@ -216,14 +217,48 @@ pub fn ros_mapping(m: Mapping) -> ServiceMapping {
 }
 
 /// QoS of the streams: reliable (a reliable subscriber such as joint_trajectory_controller
-/// matches only a reliable writer), keep-last, volatile, and never blocking the writer.
-pub(crate) fn stream_qos() -> QosProfile {
-    QosProfile::publisher_default()
-        .reliability_reliable(WhenFull::Fail)
-        .durability(Durability::Volatile)
+/// matches only a reliable writer) or best-effort (`reliable` false: no reader can stall it; see
+/// [`crate::app::params::StreamReliability`]), keep-last, volatile, and never blocking the
+/// writer.
+pub(crate) fn stream_qos(reliable: bool) -> QosProfile {
+    let q = QosProfile::publisher_default();
+    let q = if reliable {
+        q.reliability_reliable(WhenFull::Fail)
+    } else {
+        q.reliability_best_effort()
+    };
+    q.durability(Durability::Volatile)
         .history(History::KeepLast {
             depth: STREAM_DEPTH,
         })
+}
+
+/// Say how the streams are offered, and warn when a stopped reliable reader could stall them.
+fn log_reliability(log: &Log, choice: StreamReliability, rate: f64) {
+    let window_s = StreamReliability::RELIABLE_WINDOW / rate;
+    let reliable = choice.reliable_at(rate);
+    let how = if reliable { "reliable" } else { "best-effort" };
+    let msg = format!(
+        "/joint_trajectory and /zmp are {how} (node.stream_reliability {}): a reliable \
+         writer's window of {} samples lasts {window_s:.1} s at {rate} Hz",
+        choice.name(),
+        StreamReliability::RELIABLE_WINDOW
+    );
+    if reliable && window_s < StreamReliability::LEASE_S {
+        log.warn(&format!(
+            "{msg}, less than a {} s participant lease: a reliable reader that stops \
+             acknowledging without leaving stalls the stream for everyone from then until its \
+             lease ends (use best_effort or auto)",
+            StreamReliability::LEASE_S
+        ));
+    } else if !reliable {
+        log.info(&format!(
+            "{msg}: best-effort so that no reader can stall it; reliable subscribers (e.g. \
+             joint_trajectory_controller's default) do not match"
+        ));
+    } else {
+        log.info(&msg);
+    }
 }
 
 /// Keep-last depth of the streams' writers.
@@ -245,8 +280,9 @@ pub fn root_name(base: &str) -> Result<Name, NodeError> {
 fn publisher<M: RosMessage, T: serde::Serialize>(
     node: &mut Node,
     topic: &str,
+    reliable: bool,
 ) -> Result<Publisher<T>, NodeError> {
-    let qos = stream_qos();
+    let qos = stream_qos(reliable);
     let ty = M::DEFINITION;
     let t = node
         .create_topic(
@@ -298,10 +334,16 @@ pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
     let log = Log {
         handle: Some(node.logging_handle()),
     };
-    let traj =
-        publisher::<JointTrajectory, Shared<JointTrajectory>>(&mut node, "joint_trajectory")?;
-    let zmp = publisher::<ZmpState, Shared<ZmpState>>(&mut node, "zmp")?;
-    let diag = publisher::<DiagnosticArray, DiagnosticArray>(&mut node, "diagnostics")?;
+    let rate = setup.params.servo_rate_hz;
+    let reliable = setup.params.stream_reliability.reliable_at(rate);
+    let traj = publisher::<JointTrajectory, Shared<JointTrajectory>>(
+        &mut node,
+        "joint_trajectory",
+        reliable,
+    )?;
+    let zmp = publisher::<ZmpState, Shared<ZmpState>>(&mut node, "zmp", reliable)?;
+    // Once a period: a reliable window of 8192 lasts hours.
+    let diag = publisher::<DiagnosticArray, DiagnosticArray>(&mut node, "diagnostics", true)?;
     let mut walk_srv = server::<SetBool>(&mut node, "walk", setup.mapping)?;
     let mut opt_srv = server::<OptimizeGait>(&mut node, "optimize_gait", setup.mapping)?;
     let spinner = node.spinner().map_err(dds("the spinner"))?;
@@ -325,7 +367,7 @@ pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
         .map_err(dds("the optimiser thread"))?;
 
     let robot = Arc::clone(setup.walker.robot());
-    let (recorder, servo_tap, diag_tap) = recording::start(&setup.params)?;
+    let (recorder, servo_tap, diag_tap) = recording::start(&setup.params, reliable)?;
     let (commands, command_rx) = mpsc::channel();
     let stats = Arc::new(ServoStats::default());
     let servo = servo::Servo {
@@ -362,6 +404,7 @@ pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
     for n in &setup.notes {
         log.warn(n);
     }
+    log_reliability(&log, setup.params.stream_reliability, rate);
     if let Some(r) = &recorder {
         log.info(&format!(
             "recording /joint_trajectory, /zmp and /diagnostics to {} ({} chunks of {} KiB)",

@@ -16,40 +16,43 @@ pub(crate) const DIAGNOSTICS: usize = 2;
 /// rosbag2's way of writing an infinite QoS duration (as `rmw` reports it).
 const INFINITE: &str = "{sec: 9223372036, nsec: 854775807}";
 
-/// The offered QoS of the node's streams ([`super::stream_qos`]: reliable, keep-last `depth`,
-/// volatile, automatic liveliness, no deadline or lifespan) as rosbag2's v9 YAML list.
-fn stream_qos_yaml(depth: usize) -> String {
+/// The offered QoS of the node's streams ([`super::stream_qos`]: reliable or best-effort,
+/// keep-last `depth`, volatile, automatic liveliness, no deadline or lifespan) as rosbag2's v9
+/// YAML list.
+fn stream_qos_yaml(depth: usize, reliable: bool) -> String {
+    let reliability = if reliable { "reliable" } else { "best_effort" };
     format!(
-        "- history: keep_last\n  depth: {depth}\n  reliability: reliable\n  durability: volatile\n  \
+        "- history: keep_last\n  depth: {depth}\n  reliability: {reliability}\n  durability: volatile\n  \
          deadline: {INFINITE}\n  lifespan: {INFINITE}\n  liveliness: automatic\n  \
          liveliness_lease_duration: {INFINITE}\n  avoid_ros_namespace_conventions: false\n"
     )
 }
 
 /// The topic `name` of type `M` as the node offers it.
-fn topic<M: RosMessage>(name: &str) -> WriterTopic {
+fn topic<M: RosMessage>(name: &str, reliable: bool) -> WriterTopic {
     WriterTopic {
         name: name.into(),
         type_name: M::DEFINITION.full_name(),
         definition: M::DEFINITION.schema(),
-        qos_yaml: stream_qos_yaml(STREAM_DEPTH),
+        qos_yaml: stream_qos_yaml(STREAM_DEPTH, reliable),
     }
 }
 
-/// The topics of a node bag, in [`TRAJECTORY`], [`ZMP`], [`DIAGNOSTICS`] order.
-fn node_topics() -> Vec<WriterTopic> {
+/// The topics of a node bag, in [`TRAJECTORY`], [`ZMP`], [`DIAGNOSTICS`] order; the two streams
+/// `reliable` or best-effort as offered, `/diagnostics` always reliable.
+fn node_topics(reliable: bool) -> Vec<WriterTopic> {
     vec![
-        topic::<JointTrajectory>("/joint_trajectory"),
-        topic::<ZmpState>("/zmp"),
-        topic::<DiagnosticArray>("/diagnostics"),
+        topic::<JointTrajectory>("/joint_trajectory", reliable),
+        topic::<ZmpState>("/zmp", reliable),
+        topic::<DiagnosticArray>("/diagnostics", true),
     ]
 }
 
 /// The recorder and its two taps (servo, diagnostics) when `record_dir` is set.
 pub(crate) type Recording = (Option<Recorder>, Option<Tap>, Option<Tap>);
 
-/// Start recording when `params.record_dir` is set.
-pub(crate) fn start(params: &NodeParams) -> Result<Recording, NodeError> {
+/// Start recording when `params.record_dir` is set; the streams are offered `reliable` or not.
+pub(crate) fn start(params: &NodeParams, reliable: bool) -> Result<Recording, NodeError> {
     if params.record_dir.is_empty() {
         return Ok((None, None, None));
     }
@@ -61,8 +64,8 @@ pub(crate) fn start(params: &NodeParams) -> Result<Recording, NodeError> {
         pool: 1024,
         buffer_bytes: 4096,
     };
-    let (rec, mut taps) =
-        Recorder::start(&opts, node_topics(), 2).map_err(|e| NodeError::Record(e.to_string()))?;
+    let (rec, mut taps) = Recorder::start(&opts, node_topics(reliable), 2)
+        .map_err(|e| NodeError::Record(e.to_string()))?;
     let diag = taps.pop();
     let servo = taps.pop();
     Ok((Some(rec), servo, diag))
@@ -74,15 +77,19 @@ mod tests {
 
     #[test]
     fn qos_is_yaml_rosbags_reads() {
-        let v: serde_yaml::Value = serde_yaml::from_str(&stream_qos_yaml(10)).expect("yaml");
+        let v: serde_yaml::Value = serde_yaml::from_str(&stream_qos_yaml(10, true)).expect("yaml");
         assert_eq!(v[0]["depth"], 10);
         assert_eq!(v[0]["reliability"], "reliable");
+        let v: serde_yaml::Value = serde_yaml::from_str(&stream_qos_yaml(10, false)).expect("yaml");
+        assert_eq!(v[0]["reliability"], "best_effort");
         assert_eq!(v[0]["deadline"]["nsec"], 854775807);
     }
 
     #[test]
     fn node_topics_name_their_types() {
-        let t = node_topics();
+        let t = node_topics(false);
+        let q: serde_yaml::Value = serde_yaml::from_str(&t[DIAGNOSTICS].qos_yaml).expect("yaml");
+        assert_eq!(q[0]["reliability"], "reliable", "diagnostics stay reliable");
         assert_eq!(t[TRAJECTORY].name, "/joint_trajectory");
         assert_eq!(
             t[TRAJECTORY].type_name,

@@ -9,6 +9,10 @@ URDF given with --urdf (read here with the standard library, independently of th
 names in URDF order, positions and velocities inside the URDF limits, all values finite,
 time_from_start of point k equal to (k + 1) / --rate. Prints one JSON object on stdout.
 
+The stream readers are reliable (keep-last 4000), or best-effort with --best-effort (a
+best-effort reader matches a best-effort or a reliable writer; a reliable one only a reliable
+writer); /diagnostics and /rosout are read reliably either way.
+
 Run with CYCLONEDDS_URI pointing at tests/peers/cyclone_lo.xml on loopback.
 """
 
@@ -17,6 +21,7 @@ import math
 import sys
 import time
 
+from cyclonedds.core import Policy, Qos
 from cyclonedds.domain import DomainParticipant
 from cyclonedds.util import duration
 
@@ -88,14 +93,18 @@ def main():
     ap.add_argument("--duration", type=float, default=5.0, help="measurement window, s")
     ap.add_argument("--warmup", type=float, default=1.0, help="settling time after the first message, s")
     ap.add_argument("--timeout", type=float, default=20.0, help="wait for the first message, s")
+    ap.add_argument("--best-effort", action="store_true", help="best-effort stream readers")
     args = ap.parse_args()
 
     checker = Checker(urdf_joints(args.urdf), args.rate)
     dp = DomainParticipant(args.domain)
     qos = reliable(4000)
+    stream_qos = (Qos(Policy.Reliability.BestEffort, Policy.Durability.Volatile,
+                      Policy.History.KeepLast(4000))
+                  if args.best_effort else qos)
     readers = {
-        "trajectory": reader(dp, "rt/joint_trajectory", JointTrajectory, qos),
-        "zmp": reader(dp, "rt/zmp", ZmpState, qos),
+        "trajectory": reader(dp, "rt/joint_trajectory", JointTrajectory, stream_qos),
+        "zmp": reader(dp, "rt/zmp", ZmpState, stream_qos),
         "diagnostics": reader(dp, "rt/diagnostics", DiagnosticArray, qos),
         "rosout": reader(dp, "rt/rosout", Log, qos),
     }
