@@ -64,6 +64,9 @@ pub enum NodeError {
     /// The servo rate and the look-ahead ask for more than this machine can sample in a tick.
     #[error("{0}")]
     TickBudget(String),
+    /// The test-only fault injection is set wrong (debug builds).
+    #[error("{0}")]
+    FaultInjection(String),
     /// The servo thread panicked; the stream has stopped.
     #[error(
         "the servo thread panicked: {0}; the stream stopped, exiting so that the node can be restarted"
@@ -317,10 +320,7 @@ where
 
 /// Run the node until `setup.shutdown` is requested.
 pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
-    let inject = servo::Injection::from_env().map_err(|e| NodeError::Dds {
-        what: "fault injection",
-        message: e,
-    })?;
+    let inject = servo::Injection::from_env().map_err(NodeError::FaultInjection)?;
     let tick_time = match &setup.timing_gait {
         Some(g) => check_tick_budget(&setup.walker, g, &setup.params)?,
         None => None,
@@ -483,6 +483,13 @@ pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
     } else {
         shell.log.info("shutting down");
         shell.stop_for_shutdown(Duration::from_secs_f64(setup.params.shutdown_timeout_s));
+        // A panic during the stop still ends in a non-zero exit.
+        panicked = shell.stats.panicked();
+        if let Some(p) = &panicked {
+            shell
+                .log
+                .error(&format!("the servo thread panicked while stopping: {p}"));
+        }
     }
     let Shell {
         commands,
