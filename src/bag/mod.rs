@@ -1,7 +1,7 @@
 //! rosbag2 bags without ROS: a reader of MCAP and sqlite3 bags as `ros2 bag record` writes them
-//! ([`read`]), the recovery of a bag whose recorder was killed ([`recover`]), and, with the `ros`
-//! feature, the node's recorder (`record`) and a player that publishes a bag's messages at their
-//! recorded timing (`replay`).
+//! ([`read`]), the recovery of a bag whose recorder was killed ([`recover`]), playing a bag's
+//! messages at their recorded timing into any sink ([`play`]), and, with the `ros` feature, the
+//! node's recorder (`record`) and the player that publishes them over DDS (`replay`).
 //!
 //! The format written is rosbag2's (format version 9): a directory holding `metadata.yaml` and
 //! one MCAP file with the `ros2` profile, chunked and compressed, one schema per type in
@@ -10,6 +10,7 @@
 
 pub(crate) mod mcap_file;
 pub mod metadata;
+pub mod play;
 pub mod read;
 #[cfg(feature = "ros")]
 pub mod record;
@@ -26,7 +27,6 @@ pub use record::Compression;
 pub(crate) use record::{RecordOptions, Recorder, Tap};
 
 /// The CDR (XCDR1) little-endian encapsulation header that begins every message a bag stores.
-#[cfg(feature = "ros")]
 pub(crate) const CDR_LE: [u8; 4] = [0, 1, 0, 0];
 
 use std::path::Path;

@@ -153,6 +153,11 @@ impl Bag {
         })
     }
 
+    /// The topics' names, in `metadata.yaml` order (the indices [`super::play::play`] gives).
+    pub fn topic_names(&self) -> Vec<&str> {
+        self.topics.iter().map(|t| t.name.as_str()).collect()
+    }
+
     /// The storage identifier (`mcap` or `sqlite3`).
     pub(crate) fn storage(&self) -> &'static str {
         match self.storage {

@@ -2,7 +2,7 @@
 //! at their recorded timing, without ROS.
 
 use anyhow::{Context, Result, bail};
-use re_gait::bag::{self, Bag, replay};
+use re_gait::bag::{self, Bag, play, replay};
 use re_gait::node::config;
 use signal_hook::consts::{SIGINT, SIGTERM};
 use std::path::PathBuf;
@@ -46,15 +46,17 @@ fn seconds(name: &str, v: f64) -> Result<Duration> {
 /// Run `replay ...`.
 pub fn run(a: ReplayArgs) -> Result<()> {
     let opts = replay::ReplayOptions {
-        rate: a.rate,
-        repeat: a.repeat,
-        topics: a.topics,
+        play: play::PlayOptions {
+            rate: a.rate,
+            repeat: a.repeat,
+            topics: a.topics,
+            spin: seconds("--spin-ms", a.spin_ms * 1e-3)?,
+        },
         wait_for_subscribers: a
             .wait_for_subscribers
             .map(|s| seconds("--wait-for-subscribers", s))
             .transpose()?,
         delay: seconds("--delay", a.delay)?,
-        spin: seconds("--spin-ms", a.spin_ms * 1e-3)?,
         domain_id: config::domain_id_from_env()?,
     };
     let bag = Bag::open(&a.dir)?;
