@@ -271,6 +271,159 @@ fn sigkill_leaves_every_complete_chunk_recoverable() {
     );
 }
 
+/// The node recording into a 1 MiB tmpfs mounted at `mnt` in a mount namespace of its own
+/// (`unshare`: a user namespace maps this user to root there, so no root is needed), streaming
+/// at 200 Hz in uncompressed 16 KiB chunks: the disk is full within a few seconds.
+fn node_on_a_tiny_disk(domain: u16, mnt: &Path, bag: &Path, dir: &TempDir) -> Proc {
+    let params = dir.file(
+        "params.yaml",
+        &common::node_params(
+            "      servo_rate_hz: 200.0\n      servo_priority: 0\n      record_chunk_kib: 16\n      \
+             record_compression: none\n",
+        ),
+    );
+    let mut cmd = Command::new("unshare");
+    cmd.args(["--user", "--map-root-user", "--mount", "sh", "-c"])
+        .arg(r#"mount -t tmpfs -o size=1m re_gait_full "$1" && shift && exec "$@""#)
+        .arg("sh")
+        .arg(mnt)
+        .arg(BIN)
+        .args(["node", "--params"])
+        .arg(&params)
+        .arg("--record")
+        .arg(bag)
+        .env("ROS_DOMAIN_ID", domain.to_string())
+        .env_remove("RMW_IMPLEMENTATION");
+    Proc::spawn(cmd, dir, "node")
+}
+
+/// Copy the files of the directory `from` into the new directory `to`.
+fn copy_dir(from: &Path, to: &Path) {
+    fs::create_dir_all(to).expect("copy dir");
+    for e in fs::read_dir(from).expect("bag dir") {
+        let p = e.expect("entry").path();
+        fs::copy(&p, to.join(p.file_name().expect("name"))).expect("copy");
+    }
+}
+
+#[test]
+#[ignore = "needs the peers: bash tests/run_all.sh"]
+fn a_full_disk_ends_the_bag_readable_turns_diagnostics_to_error_and_the_stream_goes_on() {
+    let _g = serial();
+    let dir = TempDir::new("full");
+    let domain = free_domain(BAG_DOMAINS);
+    let mnt = dir.join("mnt");
+    fs::create_dir_all(&mnt).expect("mount point");
+    let bag = mnt.join("run");
+    let mut listen = listener(domain, &dir, 2.0);
+    let mut n = node_on_a_tiny_disk(domain, &mnt, &bag, &dir);
+    let t0 = Instant::now();
+    while !n.stderr().contains("recording stopped") {
+        assert!(
+            n.wait(Duration::ZERO).is_none(),
+            "the node ended (unshare and a tmpfs mount need user namespaces): {}",
+            n.stderr()
+        );
+        assert!(t0.elapsed() < Duration::from_secs(30), "{}", n.stderr());
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    // The bag is ended at once, while the node runs: copy it out through the node's own view
+    // of the file system (the tmpfs goes with its mount namespace).
+    let seen = PathBuf::from(format!("/proc/{}/root", n.pid())).join(
+        bag.strip_prefix("/")
+            .expect("an absolute temporary directory"),
+    );
+    let copy = dir.join("copy");
+    copy_dir(&seen, &copy);
+    std::thread::sleep(Duration::from_secs(2));
+    n.signal(libc::SIGTERM);
+    assert_eq!(
+        n.wait_exit(Duration::from_secs(10)),
+        Some(0),
+        "{}",
+        n.stderr()
+    );
+    let log = n.stderr();
+    let heard = listen.json(Duration::from_secs(60), Some(&n));
+    assert!(log.contains("No space left on device"), "{log}");
+    let kept: u64 = log
+        .split("the bag was ended with the ")
+        .nth(1)
+        .and_then(|t| t.split(' ').next())
+        .and_then(|k| k.parse().ok())
+        .unwrap_or_else(|| panic!("no count of what the bag kept in {log}"));
+    assert!(kept > 20, "{kept} messages kept: {log}");
+    assert!(
+        !log.contains("cannot"),
+        "the bag could not be ended whole: {log}"
+    );
+
+    // rosbags reads the ended bag: what the node said it kept, every message decoded, the
+    // metadata's counts equal to the storage's.
+    let v = peer_json("bag_read.py", &[copy.to_str().expect("utf-8")]);
+    assert_eq!(v["message_count"].as_u64(), Some(kept), "{v}");
+    for (topic, t) in v["topics"].as_object().expect("topics") {
+        assert_eq!(t["decoded"], t["count"], "{topic}");
+        assert_eq!(t["listed_count"], t["count"], "{topic}: metadata count");
+        assert_eq!(t["stamps_increase"], true, "{topic}");
+    }
+    let info = re_gait(&["bag", "info", copy.to_str().expect("utf-8")]);
+    let text = String::from_utf8_lossy(&info.stdout);
+    assert!(info.status.success(), "{text}");
+    assert!(
+        text.contains(&format!("Messages:          {kept}\n")) && !text.contains("Note:"),
+        "{text}"
+    );
+
+    // /diagnostics turned ERROR, saying why; the stream went on after it.
+    let diags = heard["/diagnostics"].as_array().expect("diagnostics");
+    let error = diags
+        .iter()
+        .find(|r| {
+            r[3] == 2
+                && r[4]
+                    .as_str()
+                    .is_some_and(|m| m.contains("recording stopped"))
+        })
+        .unwrap_or_else(|| panic!("no ERROR status naming the recording: {diags:?}"));
+    let t_err = error[0].as_u64().expect("stamp");
+    assert!(
+        error[4]
+            .as_str()
+            .is_some_and(|m| m.contains("No space left on device")),
+        "{error}"
+    );
+    let stream: Vec<u64> = heard["/joint_trajectory"]
+        .as_array()
+        .expect("trajectory")
+        .iter()
+        .map(|r| r[0].as_u64().expect("stamp"))
+        .collect();
+    let after = stream.iter().filter(|s| **s > t_err).count();
+    assert!(
+        after >= 200,
+        "{after} /joint_trajectory messages after the ERROR status: the stream stopped"
+    );
+    // The bag holds the stream as heard, without a gap, up to the end of its last chunk.
+    let in_bag = stamps(&v["topics"]["/joint_trajectory"]["stamps"]);
+    let last = *in_bag.last().expect("trajectory in the bag");
+    assert!(last < t_err);
+    let first_heard = stream[0];
+    let bag_part: Vec<u64> = in_bag.into_iter().filter(|s| *s >= first_heard).collect();
+    let heard_part: Vec<u64> = stream.iter().copied().filter(|s| *s <= last).collect();
+    assert!(
+        heard_part.len() >= 20,
+        "{} heard before the bag's end",
+        heard_part.len()
+    );
+    assert_eq!(bag_part, heard_part);
+    eprintln!(
+        "full disk: the bag kept {kept} messages ({} of /joint_trajectory heard before its end), \
+         {after} /joint_trajectory messages heard after the ERROR status",
+        heard_part.len()
+    );
+}
+
 fn percentile(v: &mut [f64], q: f64) -> f64 {
     v.sort_by(f64::total_cmp);
     v[((v.len() - 1) as f64 * q).round() as usize]

@@ -129,7 +129,7 @@ fn looping_a_bag_hundreds_of_times_does_not_grow_the_heap() {
     let report = play(bag, &opts, stop, |topic, data| {
         assert_eq!(topic, 0);
         assert_eq!(data.len(), 16);
-        if seen % MESSAGES == 0 {
+        if seen.is_multiple_of(MESSAGES) {
             at_pass_start.push(LIVE.load(Ordering::Relaxed));
         }
         seen += 1;

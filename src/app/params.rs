@@ -457,6 +457,11 @@ pub struct NodeParams {
     /// Target uncompressed size of a recording's chunks, KiB. Default 1024, bounds [16, 65536].
     /// A chunk is also written out at least once a second.
     pub record_chunk_kib: u32,
+    /// Sync each finished chunk of a recording, its closed file and each `metadata.yaml` to the
+    /// device (`fdatasync`), so a power cut loses at most the chunk being filled. Default true;
+    /// false leaves the writing-out to the kernel (cheaper on slow storage such as SD cards, at the
+    /// risk of losing the last seconds to tens of seconds on a power cut).
+    pub record_fsync: bool,
     /// Wall-clock budget of one `/optimize_gait`, s: when it runs out the optimiser stops after
     /// the iteration under way and the best so far is answered (and applied, with `apply`, only
     /// if feasible), the message saying so. Default 60, bounds [0.1, 3600].
@@ -474,6 +479,7 @@ impl Default for NodeParams {
             record_dir: String::new(),
             record_compression: Compression::Zstd,
             record_chunk_kib: 1024,
+            record_fsync: true,
             optimize_timeout_s: 60.0,
         }
     }
@@ -819,6 +825,18 @@ mod tests {
         ] {
             assert!(msg.contains(field) && msg.contains('['), "{msg}");
         }
+    }
+
+    #[test]
+    fn record_fsync_is_a_bool_on_by_default() {
+        assert!(Params::default().node.record_fsync);
+        let p = parse("re_gait:\n  ros__parameters:\n    node:\n      record_fsync: false\n")
+            .expect("false is valid");
+        assert!(!p.node.record_fsync);
+        let e = parse("re_gait:\n  ros__parameters:\n    node:\n      record_fsync: 3\n")
+            .expect_err("not a bool")
+            .to_string();
+        assert!(e.contains("record_fsync") && e.contains("bool"), "{e}");
     }
 
     #[test]

@@ -1,7 +1,9 @@
-//! MCAP storage: a writer of rosbag2-profile files and a streaming reader that keeps every
-//! complete record of a file that was cut off (a recorder killed mid-chunk).
+//! MCAP storage: a writer of rosbag2-profile files that, after a write error (a full disk), ends
+//! the file at its last whole chunk, and a streaming reader that keeps every complete record of a
+//! file that was cut off (a recorder killed mid-chunk).
 
 use super::BagError;
+use super::file::{BagFile, Output, ROOM_BYTES, ROOM_FILE, filler};
 use super::metadata::{BagInfo, FileInfo, Nanoseconds, SinceEpoch, TopicCount, TopicMetadata};
 use mcap::records::MessageHeader;
 use mcap::sans_io::linear_reader::{LinearReadEvent, LinearReader, LinearReaderOptions};
@@ -9,8 +11,9 @@ use mcap::write::NoSeek;
 use std::borrow::Cow;
 use std::collections::{BTreeMap, HashMap};
 use std::fs::File;
-use std::io::Read;
+use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
 
 /// One topic as the writer knows it.
 #[derive(Clone, Debug)]
@@ -25,29 +28,121 @@ pub(crate) struct WriterTopic {
     pub(crate) qos_yaml: String,
 }
 
+/// The MCAP file as the mcap writer sees it, shared with [`BagWriter`], which syncs it after
+/// each finished chunk and, after a write error, cuts it back to its last whole chunk and ends it
+/// there. Once ended it refuses every write (the mcap writer tries to finish the file when it is
+/// dropped).
+#[derive(Clone)]
+struct SharedFile(Arc<Mutex<FileState>>);
+
+struct FileState {
+    file: Box<dyn BagFile>,
+    /// Bytes the file took.
+    written: u64,
+    ended: bool,
+}
+
+impl SharedFile {
+    fn lock(&self) -> MutexGuard<'_, FileState> {
+        self.0.lock().unwrap_or_else(PoisonError::into_inner)
+    }
+
+    fn written(&self) -> u64 {
+        self.lock().written
+    }
+}
+
+impl Write for SharedFile {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        let mut s = self.lock();
+        if s.ended {
+            return Err(std::io::Error::other(
+                "the bag was ended after a write error",
+            ));
+        }
+        let n = s.file.write(buf)?;
+        s.written += n as u64;
+        Ok(n)
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.lock().file.flush()
+    }
+}
+
+/// Messages counted per topic, with their first and last log times.
+#[derive(Clone, Debug, Default)]
+struct Tally {
+    counts: Vec<u64>,
+    first: Option<u64>,
+    last: u64,
+}
+
+impl Tally {
+    fn add(&mut self, index: usize, log_time: u64) {
+        self.counts[index] += 1;
+        self.first.get_or_insert(log_time);
+        self.last = self.last.max(log_time);
+    }
+}
+
+/// The end of an MCAP file that lost its summary: a data end record (no CRC), a footer that
+/// points at no summary, and the closing magic. Readers then scan the chunks, as rosbags and the
+/// MCAP libraries do for a file written without a summary.
+fn summaryless_end() -> Vec<u8> {
+    let mut end = Vec::with_capacity(50);
+    end.push(mcap::records::op::DATA_END);
+    end.extend(4u64.to_le_bytes());
+    end.extend(0u32.to_le_bytes());
+    end.push(mcap::records::op::FOOTER);
+    end.extend(20u64.to_le_bytes());
+    end.extend([0u8; 20]);
+    end.extend(mcap::MAGIC);
+    end
+}
+
+/// How a bag was ended after a write error.
+#[derive(Clone, Debug)]
+pub(crate) struct Ended {
+    /// The metadata of what the bag holds: the messages of its whole chunks.
+    pub(crate) info: BagInfo,
+    /// What could not be done (the file left without its end records, `metadata.yaml` left
+    /// as it was), one line each.
+    pub(crate) notes: Vec<String>,
+}
+
 /// A bag being written: `DIR/metadata.yaml` and `DIR/<name>_0.mcap`.
 pub(crate) struct BagWriter {
     dir: PathBuf,
     file_name: String,
     path: PathBuf,
-    mcap: mcap::Writer<NoSeek<File>>,
+    mcap: mcap::Writer<NoSeek<SharedFile>>,
+    file: SharedFile,
+    out: Output,
     topics: Vec<WriterTopic>,
-    counts: Vec<u64>,
     sequence: u32,
-    first: Option<u64>,
-    last: u64,
+    /// Every message given to the mcap writer.
+    pending: Tally,
+    /// The messages of the chunks the file took whole (and, with fsync, synced).
+    in_file: Tally,
+    /// The file's length after its last whole chunk.
+    in_file_len: u64,
+    /// The room set aside ([`ROOM_FILE`]), until it is given back.
+    room: Option<PathBuf>,
 }
 
 impl BagWriter {
     /// Create `dir` (which must not exist or be empty) and the MCAP file in it, with one channel
     /// per topic (channel ids 1, 2, ... in the order given). The file is written unbuffered and
     /// append-only: each finished chunk goes to the kernel whole, at once, so a killed process
-    /// leaves every chunk before the current one on disk.
+    /// leaves every chunk before the current one on disk; with `out.fsync` each is also synced
+    /// to the device before the next message is taken, so a power cut leaves them too.
     pub(crate) fn create(
         dir: &Path,
         topics: Vec<WriterTopic>,
         compression: Option<mcap::Compression>,
         chunk_size: u64,
+        out: Output,
     ) -> Result<BagWriter, BagError> {
         if dir.exists() {
             let mut entries = std::fs::read_dir(dir).map_err(|e| BagError::io(dir, e))?;
@@ -63,9 +158,21 @@ impl BagWriter {
             .file_name()
             .map(|s| s.to_string_lossy().into_owned())
             .unwrap_or_else(|| "bag".into());
+        let room = dir.join(ROOM_FILE);
+        out.fs
+            .create(&room)
+            .and_then(|mut f| {
+                f.write_all(&filler(ROOM_BYTES))?;
+                if out.fsync { f.sync() } else { Ok(()) }
+            })
+            .map_err(|e| BagError::io(&room, e))?;
         let file_name = format!("{stem}_0.mcap");
         let path = dir.join(&file_name);
-        let file = File::create(&path).map_err(|e| BagError::io(&path, e))?;
+        let file = SharedFile(Arc::new(Mutex::new(FileState {
+            file: out.fs.create(&path).map_err(|e| BagError::io(&path, e))?,
+            written: 0,
+            ended: false,
+        })));
         let mut mcap = mcap::WriteOptions::new()
             .profile("ros2")
             .library(concat!("re-gait ", env!("CARGO_PKG_VERSION")))
@@ -75,7 +182,7 @@ impl BagWriter {
             // Without seeking, each chunk is built in memory and appended whole once finished
             // (with seeking, the open chunk would sit in the file behind a placeholder header).
             .disable_seeking(true)
-            .create(NoSeek::new(file))
+            .create(NoSeek::new(file.clone()))
             .map_err(|e| BagError::mcap(&path, e))?;
         for t in &topics {
             let schema = mcap
@@ -88,22 +195,55 @@ impl BagWriter {
             mcap.add_channel(schema, &t.name, "cdr", &meta)
                 .map_err(|e| BagError::mcap(&path, e))?;
         }
-        let counts = vec![0; topics.len()];
-        let w = BagWriter {
+        let tally = Tally {
+            counts: vec![0; topics.len()],
+            ..Default::default()
+        };
+        let mut w = BagWriter {
             dir: dir.to_path_buf(),
             file_name,
             path,
             mcap,
+            file,
+            out,
             topics,
-            counts,
             sequence: 0,
-            first: None,
-            last: 0,
+            pending: tally.clone(),
+            in_file: tally,
+            in_file_len: 0,
+            room: Some(room),
         };
+        // The header, schemas and channels are in the file.
+        w.took_whole_chunks()?;
         // A provisional metadata.yaml (no counts yet): a bag whose recorder was killed still
         // names its file and topics.
-        w.info().write(&w.dir)?;
+        w.info_of(&w.in_file).write_to(&w.dir, &w.out)?;
         Ok(w)
+    }
+
+    /// Give back the room set aside.
+    fn free_room(&mut self) -> Result<(), BagError> {
+        match self.room.take() {
+            Some(room) => self
+                .out
+                .fs
+                .remove(&room)
+                .map_err(|e| BagError::io(&room, e)),
+            None => Ok(()),
+        }
+    }
+
+    /// The file took whole chunks up to its current length: sync it (with fsync), and count
+    /// every message given so far as in the file.
+    fn took_whole_chunks(&mut self) -> Result<(), BagError> {
+        let mut f = self.file.lock();
+        if self.out.fsync {
+            f.file.sync().map_err(|e| BagError::io(&self.path, e))?;
+        }
+        self.in_file_len = f.written;
+        drop(f);
+        self.in_file.clone_from(&self.pending);
+        Ok(())
     }
 
     /// Append a message to topic `index` (as given to [`Self::create`]); `data` is CDR with its
@@ -121,36 +261,42 @@ impl BagWriter {
             log_time,
             publish_time: log_time,
         };
+        let before = self.file.written();
         self.mcap
             .write_to_known_channel(&header, data)
             .map_err(|e| BagError::mcap(&self.path, e))?;
-        self.counts[index] += 1;
-        self.first.get_or_insert(log_time);
-        self.last = self.last.max(log_time);
+        if self.file.written() > before {
+            // The open chunk was full: the mcap writer wrote it out (with its message indexes)
+            // before it took this message into a new one.
+            self.took_whole_chunks()?;
+        }
+        self.pending.add(index, log_time);
         Ok(())
     }
 
-    /// End the current chunk and hand it to the kernel (the recorder's periodic flush).
-    #[cfg(feature = "ros")]
+    /// End the current chunk and hand it to the kernel (synced with fsync): the recorder's
+    /// periodic flush.
     pub(crate) fn flush(&mut self) -> Result<(), BagError> {
-        self.mcap.flush().map_err(|e| BagError::mcap(&self.path, e))
+        let before = self.file.written();
+        self.mcap
+            .flush()
+            .map_err(|e| BagError::mcap(&self.path, e))?;
+        if self.file.written() > before {
+            self.took_whole_chunks()?;
+        }
+        Ok(())
     }
 
-    /// Messages written so far.
-    pub(crate) fn message_count(&self) -> u64 {
-        self.counts.iter().sum()
-    }
-
-    /// The metadata of what is written so far.
-    pub(crate) fn info(&self) -> BagInfo {
-        let start = self.first.unwrap_or(0);
+    /// The metadata of the messages in `tally`.
+    fn info_of(&self, tally: &Tally) -> BagInfo {
+        let start = tally.first.unwrap_or(0);
         let duration = Nanoseconds {
-            nanoseconds: self.last.saturating_sub(start),
+            nanoseconds: tally.last.saturating_sub(start),
         };
         let starting_time = SinceEpoch {
             nanoseconds_since_epoch: start,
         };
-        let total = self.message_count();
+        let total = tally.counts.iter().sum();
         BagInfo {
             version: 9,
             storage_identifier: "mcap".into(),
@@ -161,7 +307,7 @@ impl BagWriter {
             topics_with_message_count: self
                 .topics
                 .iter()
-                .zip(&self.counts)
+                .zip(&tally.counts)
                 .map(|(t, &n)| TopicCount {
                     topic_metadata: TopicMetadata {
                         name: t.name.clone(),
@@ -187,10 +333,13 @@ impl BagWriter {
         }
     }
 
-    /// Finish the MCAP file (summary, indexes, the metadata record `rosbag2`) and write the final
-    /// `metadata.yaml`. Returns the metadata.
-    pub(crate) fn finish(mut self) -> Result<BagInfo, BagError> {
-        let info = self.info();
+    /// Finish the MCAP file (its last chunk, the metadata record `rosbag2`, the summary and
+    /// indexes; synced with fsync) and write the final `metadata.yaml`. Returns the metadata. On
+    /// an error, [`Self::end_after_failure`] ends the bag with what the file holds.
+    pub(crate) fn finish(&mut self) -> Result<BagInfo, BagError> {
+        self.flush()?;
+        self.free_room()?;
+        let info = self.info_of(&self.in_file);
         let yaml = serde_yaml::to_string(&super::metadata::MetadataFile {
             rosbag2_bagfile_information: info.clone(),
         })
@@ -205,8 +354,66 @@ impl BagWriter {
         self.mcap
             .finish()
             .map_err(|e| BagError::mcap(&self.path, e))?;
-        info.write(&self.dir)?;
+        {
+            let mut f = self.file.lock();
+            if self.out.fsync {
+                f.file.sync().map_err(|e| BagError::io(&self.path, e))?;
+            }
+            // Closed: nothing more may be written.
+            f.ended = true;
+        }
+        info.write_to(&self.dir, &self.out)?;
         Ok(info)
+    }
+
+    /// After a write error: give back the room set aside ([`ROOM_FILE`]), cut the MCAP file back
+    /// to the end of its last whole chunk and end it there ([`summaryless_end`]; cut back again if even that cannot be written, so the file
+    /// ends at a chunk and reads as cut off), write `metadata.yaml` with the counts of the
+    /// messages in those chunks, and refuse any further write. Every step is tried even when one
+    /// before it failed (the disk may still be full).
+    pub(crate) fn end_after_failure(&mut self) -> Ended {
+        let mut notes = Vec::new();
+        if let Err(e) = self.free_room() {
+            notes.push(format!("cannot give back the room set aside ({e})"));
+        }
+        {
+            let mut f = self.file.lock();
+            if !f.ended {
+                f.ended = true;
+                let len = self.in_file_len;
+                let end = summaryless_end();
+                let ended = f
+                    .file
+                    .truncate(len)
+                    .and_then(|()| f.file.write_all(&end))
+                    .and_then(|()| {
+                        if self.out.fsync {
+                            f.file.sync()
+                        } else {
+                            Ok(())
+                        }
+                    });
+                if let Err(e) = ended {
+                    let cut = f.file.truncate(len);
+                    notes.push(format!(
+                        "{}: cannot write its end records ({e}){}",
+                        self.path.display(),
+                        match cut {
+                            Ok(()) =>
+                                format!("; it ends after its last whole chunk, at byte {len}"),
+                            Err(c) => format!("; nor cut it back to byte {len}: {c}"),
+                        }
+                    ));
+                }
+            }
+        }
+        let info = self.info_of(&self.in_file);
+        if let Err(e) = info.write_to(&self.dir, &self.out) {
+            notes.push(format!(
+                "cannot write metadata.yaml ({e}); it is the one written before"
+            ));
+        }
+        Ended { info, notes }
     }
 }
 

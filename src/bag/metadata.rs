@@ -2,7 +2,9 @@
 //! when written here; versions 4 to 9 are read).
 
 use super::BagError;
+use super::file::Output;
 use serde::{Deserialize, Serialize};
+use std::io::Write;
 use std::path::Path;
 
 /// The file name.
@@ -132,16 +134,29 @@ impl BagInfo {
         Ok(info)
     }
 
-    /// Write `DIR/metadata.yaml` (through a temporary file, so a reader never sees half of it).
-    pub(crate) fn write(&self, dir: &Path) -> Result<(), BagError> {
+    /// Write `DIR/metadata.yaml` into `out`: a temporary file, synced when `out.fsync`, renamed
+    /// over the old one (so a reader never sees half of it), then the directory synced. The
+    /// temporary file is removed when it cannot be written whole.
+    pub(crate) fn write_to(&self, dir: &Path, out: &Output) -> Result<(), BagError> {
         let text = serde_yaml::to_string(&MetadataFile {
             rosbag2_bagfile_information: self.clone(),
         })
         .map_err(|e| BagError::Invalid(format!("metadata: {e}")))?;
         let tmp = dir.join(".metadata.yaml.tmp");
-        std::fs::write(&tmp, text).map_err(|e| BagError::io(&tmp, e))?;
+        let written = out.fs.create(&tmp).and_then(|mut f| {
+            f.write_all(text.as_bytes())?;
+            if out.fsync { f.sync() } else { Ok(()) }
+        });
+        if let Err(e) = written {
+            let _ = out.fs.remove(&tmp);
+            return Err(BagError::io(&tmp, e));
+        }
         let path = dir.join(FILE);
-        std::fs::rename(&tmp, &path).map_err(|e| BagError::io(&path, e))
+        std::fs::rename(&tmp, &path).map_err(|e| BagError::io(&path, e))?;
+        if out.fsync {
+            out.fs.sync_dir(dir).map_err(|e| BagError::io(dir, e))?;
+        }
+        Ok(())
     }
 }
 
@@ -181,7 +196,7 @@ mod tests {
             }],
             ..Default::default()
         };
-        info.write(&dir).expect("write");
+        info.write_to(&dir, &Output::disk(true)).expect("write");
         let back = BagInfo::read(&dir).expect("read");
         assert_eq!(back.message_count, 3);
         let t = &back.topics_with_message_count[0].topic_metadata;

@@ -8,6 +8,7 @@
 //! `ros2msg` encoding with the text of every nested type, message encoding `cdr` (data with its
 //! 4-byte encapsulation header), and each topic's offered QoS in its channel's metadata.
 
+pub(crate) mod file;
 pub(crate) mod mcap_file;
 pub mod metadata;
 pub mod play;
@@ -24,7 +25,7 @@ pub use read::{Bag, Summary};
 #[cfg(feature = "ros")]
 pub use record::Compression;
 #[cfg(feature = "ros")]
-pub(crate) use record::{RecordOptions, Recorder, Tap};
+pub(crate) use record::{RecordOptions, RecordStats, Recorder, Tap};
 
 /// The CDR (XCDR1) little-endian encapsulation header that begins every message a bag stores.
 pub(crate) const CDR_LE: [u8; 4] = [0, 1, 0, 0];
@@ -61,6 +62,11 @@ pub enum BagError {
         /// Why.
         source: rusqlite::Error,
     },
+    /// A write error (a full disk) stopped the recording; the bag was ended with what was
+    /// written before it. The text says what failed and what the bag holds.
+    #[cfg(feature = "ros")]
+    #[error("{0}")]
+    Stopped(String),
     /// Publishing failed.
     #[cfg(feature = "ros")]
     #[error("DDS: {0}")]
@@ -76,11 +82,15 @@ impl BagError {
         }
     }
 
-    /// An MCAP error on `path`.
+    /// An MCAP error on `path` (an I/O error under it is told as one, naming the cause, such as
+    /// a full disk).
     pub(crate) fn mcap(path: &Path, source: mcap::McapError) -> BagError {
-        BagError::Mcap {
-            path: path.display().to_string(),
-            source,
+        match source {
+            mcap::McapError::Io(e) => BagError::io(path, e),
+            source => BagError::Mcap {
+                path: path.display().to_string(),
+                source,
+            },
         }
     }
 }

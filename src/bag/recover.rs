@@ -1,6 +1,7 @@
 //! `re-gait bag recover`: a closed copy of a bag whose recorder was killed.
 
 use super::BagError;
+use super::file::Output;
 use super::mcap_file::{BagWriter, McapMessages, WriterTopic};
 use super::metadata::BagInfo;
 use std::path::{Path, PathBuf};
@@ -75,6 +76,7 @@ pub fn recover(src: &Path, out: &Path) -> Result<Recovered, BagError> {
         topics,
         Some(mcap::Compression::Zstd),
         mcap::WriteOptions::DEFAULT_CHUNK_SIZE,
+        Output::disk(true),
     )?;
     let mut read = McapMessages::open(&file)?;
     for m in read.by_ref() {

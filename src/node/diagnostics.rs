@@ -2,7 +2,8 @@
 //! status, `re_gait: servo`, built from the servo loop's counters: the walker state, whether an
 //! optimisation runs, the configured and achieved rate, missed ticks, refused publishes, values the
 //! last-line guard had to hold inside the URDF limits, the worst wake-up lateness, the ZMP margin
-//! and the cost of the last optimisation.
+//! and the cost of the last optimisation; and, when recording, whether a write error stopped the
+//! recording ([`add_recording`]).
 
 use super::servo::ServoStats;
 use crate::gait::WalkState;
@@ -146,6 +147,25 @@ pub(crate) fn status(prev: &Snapshot, now: &Snapshot, ctx: &Context) -> Diagnost
     }
 }
 
+/// Add the recorder's state to `status` (when the node records): `recording` is `ok`, or, once a
+/// write error (a full disk) stopped the recording, `stopped` with the level ERROR and the reason
+/// in the message. The stream goes on either way.
+pub(crate) fn add_recording(status: &mut DiagnosticStatus, failure: Option<&str>) {
+    let value = match failure {
+        None => "ok",
+        Some(why) => {
+            status.level = DiagnosticStatus::ERROR;
+            status.message.push_str("; ");
+            status.message.push_str(why);
+            "stopped"
+        }
+    };
+    status.values.push(KeyValue {
+        key: "recording".into(),
+        value: value.into(),
+    });
+}
+
 /// The array for one status, stamped `stamp`.
 pub(crate) fn array(stamp: Time, status: DiagnosticStatus) -> DiagnosticArray {
     DiagnosticArray {
@@ -222,6 +242,25 @@ mod tests {
         );
         assert_eq!(value(&s, "missed_ticks"), "10");
         assert_eq!(value(&s, "last_cost"), "1.500000");
+    }
+
+    #[test]
+    fn a_stopped_recording_is_an_error_and_says_why() {
+        let t0 = Instant::now();
+        let now = snap(t0 + Duration::from_secs(1), 100);
+        let mut s = status(&snap(t0, 0), &now, &ctx());
+        add_recording(&mut s, None);
+        assert_eq!(s.level, DiagnosticStatus::OK);
+        assert_eq!(value(&s, "recording"), "ok");
+        let why = "recording stopped: run_0.mcap: No space left on device (os error 28)";
+        add_recording(&mut s, Some(why));
+        assert_eq!(s.level, DiagnosticStatus::ERROR);
+        assert_eq!(s.message, format!("standing; {why}"));
+        assert!(
+            s.values
+                .iter()
+                .any(|kv| kv.key == "recording" && kv.value == "stopped")
+        );
     }
 
     #[test]

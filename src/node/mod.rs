@@ -332,6 +332,7 @@ pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
         prev: diagnostics::Snapshot::take(&stats),
         stats,
         record: diag_tap,
+        recording: recorder.as_ref().map(recording::Watch::new),
     };
     let period = Duration::from_secs_f64(setup.params.diagnostics_period_s);
     let mut next_diag = Instant::now() + period;
@@ -397,6 +398,7 @@ struct Shell {
     prev: diagnostics::Snapshot,
     stats: Arc<ServoStats>,
     record: Option<crate::bag::Tap>,
+    recording: Option<recording::Watch>,
 }
 
 /// The next request waiting at a server. One that cannot be read is logged and dropped, and the
@@ -491,7 +493,14 @@ impl Shell {
     fn publish_diagnostics(&mut self, optimising: bool) {
         let now = diagnostics::Snapshot::take(&self.stats);
         self.diag_ctx.optimising = optimising;
-        let status = diagnostics::status(&self.prev, &now, &self.diag_ctx);
+        let mut status = diagnostics::status(&self.prev, &now, &self.diag_ctx);
+        if let Some(watch) = self.recording.as_mut() {
+            let (failure, first) = watch.failure();
+            if first {
+                self.log.warn(failure.unwrap_or_default());
+            }
+            diagnostics::add_recording(&mut status, failure);
+        }
         self.prev = now;
         let msg = diagnostics::array(Time::now(), status);
         if let Some(tap) = self.record.as_mut() {

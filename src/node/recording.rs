@@ -2,9 +2,11 @@
 //! the QoS the node offers ([`super::stream_qos`]), into a bag written by [`crate::bag::record`].
 
 use super::{NodeError, NodeParams, STREAM_DEPTH};
+use crate::bag::file::Output;
 use crate::bag::mcap_file::WriterTopic;
-use crate::bag::{RecordOptions, Recorder, Tap};
+use crate::bag::{RecordOptions, RecordStats, Recorder, Tap};
 use crate::msgs::{DiagnosticArray, JointTrajectory, RosMessage, ZmpState};
+use std::sync::Arc;
 
 /// Topic index of `/joint_trajectory` in a node bag.
 pub(crate) const TRAJECTORY: usize = 0;
@@ -48,21 +50,51 @@ fn node_topics() -> Vec<WriterTopic> {
 /// The recorder and its two taps (servo, diagnostics) when `record_dir` is set.
 pub(crate) type Recording = (Option<Recorder>, Option<Tap>, Option<Tap>);
 
-/// Start recording when `params.record_dir` is set.
-pub(crate) fn start(params: &NodeParams) -> Result<Recording, NodeError> {
-    if params.record_dir.is_empty() {
-        return Ok((None, None, None));
+/// The recorder's state as the node's thread sees it.
+pub(crate) struct Watch {
+    stats: Arc<RecordStats>,
+    told: bool,
+}
+
+impl Watch {
+    /// Watch `recorder`.
+    pub(crate) fn new(recorder: &Recorder) -> Watch {
+        Watch {
+            stats: Arc::clone(&recorder.stats),
+            told: false,
+        }
     }
-    let opts = RecordOptions {
+
+    /// Why a write error stopped the recording, if one did; and whether this is the first call
+    /// that sees it (to log it once).
+    pub(crate) fn failure(&mut self) -> (Option<&str>, bool) {
+        let why = self.stats.failure();
+        let first = why.is_some() && !self.told;
+        self.told |= first;
+        (why, first)
+    }
+}
+
+/// How the node records into `params.record_dir`.
+fn options(params: &NodeParams) -> RecordOptions {
+    RecordOptions {
         dir: params.record_dir.clone().into(),
         compression: params.record_compression,
         chunk_size: u64::from(params.record_chunk_kib) * 1024,
         // Half a second of ticks at 1 kHz (two messages each) may wait for the writer.
         pool: 1024,
         buffer_bytes: 4096,
-    };
-    let (rec, mut taps) =
-        Recorder::start(&opts, node_topics(), 2).map_err(|e| NodeError::Record(e.to_string()))?;
+        output: Output::disk(params.record_fsync),
+    }
+}
+
+/// Start recording when `params.record_dir` is set.
+pub(crate) fn start(params: &NodeParams) -> Result<Recording, NodeError> {
+    if params.record_dir.is_empty() {
+        return Ok((None, None, None));
+    }
+    let (rec, mut taps) = Recorder::start(&options(params), node_topics(), 2)
+        .map_err(|e| NodeError::Record(e.to_string()))?;
     let diag = taps.pop();
     let servo = taps.pop();
     Ok((Some(rec), servo, diag))
@@ -78,6 +110,18 @@ mod tests {
         assert_eq!(v[0]["depth"], 10);
         assert_eq!(v[0]["reliability"], "reliable");
         assert_eq!(v[0]["deadline"]["nsec"], 854775807);
+    }
+
+    #[test]
+    fn record_fsync_reaches_the_writer() {
+        let mut p = NodeParams {
+            record_dir: "/tmp/x".into(),
+            ..Default::default()
+        };
+        assert!(options(&p).output.fsync, "on by default");
+        p.record_fsync = false;
+        assert!(!options(&p).output.fsync);
+        assert_eq!(options(&p).chunk_size, 1024 * 1024);
     }
 
     #[test]

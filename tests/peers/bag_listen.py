@@ -3,7 +3,8 @@
 rt/zmp and rt/diagnostics (reliable, keep-last 10000) and, for every valid sample, records its
 header.stamp, the time it was taken here (time.time_ns()) and its source timestamp (the
 writer's publish time). Ends --idle s after the last sample (or after --timeout s with none).
-Prints one JSON object: per topic, a list of [stamp_ns, taken_ns, source_ns].
+Prints one JSON object: per topic, a list of [stamp_ns, taken_ns, source_ns] (for /diagnostics
+followed by the first status's level and message).
 
 Run with CYCLONEDDS_URI pointing at tests/peers/cyclone_lo.xml on loopback.
 """
@@ -52,7 +53,10 @@ def main():
                     continue
                 st = stamp_ns(s.header)
                 src = getattr(getattr(s, "sample_info", None), "source_timestamp", 0) or 0
-                got[topic].append([st, taken, int(src)])
+                row = [st, taken, int(src)]
+                if topic == "/diagnostics" and s.status:
+                    row += [int(s.status[0].level), s.status[0].message]
+                got[topic].append(row)
                 last = time.monotonic()
     print(json.dumps(got))
     return 0
