@@ -14,7 +14,7 @@ pub(crate) const ROOM_FILE: &str = ".room";
 pub(crate) const ROOM_BYTES: usize = 64 << 10;
 
 /// Bytes that a compressing file system cannot shrink (an xorshift sequence), to fill the room.
-pub(crate) fn filler(n: usize) -> Vec<u8> {
+fn filler(n: usize) -> Vec<u8> {
     let mut x: u64 = 0x9E37_79B9_7F4A_7C15;
     (0..n)
         .map(|_| {
@@ -26,9 +26,10 @@ pub(crate) fn filler(n: usize) -> Vec<u8> {
         .collect()
 }
 
+use super::BagError;
 use std::fs::File;
 use std::io::{self, Seek, SeekFrom, Write};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 /// A file being written.
@@ -95,6 +96,19 @@ impl Output {
             fs: Arc::new(Disk),
             fsync,
         }
+    }
+
+    /// Write `DIR/`[`ROOM_FILE`] (synced with fsync); its path.
+    pub(crate) fn set_aside_room(&self, dir: &Path) -> Result<PathBuf, BagError> {
+        let room = dir.join(ROOM_FILE);
+        self.fs
+            .create(&room)
+            .and_then(|mut f| {
+                f.write_all(&filler(ROOM_BYTES))?;
+                if self.fsync { f.sync() } else { Ok(()) }
+            })
+            .map_err(|e| BagError::io(&room, e))?;
+        Ok(room)
     }
 }
 

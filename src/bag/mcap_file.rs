@@ -3,7 +3,7 @@
 //! file that was cut off (a recorder killed mid-chunk).
 
 use super::BagError;
-use super::file::{BagFile, Output, ROOM_BYTES, ROOM_FILE, filler};
+use super::file::{BagFile, Output};
 use super::metadata::{BagInfo, FileInfo, Nanoseconds, SinceEpoch, TopicCount, TopicMetadata};
 use mcap::records::MessageHeader;
 use mcap::sans_io::linear_reader::{LinearReadEvent, LinearReader, LinearReaderOptions};
@@ -101,6 +101,40 @@ fn summaryless_end() -> Vec<u8> {
     end
 }
 
+/// An mcap writer into `file` (at `path`) with the `ros2` profile, one schema and channel per
+/// topic, each chunk built in memory and written whole.
+fn mcap_writer(
+    file: &SharedFile,
+    path: &Path,
+    topics: &[WriterTopic],
+    compression: Option<mcap::Compression>,
+    chunk_size: u64,
+) -> Result<mcap::Writer<NoSeek<SharedFile>>, BagError> {
+    let mut mcap = mcap::WriteOptions::new()
+        .profile("ros2")
+        .library(concat!("re-gait ", env!("CARGO_PKG_VERSION")))
+        .compression(compression)
+        .compression_threads(0)
+        .chunk_size(Some(chunk_size))
+        // Without seeking, each chunk is built in memory and appended whole once finished
+        // (with seeking, the open chunk would sit in the file behind a placeholder header).
+        .disable_seeking(true)
+        .create(NoSeek::new(file.clone()))
+        .map_err(|e| BagError::mcap(path, e))?;
+    for t in topics {
+        let schema = mcap
+            .add_schema(&t.type_name, "ros2msg", t.definition.as_bytes())
+            .map_err(|e| BagError::mcap(path, e))?;
+        let meta = BTreeMap::from([
+            ("offered_qos_profiles".to_string(), t.qos_yaml.clone()),
+            ("topic_type_hash".to_string(), String::new()),
+        ]);
+        mcap.add_channel(schema, &t.name, "cdr", &meta)
+            .map_err(|e| BagError::mcap(path, e))?;
+    }
+    Ok(mcap)
+}
+
 /// How a bag was ended after a write error.
 #[derive(Clone, Debug)]
 pub(crate) struct Ended {
@@ -127,7 +161,7 @@ pub(crate) struct BagWriter {
     in_file: Tally,
     /// The file's length after its last whole chunk.
     in_file_len: u64,
-    /// The room set aside ([`ROOM_FILE`]), until it is given back.
+    /// The room set aside ([`super::file::ROOM_FILE`]), until it is given back.
     room: Option<PathBuf>,
 }
 
@@ -158,14 +192,7 @@ impl BagWriter {
             .file_name()
             .map(|s| s.to_string_lossy().into_owned())
             .unwrap_or_else(|| "bag".into());
-        let room = dir.join(ROOM_FILE);
-        out.fs
-            .create(&room)
-            .and_then(|mut f| {
-                f.write_all(&filler(ROOM_BYTES))?;
-                if out.fsync { f.sync() } else { Ok(()) }
-            })
-            .map_err(|e| BagError::io(&room, e))?;
+        let room = out.set_aside_room(dir)?;
         let file_name = format!("{stem}_0.mcap");
         let path = dir.join(&file_name);
         let file = SharedFile(Arc::new(Mutex::new(FileState {
@@ -173,28 +200,7 @@ impl BagWriter {
             written: 0,
             ended: false,
         })));
-        let mut mcap = mcap::WriteOptions::new()
-            .profile("ros2")
-            .library(concat!("re-gait ", env!("CARGO_PKG_VERSION")))
-            .compression(compression)
-            .compression_threads(0)
-            .chunk_size(Some(chunk_size))
-            // Without seeking, each chunk is built in memory and appended whole once finished
-            // (with seeking, the open chunk would sit in the file behind a placeholder header).
-            .disable_seeking(true)
-            .create(NoSeek::new(file.clone()))
-            .map_err(|e| BagError::mcap(&path, e))?;
-        for t in &topics {
-            let schema = mcap
-                .add_schema(&t.type_name, "ros2msg", t.definition.as_bytes())
-                .map_err(|e| BagError::mcap(&path, e))?;
-            let meta = BTreeMap::from([
-                ("offered_qos_profiles".to_string(), t.qos_yaml.clone()),
-                ("topic_type_hash".to_string(), String::new()),
-            ]);
-            mcap.add_channel(schema, &t.name, "cdr", &meta)
-                .map_err(|e| BagError::mcap(&path, e))?;
-        }
+        let mcap = mcap_writer(&file, &path, &topics, compression, chunk_size)?;
         let tally = Tally {
             counts: vec![0; topics.len()],
             ..Default::default()
@@ -366,7 +372,7 @@ impl BagWriter {
         Ok(info)
     }
 
-    /// After a write error: give back the room set aside ([`ROOM_FILE`]), cut the MCAP file back
+    /// After a write error: give back the room set aside ([`super::file::ROOM_FILE`]), cut the MCAP file back
     /// to the end of its last whole chunk and end it there ([`summaryless_end`]; cut back again if even that cannot be written, so the file
     /// ends at a chunk and reads as cut off), write `metadata.yaml` with the counts of the
     /// messages in those chunks, and refuse any further write. Every step is tried even when one

@@ -8,8 +8,8 @@
 //! carries on.
 //!
 //! A write error (a full disk) ends the recording, not the stream: the writer ends the bag at
-//! once with what the file holds ([`BagWriter::end_after_failure`]: its whole chunks, closed, and
-//! a `metadata.yaml` with their counts), records why in [`RecordStats::failure`] (which the node's
+//! once with what the file holds (`BagWriter::end_after_failure`: its whole chunks, closed, and
+//! a `metadata.yaml` with their counts), records why in `RecordStats::failure` (which the node's
 //! `/diagnostics` reports as an error), and from then on the taps drop every message, counted,
 //! without serialising it.
 
@@ -160,7 +160,9 @@ impl Recorder {
         ))
     }
 
-    /// Wait for the bag to be closed (every tap must have been dropped).
+    /// Wait for the bag to be closed (every tap must have been dropped): its metadata, or
+    /// [`BagError::Stopped`] when a write error had ended it earlier (the text says what the bag
+    /// holds).
     pub(crate) fn finish(self) -> Result<BagInfo, BagError> {
         self.handle
             .join()
