@@ -1,15 +1,17 @@
 //! rosbag2 bags without ROS: a reader of MCAP and sqlite3 bags as `ros2 bag record` writes them
-//! ([`read`]), the recovery of a bag whose recorder was killed ([`recover`]), and, with the `ros`
-//! feature, the node's recorder (`record`) and a player that publishes a bag's messages at their
-//! recorded timing (`replay`).
+//! ([`read`]), the recovery of a bag whose recorder was killed ([`recover`]), playing a bag's
+//! messages at their recorded timing into any sink ([`play`]), and, with the `ros` feature, the
+//! node's recorder (`record`) and the player that publishes them over DDS (`replay`).
 //!
 //! The format written is rosbag2's (format version 9): a directory holding `metadata.yaml` and
 //! one MCAP file with the `ros2` profile, chunked and compressed, one schema per type in
 //! `ros2msg` encoding with the text of every nested type, message encoding `cdr` (data with its
 //! 4-byte encapsulation header), and each topic's offered QoS in its channel's metadata.
 
+pub(crate) mod file;
 pub(crate) mod mcap_file;
 pub mod metadata;
+pub mod play;
 pub mod read;
 #[cfg(feature = "ros")]
 pub mod record;
@@ -23,10 +25,9 @@ pub use read::{Bag, Summary};
 #[cfg(feature = "ros")]
 pub use record::Compression;
 #[cfg(feature = "ros")]
-pub(crate) use record::{RecordOptions, Recorder, Tap};
+pub(crate) use record::{RecordOptions, RecordStats, Recorder, Tap};
 
 /// The CDR (XCDR1) little-endian encapsulation header that begins every message a bag stores.
-#[cfg(feature = "ros")]
 pub(crate) const CDR_LE: [u8; 4] = [0, 1, 0, 0];
 
 use std::path::Path;
@@ -61,6 +62,11 @@ pub enum BagError {
         /// Why.
         source: rusqlite::Error,
     },
+    /// A write error (a full disk) stopped the recording; the bag was ended with what was
+    /// written before it. The text says what failed and what the bag holds.
+    #[cfg(feature = "ros")]
+    #[error("{0}")]
+    Stopped(String),
     /// Publishing failed.
     #[cfg(feature = "ros")]
     #[error("DDS: {0}")]
@@ -76,11 +82,15 @@ impl BagError {
         }
     }
 
-    /// An MCAP error on `path`.
+    /// An MCAP error on `path` (an I/O error under it is told as one, naming the cause, such as
+    /// a full disk).
     pub(crate) fn mcap(path: &Path, source: mcap::McapError) -> BagError {
-        BagError::Mcap {
-            path: path.display().to_string(),
-            source,
+        match source {
+            mcap::McapError::Io(e) => BagError::io(path, e),
+            source => BagError::Mcap {
+                path: path.display().to_string(),
+                source,
+            },
         }
     }
 }

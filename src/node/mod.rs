@@ -442,6 +442,7 @@ pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
         prev: diagnostics::Snapshot::take(&stats),
         stats,
         record: diag_tap,
+        recording: recorder.as_ref().map(recording::Watch::new),
     };
     let period = Duration::from_secs_f64(setup.params.diagnostics_period_s);
     let mut next_diag = Instant::now() + period;
@@ -532,6 +533,7 @@ struct Shell {
     prev: diagnostics::Snapshot,
     stats: Arc<ServoStats>,
     record: Option<crate::bag::Tap>,
+    recording: Option<recording::Watch>,
 }
 
 /// The next request waiting at a server. One that cannot be read is logged and dropped, and the
@@ -683,7 +685,14 @@ impl Shell {
             ));
         }
         self.diag_ctx.optimising = optimising;
-        let status = diagnostics::status(&self.prev, &now, &self.diag_ctx);
+        let mut status = diagnostics::status(&self.prev, &now, &self.diag_ctx);
+        if let Some(watch) = self.recording.as_mut() {
+            let (failure, first) = watch.failure();
+            if first {
+                self.log.error(failure.unwrap_or_default());
+            }
+            diagnostics::add_recording(&mut status, failure);
+        }
         self.prev = now;
         let msg = diagnostics::array(Time::now(), status);
         if let Some(tap) = self.record.as_mut() {
