@@ -165,9 +165,16 @@ fi
 driver=$!
 pids+=("$driver")
 
-# 4. The node's memory after 10 s.
+# 4. The node's memory after 10 s, and every 10 s for the record.
 sleep $((10 - (SECONDS - started) > 0 ? 10 - (SECONDS - started) : 0))
 rss_start="$(rss "$node" VmRSS)"
+(
+    while kill -0 "$node" 2>/dev/null; do
+        echo "$((SECONDS - started)) $(rss "$node" VmRSS)"
+        sleep 10
+    done
+) >"$work/rss.log" &
+pids+=($!)
 say "node RSS at 10 s: ${rss_start:-?} KiB; running for $duration s"
 code=0
 wait "$driver" || code=$?
@@ -207,7 +214,7 @@ status=0
 "$py" tests/peers/soak_summary.py --listen "$work/listen.json" --stamps "$work/received" \
     --drive "$work/drive.json" --bag "$work/bag.json" --node-log "$work/node.err" \
     --node-exit "$node_exit" --rss-start-kib "${rss_start:-0}" --rss-end-kib "${rss_end:-0}" \
-    --hwm-kib "${hwm:-0}" --duration "$duration" --rate "$rate" \
+    --hwm-kib "${hwm:-0}" --rss-log "$work/rss.log" --duration "$duration" --rate "$rate" \
     --lookahead "${lookahead:-default}" --bin "$bin" --json "$work/summary.json" || status=$?
 if ((status != 0)) || [[ -n "$keep" ]]; then
     say "work directory kept: $work"

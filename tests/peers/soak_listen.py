@@ -15,7 +15,8 @@ messages:
   messages, max over joints of |dq_j| / (v_lim_j * dt) on point 0, where dt is the difference of
   the /zmp gait_time of the same stamps when both messages belong to one walk (gait_time > 0 on
   both, increasing), else max(dstamp, period);
-- the last /diagnostics status (missed ticks and the other counters).
+- the last /diagnostics status (missed ticks and the other counters), and the largest wake-up
+  lateness and tick time over all statuses (each status gives those of its own period).
 
 Once the readers exist it writes --ready (the soak starts the node after that). At the end it
 writes OUT.json and the stamps received, as little-endian int64 ns, to PREFIX.trajectory and
@@ -186,6 +187,11 @@ def main_subscriber(args):
             values = {kv.key: kv.value for kv in s.values}
             if diag["first_missed"] is None:
                 diag["first_missed"] = values.get("missed_ticks")
+            for key in ("max_wake_late_ms", "max_tick_ms"):  # maxima of one status's period
+                try:
+                    diag[key] = max(diag.get(key, 0.0), float(values.get(key, "nan")))
+                except ValueError:
+                    pass
             diag["last"] = {"level": int(s.level), "message": s.message, "values": values}
         # Join each trajectory with the /zmp of its stamp, in arrival order.
         while pending and (pending[0][1] in gait_times or stopping

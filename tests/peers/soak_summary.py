@@ -78,6 +78,7 @@ def main():
     ap.add_argument("--rss-start-kib", type=int, required=True)
     ap.add_argument("--rss-end-kib", type=int, required=True)
     ap.add_argument("--hwm-kib", type=int, required=True)
+    ap.add_argument("--rss-log", help="lines 's KiB': the node's RSS every 10 s")
     ap.add_argument("--duration", type=float, required=True)
     ap.add_argument("--rate", type=float, required=True)
     ap.add_argument("--lookahead", required=True)
@@ -105,6 +106,15 @@ def main():
         cmp_zmp = compare(topics.get("/zmp", {}).get("stamps", []), rx_zmp, drive["victim"],
                           period_ns, t_first)
     diag = listen["diagnostics"]
+    bag_stamps = np.array(topics.get("/joint_trajectory", {}).get("stamps", []), dtype=np.int64)
+    bag_gap_ms = float(np.diff(bag_stamps).max()) * 1e-6 if bag_stamps.size > 1 else None
+    rss_log = []
+    if args.rss_log:
+        for line in open(args.rss_log):
+            t, _, kib = line.partition(" ")
+            if kib.strip():
+                rss_log.append([int(t), int(kib)])
+    points = ",".join(map(str, tr["points_per_message"]))
     last = (diag.get("last") or {}).get("values", {})
     malformed_logged = sum("a malformed request dropped" in line for line in log)
     bad, mal, applies = drive["bad"], drive["malformed"], drive["applies"]
@@ -117,11 +127,12 @@ def main():
         "lookahead_points": args.lookahead,
         "ticks_received": tr["count"],
         "longest_stamp_gap_ms": tr["longest_gap_ms"],
+        "longest_stamp_gap_in_bag_ms": bag_gap_ms,
         "stamp_gaps_over_2_periods": tr["gaps_over_2_periods"],
         "missed_ticks": last.get("missed_ticks"),
         "publish_failures": last.get("publish_failures"),
-        "max_wake_late_ms": last.get("max_wake_late_ms"),
-        "max_tick_ms": last.get("max_tick_ms"),
+        "max_wake_late_ms": diag.get("max_wake_late_ms"),
+        "max_tick_ms": diag.get("max_tick_ms"),
         "guard_trips": last.get("guard_trips"),
         "expired_commands": last.get("expired_commands"),
         "diagnostics_max_level": diag["max_level"],
@@ -132,6 +143,7 @@ def main():
         "rss_start_kib": args.rss_start_kib,
         "rss_end_kib": args.rss_end_kib,
         "rss_peak_kib": args.hwm_kib,
+        "rss_every_10_s": rss_log,
         "node_exit": args.node_exit,
         "applies": {k: applies[k] for k in ("sent", "answered", "succeeded", "refused")},
         "bad": {k: bad[k] for k in ("sent", "answered", "refused", "accepted", "unanswered")},
@@ -165,18 +177,22 @@ def main():
         "== soak summary ==",
         f"binary               {args.bin}",
         f"run                  {args.duration:.0f} s at {args.rate:g} Hz, "
-        f"{args.lookahead} look-ahead points, recording on",
+        f"look-ahead {args.lookahead} ({points} points per message), recording on",
         f"ticks received       {tr['count']} (/zmp {listen['zmp']['count']}, "
         f"/diagnostics {diag['count']})",
-        f"longest stamp gap    {tr['longest_gap_ms']:.2f} ms "
-        f"({tr['gaps_over_2_periods']} gaps over 2 periods)",
+        f"longest stamp gap    {tr['longest_gap_ms']:.2f} ms received "
+        f"({tr['gaps_over_2_periods']} gaps over 2 periods); in the bag (as published) "
+        + (f"{bag_gap_ms:.2f} ms" if bag_gap_ms is not None else "none"),
         f"missed ticks         {figures['missed_ticks']} (node's /diagnostics, last status; "
         f"publish failures {figures['publish_failures']}, max wake late "
-        f"{figures['max_wake_late_ms']} ms, max tick {figures['max_tick_ms']} ms)",
+        f"{figures['max_wake_late_ms']} ms, max tick {figures['max_tick_ms']} ms over all "
+        "statuses)",
         f"guard trips          {figures['guard_trips']}, expired commands "
         f"{figures['expired_commands']}, worst diagnostics level {diag['max_level']}",
         f"RSS                  {args.rss_start_kib} KiB at 10 s, {args.rss_end_kib} KiB at the "
         f"end (peak {args.hwm_kib} KiB)",
+        "RSS by minute        " + (", ".join(f"{t} s {kib}" for t, kib in rss_log
+                                            if t % 60 < 10 or t == rss_log[0][0]) or "none"),
         f"outside URDF limits  {tr['outside_limits']} values "
         f"({tr['outside_limit_messages']} messages; {tr['name_mismatches']} name mismatches)",
         f"per-tick change      {tr['max_change_fraction']:.4f} of v_lim x dt at most "
