@@ -2,12 +2,15 @@
 # The soak (issue 10): the node at 1 kHz, recording, walking the whole time under a stream of bad
 # input, for minutes. Not a test: run it by hand (its 60 s version runs in CI, tests/soak.rs).
 #
-#   bash benches/soak.sh [--duration S] [--bin PATH] [--lookahead N] [--gait-every S] [--keep]
+#   bash benches/soak.sh [--duration S] [--bin PATH] [--lookahead N] [--gait-every S]
+#                        [--victim-period S] [--keep]
 #
 # --duration   length of the run, s (default 600)
 # --bin        the re-gait binary (default: `cargo build --release`, then target/release/re-gait)
 # --lookahead  node.lookahead_points (default: the node's default)
 # --gait-every s between the gaits applied (default 60, or half the run if that is shorter)
+# --victim-period  s between the restarts of the stopped-and-killed subscriber (default 30;
+#              0: no such subscriber, to tell its effect from the rest)
 # --keep       keep the work directory (it is always kept when a figure fails)
 #
 # On a free ROS_DOMAIN_ID, with Cyclone DDS on loopback (tests/peers/cyclone_lo.xml) for the
@@ -39,6 +42,7 @@ duration=600
 bin=""
 lookahead=""
 gait_every=""
+victim_period=30
 keep=""
 usage() { sed -n '2,/^set -euo/p' "$0" | sed '$d; s/^# \{0,1\}//'; }
 while [[ $# -gt 0 ]]; do
@@ -47,6 +51,7 @@ while [[ $# -gt 0 ]]; do
         --bin) bin="${2:?--bin needs a value}"; shift 2 ;;
         --lookahead) lookahead="${2:?--lookahead needs a value}"; shift 2 ;;
         --gait-every) gait_every="${2:?--gait-every needs a value}"; shift 2 ;;
+        --victim-period) victim_period="${2:?--victim-period needs a value}"; shift 2 ;;
         --keep) keep=1; shift ;;
         -h | --help) usage; exit 0 ;;
         *) echo "soak.sh: unknown argument '$1' (see --help)" >&2; exit 2 ;;
@@ -60,6 +65,12 @@ if [[ -n "$lookahead" ]] && ! [[ "$lookahead" =~ ^[0-9]+$ ]]; then
     echo "soak.sh: --lookahead must be a whole number (got '$lookahead')" >&2
     exit 2
 fi
+for v in "$gait_every" "$victim_period"; do
+    if [[ -n "$v" ]] && ! [[ "$v" =~ ^[0-9]+$ ]]; then
+        echo "soak.sh: --gait-every and --victim-period take whole seconds (got '$v')" >&2
+        exit 2
+    fi
+done
 if [[ -z "$gait_every" ]]; then
     gait_every=60
     ((duration >= 120)) || gait_every=$((duration / 2))
@@ -161,7 +172,7 @@ fi
 
 # 3. The driver.
 "$py" tests/peers/soak_drive.py --domain "$domain" --duration "$duration" \
-    --gait-every "$gait_every" --out "$work/drive.json" >"$work/drive.out" 2>"$work/drive.err" &
+    --gait-every "$gait_every" --victim-period "$victim_period" --out "$work/drive.json" >"$work/drive.out" 2>"$work/drive.err" &
 driver=$!
 pids+=("$driver")
 

@@ -89,7 +89,7 @@ def main():
     ap.add_argument("--bad", type=int, default=1000, help="bad requests over the run")
     ap.add_argument("--malformed-every", type=int, default=10,
                     help="one bad request in this many is malformed (0: none)")
-    ap.add_argument("--victim-period", type=float, default=30.0, help="s")
+    ap.add_argument("--victim-period", type=float, default=30.0, help="s (0: no victim)")
     ap.add_argument("--victim-stop-at", type=float, default=5.0, help="s after it starts")
     ap.add_argument("--victim-stop-for", type=float, default=10.0, help="s")
     ap.add_argument("--answer-timeout", type=float, default=60.0, help="s")
@@ -145,7 +145,7 @@ def main():
     for i in range(args.bad):
         at(1.0 + i * span / args.bad, "bad", i)
     c = 0
-    while c * args.victim_period < args.duration:
+    while args.victim_period > 0 and c * args.victim_period < args.duration:
         t = c * args.victim_period
         at(t, "victim_start")
         at(t + args.victim_stop_at, "victim_stop")

@@ -156,6 +156,7 @@ def main_subscriber(args):
     gait_times = {}             # stamp -> gait_time of /zmp messages not yet joined
     first_arrival = None
     zmp_phases = {}
+    walking = 0                 # /zmp messages with gait_time > 0: the node was walking
     diag = {"count": 0, "last": None, "max_level": 0, "first_missed": None, "levels": {}}
     t0 = time.monotonic()
     while True:
@@ -177,6 +178,7 @@ def main_subscriber(args):
             zmp_stamps.append(st)
             gait_times[st] = m.gait_time
             zmp_phases[int(m.phase)] = zmp_phases.get(int(m.phase), 0) + 1
+            walking += m.gait_time > 0
         for m in diag_r.take(N=100):
             if not hasattr(m, "header") or not m.status:
                 continue
@@ -225,7 +227,7 @@ def main_subscriber(args):
             "pairs_by_gait_time": stream.pairs_by_gait_time,
             "without_zmp": stream.unjoined,
         },
-        "zmp": {"count": len(zmp_stamps), "phases": zmp_phases},
+        "zmp": {"count": len(zmp_stamps), "phases": zmp_phases, "walking": walking},
         "diagnostics": diag,
     }
     with open(args.out, "w") as f:

@@ -11,7 +11,7 @@ a figure that must hold does not:
 - the node exited 0 after SIGINT;
 - every well-formed bad request answered with a refusal that names its field, and every
   malformed one dropped and logged by the node;
-- the soak walked: the first /optimize_gait with apply succeeded.
+- the soak walked: the first /optimize_gait with apply succeeded and single support was seen.
 
 Where the bag and the subscriber differ, the stamps missing on either side are shown in runs,
 with what the stopped-and-killed subscriber was doing at the time.
@@ -115,6 +115,8 @@ def main():
             if kib.strip():
                 rss_log.append([int(t), int(kib)])
     points = ",".join(map(str, tr["points_per_message"]))
+    zmp = listen["zmp"]
+    walk_share = 100.0 * zmp.get("walking", 0) / zmp["count"] if zmp["count"] else 0.0
     last = (diag.get("last") or {}).get("values", {})
     malformed_logged = sum("a malformed request dropped" in line for line in log)
     bad, mal, applies = drive["bad"], drive["malformed"], drive["applies"]
@@ -145,6 +147,7 @@ def main():
         "rss_peak_kib": args.hwm_kib,
         "rss_every_10_s": rss_log,
         "node_exit": args.node_exit,
+        "walking_share_percent": walk_share,
         "applies": {k: applies[k] for k in ("sent", "answered", "succeeded", "refused")},
         "bad": {k: bad[k] for k in ("sent", "answered", "refused", "accepted", "unanswered")},
         "bad_not_naming_field": bad["not_naming_field"],
@@ -165,7 +168,8 @@ def main():
         ("every bad request refused, naming its field",
          bad["sent"] > 0 and bad["refused"] == bad["sent"] and not bad["not_naming_field"]),
         ("every malformed request dropped and logged", malformed_logged == mal["sent"]),
-        ("walking: the first apply succeeded", first_apply.get("success") is True),
+        ("walking: the first apply succeeded, single support seen",
+         first_apply.get("success") is True and {"0", "1"} <= set(listen["zmp"]["phases"])),
     ]
     figures["must_hold"] = {name: ok for name, ok in holds}
     if args.json:
@@ -198,6 +202,7 @@ def main():
         f"per-tick change      {tr['max_change_fraction']:.4f} of v_lim x dt at most "
         f"({tr['pairs_by_gait_time']} of {tr['pairs']} pairs timed by gait_time) "
         f"at {json.dumps(tr['max_change_at'])}",
+        f"walking              {walk_share:.1f} % of the /zmp received had gait_time > 0",
         f"gait applies         {applies['sent']} sent, {applies['answered']} answered: "
         f"{applies['succeeded']} succeeded, {applies['refused']} refused",
         f"bad requests         {bad['sent']} well-formed sent, {bad['answered']} answered, "
