@@ -74,6 +74,9 @@ done
 if [[ -z "$gait_every" ]]; then
     gait_every=60
     ((duration >= 120)) || gait_every=$((duration / 2))
+elif ((gait_every < 1)); then
+    echo "soak.sh: --gait-every must be at least 1 s" >&2
+    exit 2
 fi
 if [[ -z "$bin" ]]; then
     cargo build --release --quiet

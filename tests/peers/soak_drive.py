@@ -95,6 +95,8 @@ def main():
     ap.add_argument("--answer-timeout", type=float, default=60.0, help="s")
     ap.add_argument("--timeout", type=float, default=20.0, help="discovery, s")
     args = ap.parse_args()
+    if args.gait_every <= 0:
+        ap.error("--gait-every must be positive")
 
     dp = DomainParticipant(args.domain)
     qos = reliable(100)
