@@ -144,6 +144,11 @@ wait_for() {
 }
 rss() { awk -v k="$2:" '$1 == k { print $2 }' "/proc/$1/status" 2>/dev/null || true; }
 
+# The node offers the streams as node.stream_reliability `auto` does: reliable up to 273 Hz,
+# best-effort above (StreamReliability in src/app/params.rs). The subscribers ask for the same, and
+# a best-effort subscriber may lose a message (the summary then wants 99 %, not all).
+if ((rate > 273)); then export SOAK_BEST_EFFORT=1; else unset SOAK_BEST_EFFORT; fi
+
 # 1. The main subscriber, before the node.
 "$py" tests/peers/soak_listen.py --domain "$domain" --urdf urdf/robo_erectus.urdf --rate "$rate" \
     --out "$work/listen.json" --stamps "$work/received" --ready "$work/ready" \

@@ -311,8 +311,10 @@ fn set_realtime(priority: u32) -> Result<(), String> {
 pub(crate) const TICK_BUDGET_SHARE: f64 = 0.5;
 
 /// The time a walking tick of `points` look-ahead points takes to sample on this machine, for
-/// `plan`: the median over ticks spread across a start and two steps (the median, as one tick
-/// caught by a busy machine says nothing of the others). `None` when the plan cannot be walked.
+/// `plan`: the fastest of ticks spread across a start and two steps. The fastest, because it is
+/// the work itself: on a busy machine the others also hold the time spent waiting for a core,
+/// which says how busy the machine was at start, not whether the configuration fits. `None` when
+/// the plan cannot be walked.
 pub(crate) fn walking_tick_time(
     walker: &Walker,
     plan: &Arc<GaitPlan>,
@@ -323,7 +325,7 @@ pub(crate) fn walking_tick_time(
     let span = shift_duration(plan) + 2.0 * plan.spec().step_period_s;
     let mut sp = Setpoint::new(walker.dof());
     const TICKS: usize = 21;
-    let mut took: Vec<Duration> = (0..TICKS)
+    let took: Vec<Duration> = (0..TICKS)
         .map(|i| {
             let t = span * i as f64 / TICKS as f64;
             let began = Instant::now();
@@ -333,8 +335,7 @@ pub(crate) fn walking_tick_time(
             began.elapsed()
         })
         .collect();
-    took.sort();
-    Some(took[TICKS / 2])
+    took.into_iter().min()
 }
 
 /// The running loop and its preallocated buffers.

@@ -24,6 +24,9 @@ PREFIX.zmp (for the comparison with the bag).
 
 The victim (--victim) is the reliable subscriber the soak stops (SIGSTOP), resumes and kills: it
 takes /joint_trajectory and /zmp, reliable, and throws them away.
+
+With SOAK_BEST_EFFORT=1 in the environment (the node offers the streams best-effort above 273 Hz),
+both take the streams best-effort instead; /diagnostics stays reliable.
 """
 
 import ctypes
@@ -36,6 +39,7 @@ from array import array
 from collections import deque
 
 import numpy as np
+from cyclonedds.core import Policy, Qos
 from cyclonedds.domain import DomainParticipant
 from cyclonedds.util import duration
 
@@ -140,10 +144,18 @@ class Stream:
             self.prev = (stamp, q0, gait_time)
 
 
+def stream_qos(depth):
+    """The streams' reader QoS: reliable, or best-effort with SOAK_BEST_EFFORT=1."""
+    if os.environ.get("SOAK_BEST_EFFORT") == "1":
+        return Qos(Policy.Reliability.BestEffort, Policy.Durability.Volatile,
+                   Policy.History.KeepLast(depth))
+    return reliable(depth)
+
+
 def main_subscriber(args):
     stream = Stream(urdf_joints(args.urdf), args.rate)
     dp = DomainParticipant(args.domain)
-    qos = reliable(DEPTH)
+    qos = stream_qos(DEPTH)
     traj_r = reader(dp, "rt/joint_trajectory", JointTrajectory, qos)
     zmp_r = reader(dp, "rt/zmp", ZmpState, qos)
     diag_r = reader(dp, "rt/diagnostics", DiagnosticArray, reliable(100))
@@ -243,7 +255,7 @@ def victim(args):
     if os.getppid() == 1:
         return 0
     dp = DomainParticipant(args.domain)
-    qos = reliable(1000)
+    qos = stream_qos(1000)
     readers = [reader(dp, "rt/joint_trajectory", JointTrajectory, qos),
                reader(dp, "rt/zmp", ZmpState, qos)]
     ws = wait_set(dp, readers)

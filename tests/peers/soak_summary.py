@@ -19,10 +19,14 @@ with what the stopped-and-killed subscriber was doing at the time.
 
 import argparse
 import json
+import os
 import sys
 
 import numpy as np
 
+
+# The streams were best-effort (benches/soak.sh sets this above 273 Hz): a loss is allowed.
+BEST_EFFORT = os.environ.get("SOAK_BEST_EFFORT") == "1"
 
 def runs(stamps, period_ns):
     """Consecutive stamps (no more than 1.5 periods apart) as [first, last, count] runs."""
@@ -59,7 +63,8 @@ def compare(bag_stamps, rx, victim, period_ns, t_first):
     extra = np.setdiff1d(rx, bag)
     out.update(before_first_received=int((bag < first).sum()), bag_from_first=int(from_first.size),
                missing_in_subscriber=int(missing.size), not_in_bag=int(extra.size),
-               equal=bool(from_first.size == rx.size and missing.size == 0 and extra.size == 0))
+               equal=bool(from_first.size == rx.size and missing.size == 0 and extra.size == 0),
+               received_fraction=float(rx.size / from_first.size) if from_first.size else 0.0)
     for name, s in (("missing", missing), ("not_in_bag", extra)):
         if s.size:
             phases = victim_phases(s, victim)
@@ -162,8 +167,10 @@ def main():
         ("setpoints outside the URDF limits = 0",
          tr["outside_limits"] == 0 and tr["name_mismatches"] == 0 and tr["count"] > 0),
         ("largest per-tick change <= 1 of the velocity limit", tr["max_change_fraction"] <= 1.0),
-        ("bag /joint_trajectory = received (from the first received stamp)",
-         cmp_traj.get("equal", False)),
+        (("bag /joint_trajectory holds every received stamp, received >= 99 % of the bag (best-effort)"
+          if BEST_EFFORT else "bag /joint_trajectory = received (from the first received stamp)"),
+         (cmp_traj.get("not_in_bag") == 0 and cmp_traj.get("received_fraction", 0.0) >= 0.99)
+         if BEST_EFFORT else cmp_traj.get("equal", False)),
         ("node exit 0 after SIGINT", args.node_exit == 0),
         ("every bad request refused, naming its field",
          bad["sent"] > 0 and bad["refused"] == bad["sent"] and not bad["not_naming_field"]),
