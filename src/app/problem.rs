@@ -3,8 +3,9 @@
 //! kinematics), a spline gait, and a dense evaluation of the paper's cost and constraints.
 //!
 //! The cost is the periodic gait's. The constraints are also checked, more coarsely, on the walk
-//! from the stand and back (the weight shift, the first step, a closing step and the settle), which
-//! interpolate between the gait's states and can break a bound the cycle keeps; and every bound is
+//! from the stand and back (the weight shift, the first step, and every closing step a stop can
+//! take with its settle), which interpolate between the gait's states and can break a bound the
+//! cycle keeps; and every bound is
 //! kept [`SEARCH_MARGIN`] inside, so the optimum, pushed against its active bounds at the sampled
 //! instants, still passes the node's check of the whole walk at 1 kHz against the bounds
 //! themselves (without the margin a default run's best gait broke the torque limit by 3e-7 N m
@@ -33,8 +34,17 @@ impl Scored for Evaluation {
 /// The fraction of every bound the search keeps clear (see the module docs).
 pub const SEARCH_MARGIN: f64 = 0.01;
 
-/// Steps of the walk whose start and stop transitions are checked (the stop follows step 2).
-const WALK_CHECK_STEPS: i64 = 2;
+/// The closing steps of the stops the walk check samples, in the order it samples them.
+///
+/// A `/walk false` closes the walk with the first step whose toe-off is still ahead, never the
+/// first step ([`Walk::next_stop_step`]): with step 1 if it comes before step 1's toe-off, else
+/// with a later one. A stop with step `n` starts from the periodic gait's state at that toe-off
+/// (the walk is the periodic gait from the first heel strike on) and settles over footprint `n`,
+/// so it depends on `n` only through which foot stands (the parity of `n`) and a forward shift by
+/// whole step lengths, which no constraint sees. Steps 1 (right foot standing) and 2 (left) are
+/// therefore every stop a user can cause. Step 2 comes first: it is sampled in one pass with the
+/// start, so a candidate refused there keeps the penalty that pass gives.
+const STOP_STEPS: [i64; 2] = [2, 1];
 
 /// Sampling interval of the walk check, s (or the cycle's own, when that is coarser: the paper's
 /// s_n = 10 per gait would otherwise spend most of its time on the walk).
@@ -141,7 +151,9 @@ impl GaitProblem {
     }
 
     /// The constraints on the walk's transitions: from the stand through the first step, and
-    /// from the closing step through the settle, every `WALK_CHECK_DT_S` (or the cycle's interval).
+    /// for each of [`STOP_STEPS`] from the closing step's toe-off through the settle, every
+    /// `WALK_CHECK_DT_S` (or the cycle's interval). The first stop that breaks a constraint
+    /// gives the violations; none: no violations.
     fn walk_violations(&self, plan: GaitPlan, s: &mut EvalScratch) -> Violations {
         let plan = Arc::new(plan);
         let shift = shift_duration(&plan);
@@ -150,23 +162,29 @@ impl GaitProblem {
             bad_samples: 1,
             ..Default::default()
         };
-        let Ok(mut m) = Walk::new(plan.clone(), 0.0, shift) else {
+        let Ok(mut m) = Walk::new(plan, 0.0, shift) else {
             return ik_failed;
         };
-        if m.stop_at(WALK_CHECK_STEPS).is_err() {
-            return ik_failed;
-        }
-        let end = m.end_time().unwrap_or(0.0);
         let start_end = shift + self.spec.single_support_s();
-        let stop_start = shift + WALK_CHECK_STEPS as f64 * self.spec.step_period_s;
         let dt = WALK_CHECK_DT_S
             .max(self.spec.step_period_s / f64::from(self.settings.samples_per_step.max(1)));
         let span = |a: f64, b: f64| {
             let n = ((b - a) / dt).ceil().max(1.0) as usize;
             (0..=n).map(move |k| a + (b - a) * k as f64 / n as f64)
         };
-        let times = span(0.0, start_end).chain(span(stop_start, end));
-        constraints_at(&m, &self.settings, s, times)
+        for (k, &n) in STOP_STEPS.iter().enumerate() {
+            if m.stop_at(n).is_err() {
+                return ik_failed;
+            }
+            let stop_start = shift + n as f64 * self.spec.step_period_s;
+            let stop = span(stop_start, m.end_time().unwrap_or(0.0));
+            let start = (k == 0).then(|| span(0.0, start_end)).into_iter().flatten();
+            let v = constraints_at(&m, &self.settings, s, start.chain(stop));
+            if v.bad_samples > 0 || v.ik_failures > 0 {
+                return v;
+            }
+        }
+        Violations::default()
     }
 }
 
@@ -218,5 +236,174 @@ impl Problem for GaitProblem {
             }
         }
         e
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::app::pipeline::{context_for, embedded_urdf, optimize};
+    use crate::gait::evaluate::{SampleRecord, record};
+    use crate::model::Robot;
+    use crate::optim::Silent;
+
+    /// A feasible gait of the embedded robot (a short seeded run) and its problem's settings.
+    fn feasible_gait() -> (Params, Arc<GaitPlan>) {
+        let mut params = Params::default();
+        params.optimizer.iterations = 10;
+        params.optimizer.threads = 1;
+        params.optimizer.seed = 3;
+        let ctx = context_for(&params).expect("the embedded robot");
+        let problem = GaitProblem::from_params(ctx, &params, None).expect("problem");
+        let out = optimize(&params, &problem, &mut Silent).expect("run");
+        assert!(out.file.evaluation.feasible, "{:?}", out.file.evaluation);
+        (params, Arc::new(out.plan))
+    }
+
+    /// The walk of `plan` closing with step `n`, sampled at 1 kHz from just after that step's
+    /// toe-off (the instant itself is a phase boundary, which rounding puts on either side) to
+    /// the stand.
+    fn stop_records(plan: &Arc<GaitPlan>, settings: &CostSettings, n: i64) -> Vec<SampleRecord> {
+        let shift = shift_duration(plan);
+        let mut m = Walk::new(plan.clone(), 0.0, shift).expect("start");
+        m.stop_at(n).expect("stop");
+        let from = shift + n as f64 * plan.spec().step_period_s + 0.5e-3;
+        let count = ((m.end_time().expect("end") - from) / 1e-3) as usize + 1;
+        record(&m, settings, from, count, 1e-3).1
+    }
+
+    /// The lowest angle or servo command of joint `j` over `records`.
+    fn lowest(records: &[SampleRecord], j: usize) -> f64 {
+        records
+            .iter()
+            .map(|r| r.sample.q[j].min(r.command[j]))
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// The embedded robot with the lower limit of `joint` set to `lower`.
+    fn with_lower_limit(joint: &str, lower: f64) -> Robot {
+        let text = embedded_urdf("robo_erectus").expect("embedded");
+        let at = text
+            .find(&format!("<joint name=\"{joint}\""))
+            .expect("the joint");
+        let limit = at + text[at..].find("lower=\"").expect("its limit") + "lower=\"".len();
+        let end = limit + text[limit..].find('"').expect("closing quote");
+        let urdf = format!("{}{lower}{}", &text[..limit], &text[end..]);
+        Robot::from_urdf_str(&urdf).expect("the edited URDF")
+    }
+
+    /// A stop of either parity is checked: a robot whose left ankle may not pitch as far down as
+    /// the stop with step 1 takes it (the left sole lands beside the standing right foot there)
+    /// but as far as everything else goes (the cycle, the start, the stop with step 2): that
+    /// stop alone breaks the bound, and the candidate is refused.
+    #[test]
+    fn a_stop_with_step_1_that_breaks_a_bound_refuses_the_candidate() {
+        let (params, plan) = feasible_gait();
+        let ctx = plan.context().clone();
+        let j = ctx
+            .robot
+            .joint_names()
+            .iter()
+            .position(|n| n == "left_ankle_pitch")
+            .expect("left_ankle_pitch");
+        let settings = CostSettings {
+            constraint_margin: SEARCH_MARGIN,
+            ..params.cost
+        };
+        let spec = *plan.spec();
+        let dt = 1e-3;
+        let cycle = record(
+            &*plan,
+            &settings,
+            0.0,
+            (2.0 * spec.step_period_s / dt) as usize,
+            dt,
+        )
+        .1;
+        let walk = Walk::new(plan.clone(), 0.0, shift_duration(&plan)).expect("start");
+        let start_end = shift_duration(&plan) + spec.single_support_s();
+        let start = record(&walk, &settings, 0.0, (start_end / dt) as usize + 1, dt).1;
+        let elsewhere = lowest(&cycle, j)
+            .min(lowest(&start, j))
+            .min(lowest(&stop_records(&plan, &settings, 2), j));
+        let in_stop_1 = lowest(&stop_records(&plan, &settings, 1), j);
+        assert!(
+            in_stop_1 < elsewhere - 0.02,
+            "the stop with step 1 takes left_ankle_pitch to {in_stop_1} rad, not clearly below \
+             {elsewhere} rad elsewhere: choose another joint for this test"
+        );
+        let bound = 0.5 * (in_stop_1 + elsewhere);
+        let robot = Arc::new(with_lower_limit("left_ankle_pitch", bound));
+        let strict = Arc::new(
+            GaitContext::standing(
+                robot.clone(),
+                &params.roles(&robot),
+                params.stand.pelvis_drop_m,
+            )
+            .expect("context"),
+        );
+        let problem = |ctx: &Arc<GaitContext>| {
+            GaitProblem::new(
+                ctx.clone(),
+                spec,
+                params.cost,
+                plan.key_poses().clone(),
+                params.optimizer.search_radius_rad,
+            )
+        };
+        let (normal, tight) = (problem(&ctx), problem(&strict));
+        let mut scratch = normal.scratch();
+        let accepted = normal.evaluate(normal.initial(), &mut scratch);
+        assert!(accepted.feasible, "{accepted:?}");
+
+        // The cycle, the start and the stop with step 2 keep the tighter bound ...
+        let tight_plan = Arc::new(tight.plan(tight.initial()).expect("plan"));
+        let mut s = EvalScratch::new(&tight_plan);
+        let cycle = evaluate(&tight_plan, &settings, &mut s, None);
+        assert!(cycle.feasible, "{cycle:?}");
+        let mut m = Walk::new(tight_plan.clone(), 0.0, shift_duration(&tight_plan)).expect("walk");
+        m.stop_at(2).expect("stop");
+        let end = m.end_time().expect("end");
+        let stop_2_start = shift_duration(&tight_plan) + 2.0 * spec.step_period_s;
+        let times = (0..=(start_end / dt) as usize)
+            .map(|k| k as f64 * dt)
+            .chain(
+                (0..=((end - stop_2_start) / dt) as usize).map(|k| stop_2_start + k as f64 * dt),
+            );
+        let v = constraints_at(&m, &settings, &mut s, times);
+        assert_eq!(v.bad_samples, 0, "{v:?}");
+
+        // ... so only the stop with step 1 refuses the candidate, by that joint's bound.
+        let mut scratch = tight.scratch();
+        let refused = tight.evaluate(tight.initial(), &mut scratch);
+        assert!(!refused.feasible, "{refused:?}");
+        assert!(refused.violations.joint_position_rad > 0.0, "{refused:?}");
+        assert!(refused.cost >= PENALTY, "{}", refused.cost);
+    }
+
+    /// The claim behind [`STOP_STEPS`]: the stops with steps 3 and 4 are those with steps 1 and 2
+    /// moved forward by two step lengths, sample for sample (angles, speeds, torques, ZMP margin).
+    #[test]
+    fn stops_two_steps_apart_are_the_same_motion() {
+        let (params, plan) = feasible_gait();
+        let two_steps = 2.0 * plan.spec().step_length_m;
+        for n in [1, 2] {
+            let a = stop_records(&plan, &params.cost, n);
+            let b = stop_records(&plan, &params.cost, n + 2);
+            assert_eq!(a.len(), b.len());
+            let mut worst: f64 = 0.0;
+            for (x, y) in a.iter().zip(&b) {
+                let pairs = x.sample.q.iter().zip(&y.sample.q);
+                let pairs = pairs.chain(x.sample.qd.iter().zip(&y.sample.qd));
+                let pairs = pairs.chain(x.tau.iter().zip(&y.tau));
+                for (u, v) in pairs {
+                    worst = worst.max((u - v).abs());
+                }
+                worst = worst.max((x.margin - y.margin).abs());
+                let dx = y.sample.base.pose.pos.x - x.sample.base.pose.pos.x;
+                worst = worst.max((dx - two_steps).abs());
+            }
+            assert!(worst < 1e-6, "stop with step {n} vs {}: {worst}", n + 2);
+        }
     }
 }
