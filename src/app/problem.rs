@@ -244,6 +244,7 @@ mod tests {
     use super::*;
     use crate::app::pipeline::{context_for, embedded_urdf, optimize};
     use crate::gait::evaluate::{SampleRecord, record};
+    use crate::gait::walker::{CHECK_STEPS, check_walk, check_walk_stops};
     use crate::model::Robot;
     use crate::optim::Silent;
 
@@ -379,6 +380,14 @@ mod tests {
         assert!(!refused.feasible, "{refused:?}");
         assert!(refused.violations.joint_position_rad > 0.0, "{refused:?}");
         assert!(refused.cost >= PENALTY, "{}", refused.cost);
+
+        // The node's check before it accepts a gait (1 kHz, the whole walk) refuses it too: the
+        // single stop after CHECK_STEPS would have let it through.
+        let one_stop = check_walk(&tight_plan, &params.cost, CHECK_STEPS);
+        assert_eq!(one_stop.violations.joint_position_rad, 0.0, "{one_stop:?}");
+        let all = check_walk_stops(&tight_plan, &params.cost);
+        assert!(!all.feasible, "{all:?}");
+        assert!(all.violations.joint_position_rad > 0.0, "{all:?}");
     }
 
     /// The claim behind [`STOP_STEPS`]: the stops with steps 3 and 4 are those with steps 1 and 2

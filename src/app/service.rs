@@ -6,7 +6,7 @@
 use super::params::{ParamError, Params};
 use super::pipeline::optimize_within;
 use super::problem::GaitProblem;
-use crate::gait::walker::{CHECK_STEPS, check_walk};
+use crate::gait::walker::check_walk_stops;
 use crate::gait::{GaitContext, GaitPlan, GaitSpec, KeyPoses};
 use crate::msgs::{OptimizeGaitRequest, OptimizeGaitResponse};
 use crate::optim::Silent;
@@ -139,7 +139,7 @@ impl GaitService {
         };
         let plan = Arc::new(out.plan);
         let e = &out.file.evaluation;
-        let walk = check_walk(&plan, &p.cost, CHECK_STEPS);
+        let walk = check_walk_stops(&plan, &p.cost);
         let feasible = e.feasible && walk.feasible;
         let budget_note = if out.timed_out {
             format!(

@@ -63,6 +63,26 @@ const GIVE_STEP_S: f64 = 0.001;
 /// Steps of the walk checked before a gait is accepted.
 pub const CHECK_STEPS: i64 = 4;
 
+/// The stops a gait's whole walk is checked with before the node accepts it: a `/walk false` can
+/// close the walk with any step but the first, and a stop with step n differs from the one with
+/// step n - 2 only by two step lengths forward (the same motion over other footprints), so the
+/// stops with steps 1 (right foot standing) and 2 (left) are every stop there is; and the stop
+/// after [`CHECK_STEPS`], which also walks the periodic gait for a while.
+pub const CHECK_STOPS: [i64; 3] = [1, 2, CHECK_STEPS];
+
+/// [`check_walk`] with each of [`CHECK_STOPS`]: the first walk that breaks a constraint, or the
+/// last one when none does.
+pub fn check_walk_stops(plan: &Arc<GaitPlan>, settings: &CostSettings) -> Evaluation {
+    let mut last = Evaluation::default();
+    for steps in CHECK_STOPS {
+        last = check_walk(plan, settings, steps);
+        if !last.feasible {
+            break;
+        }
+    }
+    last
+}
+
 /// Duration of the start and stop weight shifts for a gait, s.
 pub fn shift_duration(plan: &GaitPlan) -> f64 {
     (2.0 * plan.spec().step_period_s).max(1.0)
