@@ -94,19 +94,63 @@ impl Listener {
     }
 }
 
-/// How late a plain sleeping thread of this process wakes at 1 kHz (ms: p50, p99, max): the
-/// machine's own contribution, for the failure message.
-fn machine_latency_ms() -> (f64, f64, f64) {
-    let t0 = Instant::now();
-    let mut late: Vec<f64> = (1..=1000u32)
-        .map(|k| {
-            let due = t0 + Duration::from_millis(u64::from(k));
-            std::thread::sleep(due.saturating_duration_since(Instant::now()));
-            Instant::now().saturating_duration_since(due).as_secs_f64() * 1e3
-        })
-        .collect();
-    late.sort_by(f64::total_cmp);
-    (late[500], late[990], late[999])
+/// What this machine lets a bare periodic thread do while a rate test runs: a SCHED_FIFO
+/// sleeper at the node's servo priority (50; normal priority if that is refused), sleeping to
+/// absolute deadlines at the node's rate and skipping the ticks it wakes too late for, exactly as
+/// the servo loop does. The node can do no better than this; how much worse it does is what the
+/// rate tests judge.
+#[derive(Debug)]
+struct Baseline {
+    /// Ticks the sleeper made of those due.
+    made: u64,
+    /// Ticks due over its run.
+    due: u64,
+    /// It ran at SCHED_FIFO.
+    fifo: bool,
+    /// Its wake-up lateness, ms: p99 and max.
+    late_p99_ms: f64,
+    late_max_ms: f64,
+}
+
+impl Baseline {
+    /// The share of due ticks it made.
+    fn fraction(&self) -> f64 {
+        self.made as f64 / self.due as f64
+    }
+}
+
+/// Run the [`Baseline`] sleeper at `rate` for `secs` on a thread of its own.
+fn baseline(rate: f64, secs: f64) -> std::thread::JoinHandle<Baseline> {
+    std::thread::spawn(move || {
+        let param = libc::sched_param { sched_priority: 50 };
+        // SAFETY: this thread, and `param` outlives the call.
+        let fifo = unsafe {
+            libc::pthread_setschedparam(libc::pthread_self(), libc::SCHED_FIFO, &param) == 0
+        };
+        let period = Duration::from_secs_f64(1.0 / rate);
+        let due = (rate * secs).round() as u64;
+        let start = Instant::now();
+        let (mut k, mut made) = (0_u64, 0_u64);
+        let mut late = Vec::with_capacity(due as usize);
+        while k < due {
+            let at = start + period * k as u32;
+            std::thread::sleep(at.saturating_duration_since(Instant::now()));
+            let l = Instant::now().saturating_duration_since(at);
+            late.push(l.as_secs_f64() * 1e3);
+            // Too late for this tick: skip to the latest one due, as the servo loop does.
+            k += (l.as_nanos() / period.as_nanos()) as u64 + 1;
+            made += 1;
+        }
+        late.sort_by(f64::total_cmp);
+        let q = |p: f64| late[((late.len() - 1) as f64 * p) as usize];
+        Baseline {
+            made,
+            due,
+            fifo,
+            late_p99_ms: q(0.99),
+            late_max_ms: q(1.0),
+        }
+    })
 }
 
 /// What a listener report must show whatever the machine's load: all joints in URDF order, every
@@ -157,31 +201,60 @@ fn check_content(v: &Value, points: u64) {
     );
 }
 
-/// Both streams at `rate` within 1 % over the window, counted on arrival and from the stamps.
-/// On failure the message carries the report, the node's log and how late a plain sleeping
-/// thread wakes on this machine right now.
-fn check_rates(v: &Value, rate: f64, node_log: &str) {
+/// Both streams at `rate` over the window, counted on arrival and from the stamps, against what
+/// this machine's own periodic thread made in the same run ([`Baseline`]): at most 1 % over the
+/// rate, and a share of the due ticks at most [`BEHIND_BASELINE`] below the sleeper's. On failure
+/// the message carries the report, the node's log and the baseline.
+/// How far (share of the due ticks) the node's stream may fall behind the bare sleeper. At
+/// 100 Hz both make every tick here; at 1 kHz the node made 0 to 0.96 points fewer than the
+/// sleeper over five runs on this 2-core VM (its servo thread shares the cores with the DDS
+/// threads and the Python subscriber), so 1 point would fail by chance; 2 points still catch a
+/// node that loses one tick in fifty more than the machine makes it.
+const BEHIND_BASELINE: f64 = 0.02;
+
+fn check_rates(v: &Value, rate: f64, node_log: &str, base: &Baseline) {
     let context = || {
-        let (p50, p99, max) = machine_latency_ms();
         format!(
-            "\nreport: {v}\nnode stderr: {node_log}\nthis machine's sleep lateness at 1 kHz \
-             (nothing else of the test running): p50 {p50:.3} ms, p99 {p99:.3} ms, max {max:.3} ms"
+            "\nreport: {v}\nnode stderr: {node_log}\nthis machine's {} sleeper at {rate} Hz in the \
+             same run: {} of {} ticks ({:.2} %), lateness p99 {:.3} ms, max {:.3} ms",
+            if base.fifo {
+                "SCHED_FIFO"
+            } else {
+                "normal-priority"
+            },
+            base.made,
+            base.due,
+            100.0 * base.fraction(),
+            base.late_p99_ms,
+            base.late_max_ms
         )
     };
     let window = v["window_s"].as_f64().expect("window");
     let want = rate * window;
+    let floor = base.fraction() - BEHIND_BASELINE;
+    eprintln!(
+        "baseline at {rate} Hz: {:.2} % of the ticks (fifo {}), so the node needs {:.2} %",
+        100.0 * base.fraction(),
+        base.fifo,
+        100.0 * floor
+    );
     for topic in ["trajectory", "zmp"] {
         let t = &v[topic];
         let count = t["count"].as_f64().expect("count");
+        let stamp_rate = t["stamp_rate_hz"].as_f64().expect("stamp rate");
+        eprintln!(
+            "{topic}: {count} of {want} in {window} s ({:.2} %), stamps at {stamp_rate:.2} Hz",
+            100.0 * count / want
+        );
         assert!(
-            (count - want).abs() <= 0.01 * want,
-            "{topic}: {count} messages in {window} s, want {want} within 1 %{}",
+            count <= 1.01 * want && count / want >= floor,
+            "{topic}: {count} messages in {window} s, want {want}, at most 2 points below the \
+             sleeper's share{}",
             context()
         );
-        let stamp_rate = t["stamp_rate_hz"].as_f64().expect("stamp rate");
         assert!(
-            (stamp_rate - rate).abs() <= 0.01 * rate,
-            "{topic}: stamps at {stamp_rate} Hz, want {rate} within 1 %{}",
+            stamp_rate <= 1.01 * rate && stamp_rate / rate >= floor,
+            "{topic}: stamps at {stamp_rate} Hz, want {rate}, at most 2 points below the sleeper's share{}",
             context()
         );
     }
@@ -227,7 +300,7 @@ fn sigint_and_sigterm_exit_zero_within_a_second() {
 }
 
 #[test]
-#[ignore = "issue 4: this VM is descheduled 10-40 ms at random, so the 1 % rate bound cannot hold here (measured 489/500 at 100 Hz, 4576/5000 at 1 kHz); run with --ignored on real hardware"]
+#[ignore = "needs the peers: bash tests/run_all.sh"]
 fn stream_at_100_hz_with_cyclone_services_then_sigterm() {
     let _one = serial();
     with_timeout(Duration::from_secs(90), || {
@@ -239,6 +312,8 @@ fn stream_at_100_hz_with_cyclone_services_then_sigterm() {
         let domain = free_domain(NODE_DOMAINS);
         let node = node(domain, &params, &dir);
         let mut listener = listen(domain, 100.0, &dir);
+        // Over the listener's discovery, warm-up second and 5 s window.
+        let base = baseline(100.0, 8.0);
         // Inside the measured window: the services must not disturb the stream.
         std::thread::sleep(Duration::from_secs(3));
         let call = |args: &[&str], name: &str| {
@@ -268,23 +343,34 @@ fn stream_at_100_hz_with_cyclone_services_then_sigterm() {
             node.stderr()
         );
         let log = stop(node, libc::SIGTERM);
-        check_rates(&report, 100.0, &log);
+        check_rates(&report, 100.0, &log, &base.join().expect("baseline"));
     });
 }
 
 #[test]
-#[ignore = "issue 4: this VM is descheduled 10-40 ms at random, so the 1 % rate bound cannot hold here (measured 489/500 at 100 Hz, 4576/5000 at 1 kHz); run with --ignored on real hardware"]
+#[ignore = "needs the peers: bash tests/run_all.sh"]
 fn stream_at_1_khz_then_enhanced_call_then_sigint() {
     let _one = serial();
     with_timeout(Duration::from_secs(90), || {
         let dir = TempDir::new("1k");
         let params = dir.file(
             "params.yaml",
-            &node_params("      servo_rate_hz: 1000\n      lookahead_points: 2\n"),
+            // Reliable here (auto is best-effort at 1 kHz), so that the count measures the node,
+            // not what a best-effort Python reader drops; no subscriber stalls in this test.
+            &node_params(
+                "      servo_rate_hz: 1000\n      lookahead_points: 2\n      \
+                 stream_reliability: reliable\n",
+            ),
         );
         let domain = free_domain(NODE_DOMAINS);
         let node = node(domain, &params, &dir);
-        let report = listen(domain, 1000.0, &dir).json(Duration::from_secs(40), Some(&node));
+        let listener = Listener {
+            best_effort: false,
+            ..Listener::new(1000.0)
+        };
+        let mut listener = listener.start(domain, &dir, "listen");
+        let base = baseline(1000.0, 8.0);
+        let report = listener.json(Duration::from_secs(40), Some(&node));
         check_content(&report, 2);
         let call = |data: &str, name: &str| {
             let mut cmd = Command::new(BIN);
@@ -306,7 +392,7 @@ fn stream_at_1_khz_then_enhanced_call_then_sigint() {
         assert!(out.contains("success: false"), "{out}");
         assert!(err.contains(NO_GAIT), "{err}");
         let log = stop(node, libc::SIGINT);
-        check_rates(&report, 1000.0, &log);
+        check_rates(&report, 1000.0, &log, &base.join().expect("baseline"));
     });
 }
 

@@ -17,12 +17,10 @@ figures="${CARGO_TARGET_DIR:-target}/tmp/simulate-figures.txt"
 rm -f "$figures"
 # Every test target with the ignored tests too: the tests that need the peers are
 # `#[ignore = "needs the peers: bash tests/run_all.sh"]`, so that a plain `cargo test` passes
-# without them, and run here. Left out: the two rate tests of tests/node_dds.rs, ignored because
-# this VM cannot hold their 1 % bound (issue 4). Criterion takes no --skip, so the benches (run
-# once each, as tests) are a second command; together the two cover `--all-targets`.
-cargo test --lib --bins --tests --examples -- --include-ignored \
-    --skip stream_at_100_hz_with_cyclone_services_then_sigterm \
-    --skip stream_at_1_khz_then_enhanced_call_then_sigint
+# without them, and run here, all of them (the stream-rate tests judge the node against a
+# periodic thread of this machine measured in the same run). The benches (run once each, as
+# tests) are a second command; together the two cover `--all-targets`.
+cargo test --lib --bins --tests --examples -- --include-ignored
 cargo test --benches
 # The MuJoCo walks' figures (tests/simulate.rs), which cargo does not show for passing tests.
 if [[ -f "$figures" ]]; then
