@@ -293,6 +293,38 @@ fn torques_are_continuous_through_phase_changes() {
     );
 }
 
+/// The streaming tick of the walks below, s.
+const TICK_S: f64 = 0.001;
+
+/// Stream `w` (walking) tick by tick from `t0` as the servo loop does: update, then sample into
+/// `sp` and hand it to `each`; ask to stop at the first tick after `stop_at`, and go on until the
+/// walker stands again (within 30 s, or the test fails). Returns the time it stood.
+fn walk_at_1_khz(
+    w: &mut Walker,
+    t0: f64,
+    stop_at: f64,
+    sp: &mut Setpoint,
+    mut each: impl FnMut(f64, &Setpoint),
+) -> f64 {
+    let mut t = t0;
+    let mut stopped = false;
+    while t < 30.0 {
+        t += TICK_S;
+        w.update(t).expect("update");
+        if !stopped && t > stop_at {
+            w.request_walk(false, t).expect("stop");
+            stopped = true;
+        }
+        assert!(w.sample(t, sp), "a setpoint at {t}");
+        each(t, sp);
+        if stopped && w.state() == WalkState::Standing {
+            break;
+        }
+    }
+    assert_eq!(w.state(), WalkState::Standing, "the walk did not end");
+    t
+}
+
 /// With the servo model the walker streams commands, not bare angles: standing, each joint is
 /// commanded past the stand pose by the servo's give under the stand's load (the knees carry the
 /// weight on bent legs, so theirs is clearly non-zero, and below the servo's band), and the
@@ -335,17 +367,9 @@ fn walker_streams_servo_commands_continuously() {
     w.apply(p.clone(), true, 1.0).expect("apply");
     let mut last = sp.positions.clone();
     let mut worst: f64 = 0.0;
-    let mut t = 1.0;
     let limits: Vec<_> = ctx.robot.joints().iter().map(|j| j.limits).collect();
-    let mut stopped = false;
-    while t < 30.0 {
-        t += 0.001;
-        w.update(t).expect("update");
-        if !stopped && t > 1.0 + shift_duration(&p) + 3.0 * p.spec().step_period_s {
-            w.request_walk(false, t).expect("stop");
-            stopped = true;
-        }
-        assert!(w.sample(t, &mut sp), "a setpoint");
+    let stop_at = 1.0 + shift_duration(&p) + 3.0 * p.spec().step_period_s;
+    let t = walk_at_1_khz(&mut w, 1.0, stop_at, &mut sp, |t, sp| {
         for (j, l) in limits.iter().enumerate() {
             worst = worst.max((sp.positions[j] - last[j]).abs());
             assert!(
@@ -355,11 +379,7 @@ fn walker_streams_servo_commands_continuously() {
             );
         }
         last.copy_from_slice(&sp.positions);
-        if stopped && w.state() == WalkState::Standing {
-            break;
-        }
-    }
-    assert_eq!(w.state(), WalkState::Standing, "the walk did not end");
+    });
     assert!(
         worst < 0.01,
         "a command jumps by {worst} rad in 1 ms (the servo band is {} rad)",
@@ -444,30 +464,16 @@ fn commands_change_per_tick_within_the_velocity_limits() {
     let limits: Vec<_> = ctx.robot.joints().iter().map(|j| j.limits).collect();
     let mut last = sp.positions.clone();
     let (mut worst, mut at, mut joint) = (0.0_f64, 0.0, 0);
-    let dt = 0.001;
-    let mut t = 0.0;
     let stop_at = shift_duration(&p) + 5.5 * p.spec().step_period_s;
-    let mut stopped = false;
-    while t < 30.0 {
-        t += dt;
-        w.update(t).expect("update");
-        if !stopped && t > stop_at {
-            w.request_walk(false, t).expect("stop");
-            stopped = true;
-        }
-        assert!(w.sample(t, &mut sp), "a setpoint at {t}");
+    walk_at_1_khz(&mut w, 0.0, stop_at, &mut sp, |t, sp| {
         for (j, l) in limits.iter().enumerate() {
-            let r = (sp.positions[j] - last[j]).abs() / (l.velocity * dt);
+            let r = (sp.positions[j] - last[j]).abs() / (l.velocity * TICK_S);
             if r > worst {
                 (worst, at, joint) = (r, t, j);
             }
         }
         last.copy_from_slice(&sp.positions);
-        if stopped && w.state() == WalkState::Standing {
-            break;
-        }
-    }
-    assert_eq!(w.state(), WalkState::Standing, "the walk did not end");
+    });
     assert!(
         worst < 0.9,
         "joint {} moves {worst:.3} of its velocity limit in one tick at {at:.3} s",
