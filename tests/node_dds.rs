@@ -356,6 +356,13 @@ fn bad_input_exits_non_zero_with_one_clear_line() {
                 env: vec![("ROS_DOMAIN_ID", "300")],
                 ..Case::new(vec!["node".into()], "ROS_DOMAIN_ID")
             },
+            Case {
+                env: vec![("RE_GAIT_OPTIMIZER_PRIORITY", "fifo")],
+                ..Case::new(
+                    vec!["node".into()],
+                    "RE_GAIT_OPTIMIZER_PRIORITY = \"fifo\": must be idle, nice or normal",
+                )
+            },
         ];
         for c in &cases {
             let a: Vec<&str> = c.args.iter().map(String::as_str).collect();

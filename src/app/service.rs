@@ -1,11 +1,14 @@
 //! What the node's `/optimize_gait` does, without the node: it maps a request onto the parameters
 //! (0 or false: keep the configured value), validates it, optimises, checks the result over a
 //! whole walk (standing, start, steps, stop), and, with `apply`, hands back the plan to stream. An
-//! infeasible gait is reported, never handed back.
+//! infeasible gait is reported, never handed back. The work runs on a thread of its own at the
+//! lowest priority (nice 19 by default, see [`GaitService::with_priority`]), with the
+//! evaluation workers it starts, so that it only takes the CPU the stream leaves.
 
 use super::params::{ParamError, Params};
 use super::pipeline::optimize_within;
 use super::problem::GaitProblem;
+use crate::exec::{self, Priority};
 use crate::gait::walker::{CHECK_STEPS, check_walk};
 use crate::gait::{GaitContext, GaitPlan, GaitSpec, KeyPoses};
 use crate::msgs::{OptimizeGaitRequest, OptimizeGaitResponse};
@@ -84,12 +87,26 @@ impl ServiceOutcome {
     }
 }
 
-/// The service's optimiser for one robot context: the configured parameters, and the last
-/// feasible optimum, which a request with the same step parameters starts from.
+/// The name of the thread an optimisation runs on (its evaluation workers inherit it, as they
+/// inherit its priority): at most 15 bytes, the kernel's limit.
+pub const OPTIMISE_THREAD: &str = "re_gait search";
+
+/// The priority an optimisation runs at unless [`GaitService::with_priority`] says otherwise.
+/// Nice 19 rather than `SCHED_IDLE`: on the shared 2-core machine (benches/optimizer_priority.sh,
+/// README "Benchmarks") the two left a subscriber the same longest gaps when it was quiet, but
+/// under other programs' load `SCHED_IDLE` let the node's own stamps and the subscriber's arrivals
+/// slip further (an idle thread, starved by that load, may hold a lock the other threads of the
+/// process wait for; nice 19 still gets a small share and lets go sooner).
+pub const DEFAULT_PRIORITY: Priority = Priority::Nice19;
+
+/// The service's optimiser for one robot context: the configured parameters, the last feasible
+/// optimum, which a request with the same step parameters starts from, and the priority its work
+/// runs at.
 pub struct GaitService {
     params: Params,
     ctx: Arc<GaitContext>,
     current: Option<(GaitSpec, KeyPoses)>,
+    priority: Priority,
 }
 
 impl GaitService {
@@ -99,7 +116,18 @@ impl GaitService {
             params,
             ctx,
             current: None,
+            priority: DEFAULT_PRIORITY,
         }
+    }
+
+    /// The service with its work run at `priority` (default [`DEFAULT_PRIORITY`]).
+    pub fn with_priority(self, priority: Priority) -> GaitService {
+        GaitService { priority, ..self }
+    }
+
+    /// The priority an optimisation runs at.
+    pub fn priority(&self) -> Priority {
+        self.priority
     }
 
     /// The configured parameters (a request's zero fields keep these).
@@ -107,8 +135,18 @@ impl GaitService {
         &self.params
     }
 
-    /// Answer `r`.
+    /// Answer `r`, working on a thread [`OPTIMISE_THREAD`] at the service's priority (the caller
+    /// waits, at its own).
     pub fn optimise(&mut self, r: &OptimizeGaitRequest) -> ServiceOutcome {
+        let priority = self.priority;
+        exec::run_at(priority, OPTIMISE_THREAD, || self.optimise_here(r)).unwrap_or_else(|e| {
+            ServiceOutcome::answer(OptimizeGaitResponse::refused(format!(
+                "cannot start the optimiser's thread at {priority:?} priority: {e}"
+            )))
+        })
+    }
+
+    fn optimise_here(&mut self, r: &OptimizeGaitRequest) -> ServiceOutcome {
         let p = match request_params(&self.params, r) {
             Ok(p) => p,
             Err(m) => return ServiceOutcome::answer(OptimizeGaitResponse::refused(m)),
@@ -193,6 +231,90 @@ impl GaitService {
 mod tests {
     use super::*;
     use crate::app::pipeline::context_for;
+
+    /// The scheduling policy and nice value of each thread of this process whose name is
+    /// `name`, by thread id, read from `/proc/self/task/<tid>/stat` (fields 41 and 19).
+    fn threads_named(name: &str) -> Vec<(u64, i64, i64)> {
+        let Ok(tasks) = std::fs::read_dir("/proc/self/task") else {
+            return Vec::new();
+        };
+        let mut out = Vec::new();
+        for task in tasks.flatten() {
+            let dir = task.path();
+            let comm = std::fs::read_to_string(dir.join("comm")).unwrap_or_default();
+            let stat = std::fs::read_to_string(dir.join("stat")).unwrap_or_default();
+            let (Some(tid), true) = (
+                task.file_name().to_str().and_then(|t| t.parse().ok()),
+                comm.trim_end() == name,
+            ) else {
+                continue;
+            };
+            // The fields after the name in parentheses, from field 3 (the state) on.
+            let Some(rest) = stat.rfind(')').map(|i| &stat[i + 2..]) else {
+                continue;
+            };
+            let fields: Vec<&str> = rest.split(' ').collect();
+            let field = |k: usize| fields.get(k - 3).and_then(|f| f.parse().ok());
+            if let (Some(nice), Some(policy)) = (field(19), field(41)) {
+                out.push((tid, policy, nice));
+            }
+        }
+        out
+    }
+
+    /// The calling thread's scheduling policy and nice value.
+    fn scheduling() -> (i32, i32) {
+        // SAFETY: queries of the calling thread (pid and `who` 0 name it on Linux).
+        unsafe {
+            (
+                libc::sched_getscheduler(0),
+                libc::getpriority(libc::PRIO_PROCESS, 0),
+            )
+        }
+    }
+
+    /// An optimisation with two evaluation threads: every thread it runs on, seen while it runs,
+    /// is at nice 19 (normal policy), and the caller's own scheduling is unchanged.
+    #[test]
+    fn the_optimisation_and_its_workers_run_at_nice_19() {
+        let mut params = Params::default();
+        params.optimizer.threads = 2;
+        let ctx = context_for(&params).expect("the embedded robot");
+        let mut service = GaitService::new(params, ctx);
+        assert_eq!(service.priority(), Priority::Nice19);
+        let r = OptimizeGaitRequest {
+            iterations: 5,
+            seed: 5,
+            ..Default::default()
+        };
+        let done = std::sync::atomic::AtomicBool::new(false);
+        let mut seen = std::collections::BTreeMap::new();
+        let (answer, caller) = std::thread::scope(|scope| {
+            let run = scope.spawn(|| {
+                let before = scheduling();
+                let out = service.optimise(&r);
+                let after = scheduling();
+                done.store(true, std::sync::atomic::Ordering::SeqCst);
+                (out.response, (before, after))
+            });
+            while !done.load(std::sync::atomic::Ordering::SeqCst) {
+                for (tid, policy, nice) in threads_named(OPTIMISE_THREAD) {
+                    seen.insert(tid, (policy, nice));
+                }
+                std::thread::sleep(Duration::from_millis(1));
+            }
+            run.join().expect("the optimisation")
+        });
+        assert!(answer.success, "{}", answer.message);
+        assert!(answer.iterations >= 1, "{}", answer.iterations);
+        assert_eq!(caller.0, caller.1, "the caller's scheduling changed");
+        // The optimisation's own thread and at least one generation's two workers.
+        assert!(seen.len() >= 3, "threads seen: {seen:?}");
+        for (tid, &(policy, nice)) in &seen {
+            let want = (i64::from(libc::SCHED_OTHER), 19);
+            assert_eq!((policy, nice), want, "thread {tid}: {seen:?}");
+        }
+    }
 
     #[test]
     fn days_of_work_are_refused_naming_the_bound() {

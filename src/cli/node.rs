@@ -7,7 +7,8 @@
 use super::model::load_robot;
 use anyhow::{Context, Result, bail};
 use re_gait::app::params::Params;
-use re_gait::app::service::GaitService;
+use re_gait::app::service::{DEFAULT_PRIORITY, GaitService};
+use re_gait::exec::Priority;
 use re_gait::gait::mirror::Mirror;
 use re_gait::gait::{StandPose, Walker};
 use re_gait::node::{self, GaitOptimiser, NodeSetup, Shutdown, config};
@@ -33,6 +34,18 @@ pub struct NodeArgs {
     /// (MCAP); overrides the parameter `node.record_dir`.
     #[arg(long, value_name = "DIR")]
     pub record: Option<PathBuf>,
+}
+
+/// The optimiser's priority: [`DEFAULT_PRIORITY`], or what `RE_GAIT_OPTIMIZER_PRIORITY` names
+/// (a bench's choice: `nice`, `idle`, `normal`).
+fn optimiser_priority_from_env() -> Result<Priority> {
+    match std::env::var(Priority::ENV) {
+        Ok(v) => Priority::parse(&v).map_err(anyhow::Error::msg),
+        Err(std::env::VarError::NotPresent) => Ok(DEFAULT_PRIORITY),
+        Err(std::env::VarError::NotUnicode(v)) => {
+            bail!("{} = {v:?}: must be idle, nice or normal", Priority::ENV)
+        }
+    }
 }
 
 /// What was found between `--ros-args` and `--` (or the end).
@@ -150,6 +163,7 @@ pub fn run(args: NodeArgs, ros: RosArgs) -> Result<()> {
     }
     let params = all.node.clone();
     let domain_id = config::domain_id_from_env()?;
+    let priority = optimiser_priority_from_env()?;
     let mapping = params.service_mapping.resolve_from_env();
     let robot = match args.urdf.as_deref() {
         Some(path) => load_robot(Some(path))?,
@@ -169,7 +183,8 @@ pub fn run(args: NodeArgs, ros: RosArgs) -> Result<()> {
         "the robot has no feet to walk on (the sole frames of robot.left_sole and \
          robot.right_sole, with foot boxes or robot.sole_rectangle)",
     )?;
-    let optimiser: Box<dyn GaitOptimiser> = Box::new(GaitService::new(all, ctx));
+    let optimiser: Box<dyn GaitOptimiser> =
+        Box::new(GaitService::new(all, ctx).with_priority(priority));
     let notes = ros
         .ignored
         .iter()
