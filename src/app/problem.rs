@@ -5,11 +5,10 @@
 //! The cost is the periodic gait's. The constraints are also checked, more coarsely, on the walk
 //! from the stand and back (the weight shift, the first step, and every closing step a stop can
 //! take with its settle), which interpolate between the gait's states and can break a bound the
-//! cycle keeps; and every bound is
-//! kept [`SEARCH_MARGIN`] inside, so the optimum, pushed against its active bounds at the sampled
-//! instants, still passes the node's check of the whole walk at 1 kHz against the bounds
-//! themselves (without the margin a default run's best gait broke the torque limit by 3e-7 N m
-//! between samples and was refused).
+//! cycle keeps; and every bound is kept [`SEARCH_MARGIN`] inside, so the optimum, pushed against
+//! its active bounds at the sampled instants, still passes the node's check of the whole walk at
+//! 1 kHz against the bounds themselves (without the margin a default run's best gait broke the
+//! torque limit by 3e-7 N m between samples and was refused).
 
 use super::params::Params;
 use crate::gait::evaluate::{
