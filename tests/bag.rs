@@ -129,7 +129,7 @@ fn node_bag_opens_with_rosbags_and_matches_a_subscriber_then_survives_a_cut() {
         assert_eq!(t["log_times_nondecreasing"], true, "{topic}");
         assert_eq!(
             t["qos"],
-            serde_json::json!(["reliable/volatile/keep_last10"]),
+            serde_json::json!(["reliable/transient_local/keep_last10"]),
             "{topic}: offered QoS"
         );
         // The subscriber joined after the node started publishing: compare over the stamps

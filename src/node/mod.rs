@@ -221,16 +221,25 @@ pub fn ros_mapping(m: Mapping) -> ServiceMapping {
 
 /// QoS of the streams: reliable (a reliable subscriber such as joint_trajectory_controller
 /// matches only a reliable writer) or best-effort (`reliable` false: no reader can stall it; see
-/// [`crate::app::params::StreamReliability`]), keep-last, volatile, and never blocking the
-/// writer.
-pub(crate) fn stream_qos(reliable: bool) -> QosProfile {
+/// [`crate::app::params::StreamReliability`]), keep-last, transient-local, and never blocking
+/// the writer.
+///
+/// Transient-local, not volatile, because of how RustDDS 0.15.1 meets a reader that joins a
+/// volatile writer: it marks every sequence number the writer has ever published as a pending
+/// GAP for that reader, one set entry each (`RtpsReaderProxy::set_pending_gap_up_to`), built on
+/// the DDS thread when the reader is discovered and, for a best-effort reader that never
+/// acknowledges, kept as long as the reader stays. At 1 kHz that is 3.6 million entries an hour
+/// of uptime per topic and subscriber: memory that grows with uptime and a DDS thread busy for
+/// longer each time someone subscribes. A transient-local writer skips it. Volatile readers
+/// (rclpy's and joint_trajectory_controller's default) match it and get no old samples.
+pub fn stream_qos(reliable: bool) -> QosProfile {
     let q = QosProfile::publisher_default();
     let q = if reliable {
         q.reliability_reliable(WhenFull::Fail)
     } else {
         q.reliability_best_effort()
     };
-    q.durability(Durability::Volatile)
+    q.durability(Durability::TransientLocal)
         .history(History::KeepLast {
             depth: STREAM_DEPTH,
         })

@@ -19,12 +19,12 @@ pub(crate) const DIAGNOSTICS: usize = 2;
 const INFINITE: &str = "{sec: 9223372036, nsec: 854775807}";
 
 /// The offered QoS of the node's streams ([`super::stream_qos`]: reliable or best-effort,
-/// keep-last `depth`, volatile, automatic liveliness, no deadline or lifespan) as rosbag2's v9
+/// keep-last `depth`, transient-local, automatic liveliness, no deadline or lifespan) as rosbag2's v9
 /// YAML list.
 fn stream_qos_yaml(depth: usize, reliable: bool) -> String {
     let reliability = if reliable { "reliable" } else { "best_effort" };
     format!(
-        "- history: keep_last\n  depth: {depth}\n  reliability: {reliability}\n  durability: volatile\n  \
+        "- history: keep_last\n  depth: {depth}\n  reliability: {reliability}\n  durability: transient_local\n  \
          deadline: {INFINITE}\n  lifespan: {INFINITE}\n  liveliness: automatic\n  \
          liveliness_lease_duration: {INFINITE}\n  avoid_ros_namespace_conventions: false\n"
     )
@@ -114,6 +114,7 @@ mod tests {
         assert_eq!(v[0]["reliability"], "reliable");
         let v: serde_yaml::Value = serde_yaml::from_str(&stream_qos_yaml(10, false)).expect("yaml");
         assert_eq!(v[0]["reliability"], "best_effort");
+        assert_eq!(v[0]["durability"], "transient_local");
         assert_eq!(v[0]["deadline"]["nsec"], 854775807);
     }
 
