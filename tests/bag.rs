@@ -441,7 +441,9 @@ fn timing_errors(schedule: &[u64], arrivals: &[u64]) -> Vec<f64> {
     raw.iter().map(|e| (e - med).abs()).collect()
 }
 
-fn replay_storage(storage: &str) {
+/// Replay a rosbags-written bag of `storage` with `args` into a subscriber that runs before the
+/// player starts; every message must arrive, in order.
+fn replay_storage(storage: &str, args: &[&str]) {
     let dir = TempDir::new(storage);
     let domain = free_domain(BAG_DOMAINS);
     let bag = dir.join(&format!("rosbags_{storage}"));
@@ -462,7 +464,7 @@ fn replay_storage(storage: &str) {
     let out = Command::new(BIN)
         .args(["replay"])
         .arg(&bag)
-        .args(["--wait-for-subscribers", "10", "--delay", "0.3"])
+        .args(args)
         .env("ROS_DOMAIN_ID", domain.to_string())
         .output()
         .expect("replay");
@@ -528,8 +530,20 @@ fn replay_storage(storage: &str) {
 #[ignore = "needs the peers: bash tests/run_all.sh"]
 fn rosbags_mcap_and_sqlite3_bags_replay_message_for_message() {
     let _g = serial();
-    replay_storage("mcap");
-    replay_storage("sqlite3");
+    replay_storage("mcap", &["--wait-for-subscribers", "10", "--delay", "0.3"]);
+    replay_storage(
+        "sqlite3",
+        &["--wait-for-subscribers", "10", "--delay", "0.3"],
+    );
+}
+
+/// Without options the player waits (up to 2 s) for its subscribers before the first message, so
+/// a subscriber already running misses none of the first ones.
+#[test]
+#[ignore = "needs the peers: bash tests/run_all.sh"]
+fn replay_by_default_waits_for_the_subscriber_already_running() {
+    let _g = serial();
+    replay_storage("mcap", &[]);
 }
 
 fn refused(args: &[&str], expect: &str) {

@@ -161,6 +161,10 @@ fn check_content(v: &Value, points: u64) {
             v[topic]["duplicate_stamps"], 0,
             "{topic}: duplicate stamps: {v}"
         );
+        assert_eq!(
+            v[topic]["off_period_stamp_gaps"], 0,
+            "{topic}: stamps not on the tick grid (start + k x period): {v}"
+        );
         assert!(
             v[topic]["count"].as_u64() > Some(0),
             "no {topic} messages: {v}"

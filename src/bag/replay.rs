@@ -52,7 +52,8 @@ impl ros2_client::Message for RawCdr {}
 pub struct ReplayOptions {
     /// Rate, loop, topics and timing.
     pub play: PlayOptions,
-    /// Wait up to this long for every replayed topic to have a subscriber before starting.
+    /// Wait up to this long for every replayed topic to have a subscriber before starting (then
+    /// [`MATCH_SETTLE`] more for the subscribers' side of discovery).
     pub wait_for_subscribers: Option<Duration>,
     /// Wait this long before the first message.
     pub delay: Duration,
@@ -77,6 +78,11 @@ fn qos_for(topic: &TopicInfo) -> QosProfile {
         })
         .history(History::KeepLast { depth: 1000 })
 }
+
+/// After the player's writers have matched their subscribers, how long it gives the subscribers
+/// to match the writers in return before the first message (measured: without it a Cyclone DDS
+/// subscriber already running missed the first message of 300).
+const MATCH_SETTLE: Duration = Duration::from_millis(250);
 
 fn dds<E: std::fmt::Display>(what: &'static str) -> impl FnOnce(E) -> BagError {
     move |e| BagError::Dds(format!("{what}: {e}"))
@@ -135,6 +141,11 @@ pub fn replay(
                 break;
             }
             std::thread::sleep(Duration::from_millis(20));
+        }
+        // The writer has matched each subscriber; the subscriber may not have matched the
+        // writer yet (its half of discovery), and a volatile reader drops what came before.
+        if !wait_until(Instant::now() + MATCH_SETTLE, Duration::ZERO, &stop) {
+            return Ok(ReplayReport::default());
         }
     }
     if !wait_until(Instant::now() + opts.delay, Duration::ZERO, &stop) {

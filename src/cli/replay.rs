@@ -24,9 +24,11 @@ pub struct ReplayArgs {
     /// Play only these topics.
     #[arg(long, num_args = 1.., value_name = "TOPIC")]
     topics: Vec<String>,
-    /// Before playing, wait up to this long (s) for every played topic to have a subscriber.
-    #[arg(long, value_name = "SECONDS")]
-    wait_for_subscribers: Option<f64>,
+    /// Before playing, wait up to this long (s) for every played topic to have a subscriber
+    /// (a subscriber already running would otherwise miss the messages published before
+    /// discovery matched it). 0: do not wait.
+    #[arg(long, default_value_t = 2.0, value_name = "SECONDS")]
+    wait_for_subscribers: f64,
     /// Wait this long (s) before the first message.
     #[arg(long, default_value_t = 0.0, value_name = "SECONDS")]
     delay: f64,
@@ -52,10 +54,8 @@ pub fn run(a: ReplayArgs) -> Result<()> {
             topics: a.topics,
             spin: seconds("--spin-ms", a.spin_ms * 1e-3)?,
         },
-        wait_for_subscribers: a
-            .wait_for_subscribers
-            .map(|s| seconds("--wait-for-subscribers", s))
-            .transpose()?,
+        wait_for_subscribers: Some(seconds("--wait-for-subscribers", a.wait_for_subscribers)?)
+            .filter(|d| !d.is_zero()),
         delay: seconds("--delay", a.delay)?,
         domain_id: config::domain_id_from_env()?,
     };

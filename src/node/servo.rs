@@ -3,7 +3,7 @@
 //! advances the [`Walker`], samples the setpoint at the tick and at each look-ahead point, puts
 //! the message through the last guard ([`super::guard`]: the URDF limits, then each joint's
 //! change per tick against its velocity limit), and publishes `/joint_trajectory` and `/zmp` with
-//! one stamp. The messages are allocated once and refilled in place; a publish never waits
+//! one stamp, the tick's nominal time (ROS time at the start plus k periods). The messages are allocated once and refilled in place; a publish never waits
 //! (`WhenFull::Fail`: a full send window drops the sample and counts it). Between ticks the
 //! thread waits on its command channel, so `/walk` and gait changes take effect promptly at any
 //! rate; a command whose asker has stopped waiting is dropped, never carried out late.
@@ -344,6 +344,8 @@ struct Loop {
     period_ns: u64,
     period_s: f64,
     start: Instant,
+    /// ROS time (ns) at `start`: tick k is stamped `start_ns + k x period_ns`.
+    start_ns: i64,
     now_sample: Setpoint,
     ahead_sample: Setpoint,
     trajectory: Arc<JointTrajectory>,
@@ -413,6 +415,7 @@ impl Loop {
             period_ns,
             period_s,
             start: Instant::now(),
+            start_ns: Time::now().to_nanos(),
             trajectory: Arc::new(trajectory),
             zmp: Arc::new(zmp),
             walk_began: None,
@@ -424,7 +427,10 @@ impl Loop {
     }
 
     fn run(mut self) {
+        // One mapping from the monotonic clock to ROS time, taken once: the stamps are exactly
+        // periodic, whatever the wake-ups do.
         self.start = Instant::now();
+        self.start_ns = Time::now().to_nanos();
         let mut k: u64 = 0;
         loop {
             if !self.wait_until(self.due(k)) {
@@ -447,7 +453,7 @@ impl Loop {
                 k += skip;
             }
             let began = Instant::now();
-            self.tick(k as f64 * self.period_s);
+            self.tick(k);
             let took = began.elapsed().as_nanos() as u64;
             self.s.stats.max_tick_ns.fetch_max(took, Ordering::Relaxed);
             k += 1;
@@ -541,7 +547,17 @@ impl Loop {
         matches!((at, self.walk_began), (Some(at), Some(began)) if t - began >= at)
     }
 
-    fn tick(&mut self, t: f64) {
+    /// The stamp of tick `k`: its nominal time.
+    fn stamp(&self, k: u64) -> Time {
+        Time::from_nanos(
+            self.start_ns
+                .saturating_add(k.saturating_mul(self.period_ns) as i64),
+        )
+    }
+
+    /// Tick `k`, due `k` periods after the start.
+    fn tick(&mut self, k: u64) {
+        let t = k as f64 * self.period_s;
         if let Err(e) = self.s.walker.update(t) {
             self.s
                 .stats
@@ -568,9 +584,9 @@ impl Loop {
         }
         let ik = self.injected(self.s.inject.ik_at, t);
         let jump = self.injected(self.s.inject.jump_at, t);
+        let stamp = self.stamp(k);
         let walker = &mut self.s.walker;
         let sampled = walker.sample(t, &mut self.now_sample) && !ik;
-        let stamp = Time::now();
         let Some(traj) = Arc::get_mut(&mut self.trajectory) else {
             // Unreachable while the writer drops its handle in `publish`; never block on it.
             self.s

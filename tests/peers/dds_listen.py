@@ -169,6 +169,9 @@ def main():
             "stamp_gap_ms": stats_ms([(b - a_) * 1e-9 for a_, b in zip(stamps, stamps[1:])]),
             "arrival_gap_ms": stats_ms([b - a_ for a_, b in zip(times, times[1:])]),
             "duplicate_stamps": len(stamps) - len(set(stamps)),
+            # Stamps are nominal (start + k x period): every gap a whole number of periods.
+            "off_period_stamp_gaps": sum(1 for a_, b in zip(stamps, stamps[1:])
+                                         if (b - a_) % round(1e9 / args.rate) != 0),
         }
     traj_stamps = [st for _, st in arrivals["trajectory"]]
     zmp_stamps = set(st for _, st in arrivals["zmp"])
