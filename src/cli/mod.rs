@@ -11,5 +11,6 @@ pub mod model;
 #[cfg(feature = "ros")]
 pub mod node;
 pub mod optimize;
+pub mod progress;
 #[cfg(feature = "ros")]
 pub mod replay;

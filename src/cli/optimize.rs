@@ -1,12 +1,13 @@
 //! `re-gait optimize`, `re-gait export` and `re-gait evaluate`: the offline gait workflow, as
 //! thin wrappers over [`re_gait::app::pipeline`].
 
+use super::progress::{Progress, Style};
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use re_gait::app::params::{Algorithm, Params};
 use re_gait::app::pipeline::{self, WALK_STEPS};
 use re_gait::gait::evaluate::Evaluation;
-use re_gait::optim::{IterationReport, Observer, Problem};
+use re_gait::optim::Problem;
 use std::io::{BufRead, Write};
 use std::path::PathBuf;
 
@@ -105,38 +106,13 @@ pub struct OptimizeArgs {
     /// Start from this gait file's key poses.
     #[arg(long)]
     warm_start: Option<PathBuf>,
-    /// Print no progress line.
+    /// Show no progress (otherwise a bar redrawn in place on a terminal, one line per iteration
+    /// elsewhere).
     #[arg(long)]
     quiet: bool,
     /// Output directory.
     #[arg(long)]
     out: PathBuf,
-}
-
-struct Progress {
-    quiet: bool,
-    total: u32,
-}
-
-impl Observer for Progress {
-    fn on_iteration(&mut self, r: &IterationReport) {
-        if !self.quiet {
-            eprintln!(
-                "iteration {:>4}/{} evaluations {:>6} best {:>12.6} mean {:>12.6} best so far {:>12.6}{}",
-                r.iteration,
-                self.total,
-                r.evaluations,
-                r.best,
-                r.mean,
-                r.best_so_far,
-                if r.feasible {
-                    " feasible"
-                } else {
-                    " infeasible"
-                }
-            );
-        }
-    }
 }
 
 /// `re-gait optimize ... --out DIR`.
@@ -147,11 +123,10 @@ pub fn run_optimize(a: OptimizeArgs) -> Result<()> {
         None => None,
     };
     let problem = pipeline::problem_for(&params, warm.as_ref())?;
-    let mut progress = Progress {
-        quiet: a.quiet,
-        total: params.optimizer.iterations,
-    };
-    let out = pipeline::optimize(&params, &problem, &mut progress)?;
+    let mut progress = Progress::new(Style::for_stderr(a.quiet), params.optimizer.iterations);
+    let out = pipeline::optimize(&params, &problem, &mut progress);
+    progress.finish();
+    let out = out?;
     // The outputs and their walk check use the bounds themselves, not the search's margin.
     let walk = pipeline::write_outputs(&a.out, &out.file, &out.plan, &params.cost)?;
     warn_walk(&walk);
