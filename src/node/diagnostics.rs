@@ -209,10 +209,24 @@ pub(crate) fn status(prev: &Snapshot, now: &Snapshot, ctx: &Context) -> Diagnost
 
 /// Add the recorder's state to `status` (when the node records): `recording` is `ok`, or, once a
 /// write error (a full disk) stopped the recording, `stopped` with the level ERROR and the reason
-/// in the message. The stream goes on either way.
-pub(crate) fn add_recording(status: &mut DiagnosticStatus, failure: Option<&str>) {
+/// in the message; `recorded` and `record_dropped` count the messages. Messages dropped since the
+/// last status (the bag writer fell a whole pool behind, a slow disk) raise the level to WARN and
+/// say how many. The stream goes on either way.
+pub(crate) fn add_recording(
+    status: &mut DiagnosticStatus,
+    failure: Option<&str>,
+    (written, dropped, new_drops): (u64, u64, u64),
+) {
     let value = match failure {
-        None => "ok",
+        None => {
+            if new_drops > 0 {
+                status.level = status.level.max(DiagnosticStatus::WARN);
+                status.message.push_str(&format!(
+                    "; {new_drops} messages not recorded: the bag writer fell behind (a slow disk)"
+                ));
+            }
+            "ok"
+        }
         Some(why) => {
             status.level = DiagnosticStatus::ERROR;
             status.message.push_str("; ");
@@ -220,10 +234,16 @@ pub(crate) fn add_recording(status: &mut DiagnosticStatus, failure: Option<&str>
             "stopped"
         }
     };
-    status.values.push(KeyValue {
-        key: "recording".into(),
-        value: value.into(),
-    });
+    for (key, value) in [
+        ("recording", value.to_string()),
+        ("recorded", written.to_string()),
+        ("record_dropped", dropped.to_string()),
+    ] {
+        status.values.push(KeyValue {
+            key: key.into(),
+            value,
+        });
+    }
 }
 
 /// The array for one status, stamped `stamp`.
@@ -310,11 +330,11 @@ mod tests {
         let t0 = Instant::now();
         let now = snap(t0 + Duration::from_secs(1), 100);
         let mut s = status(&snap(t0, 0), &now, &ctx());
-        add_recording(&mut s, None);
+        add_recording(&mut s, None, (200, 0, 0));
         assert_eq!(s.level, DiagnosticStatus::OK);
         assert_eq!(value(&s, "recording"), "ok");
         let why = "recording stopped: run_0.mcap: No space left on device (os error 28)";
-        add_recording(&mut s, Some(why));
+        add_recording(&mut s, Some(why), (200, 0, 0));
         assert_eq!(s.level, DiagnosticStatus::ERROR);
         assert_eq!(s.message, format!("standing; {why}"));
         assert!(
@@ -322,6 +342,28 @@ mod tests {
                 .iter()
                 .any(|kv| kv.key == "recording" && kv.value == "stopped")
         );
+    }
+
+    #[test]
+    fn messages_the_recorder_dropped_warn_once_and_are_counted() {
+        let t0 = Instant::now();
+        let now = snap(t0 + Duration::from_secs(1), 100);
+        let mut s = status(&snap(t0, 0), &now, &ctx());
+        add_recording(&mut s, None, (1000, 40, 40));
+        assert_eq!(s.level, DiagnosticStatus::WARN);
+        assert!(
+            s.message
+                .ends_with("; 40 messages not recorded: the bag writer fell behind (a slow disk)"),
+            "{}",
+            s.message
+        );
+        assert_eq!(value(&s, "recorded"), "1000");
+        assert_eq!(value(&s, "record_dropped"), "40");
+        // The next status with no new drops is OK again; the count stays.
+        let mut s = status(&snap(t0, 0), &now, &ctx());
+        add_recording(&mut s, None, (1100, 40, 0));
+        assert_eq!(s.level, DiagnosticStatus::OK);
+        assert_eq!(value(&s, "record_dropped"), "40");
     }
 
     #[test]

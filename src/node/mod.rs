@@ -696,11 +696,18 @@ impl Shell {
         self.diag_ctx.optimising = optimising;
         let mut status = diagnostics::status(&self.prev, &now, &self.diag_ctx);
         if let Some(watch) = self.recording.as_mut() {
+            let counts = watch.dropped_since();
+            if counts.2 > 0 {
+                self.log.warn(&format!(
+                    "{} messages not recorded: the bag writer fell behind (a slow disk)",
+                    counts.2
+                ));
+            }
             let (failure, first) = watch.failure();
             if first {
                 self.log.error(failure.unwrap_or_default());
             }
-            diagnostics::add_recording(&mut status, failure);
+            diagnostics::add_recording(&mut status, failure, counts);
         }
         self.prev = now;
         let msg = diagnostics::array(Time::now(), status);

@@ -7,6 +7,7 @@ use crate::bag::mcap_file::WriterTopic;
 use crate::bag::{RecordOptions, RecordStats, Recorder, Tap};
 use crate::msgs::{DiagnosticArray, JointTrajectory, RosMessage, ZmpState};
 use std::sync::Arc;
+use std::sync::atomic::Ordering;
 
 /// Topic index of `/joint_trajectory` in a node bag.
 pub(crate) const TRAJECTORY: usize = 0;
@@ -57,6 +58,8 @@ pub(crate) type Recording = (Option<Recorder>, Option<Tap>, Option<Tap>);
 pub(crate) struct Watch {
     stats: Arc<RecordStats>,
     told: bool,
+    /// Messages dropped as of the last [`Self::dropped_since`].
+    dropped_seen: u64,
 }
 
 impl Watch {
@@ -65,7 +68,18 @@ impl Watch {
         Watch {
             stats: Arc::clone(&recorder.stats),
             told: false,
+            dropped_seen: 0,
         }
+    }
+
+    /// Messages written so far, messages dropped so far, and how many of those are new since the
+    /// last call.
+    pub(crate) fn dropped_since(&mut self) -> (u64, u64, u64) {
+        let written = self.stats.written.load(Ordering::Relaxed);
+        let dropped = self.stats.dropped.load(Ordering::Relaxed);
+        let new = dropped.saturating_sub(self.dropped_seen);
+        self.dropped_seen = dropped;
+        (written, dropped, new)
     }
 
     /// Why a write error stopped the recording, if one did; and whether this is the first call
@@ -78,14 +92,24 @@ impl Watch {
     }
 }
 
+/// Buffers per tap: room for [`POOL_S`] of ticks at `rate` Hz, two messages a tick, and at
+/// least 1024.
+fn pool_for(rate: f64) -> usize {
+    ((2.0 * rate * POOL_S).ceil() as usize).max(1024)
+}
+
+/// How long the bag writer may fall behind before messages are dropped, s.
+const POOL_S: f64 = 2.0;
+
 /// How the node records into `params.record_dir`.
 fn options(params: &NodeParams) -> RecordOptions {
     RecordOptions {
         dir: params.record_dir.clone().into(),
         compression: params.record_compression,
         chunk_size: u64::from(params.record_chunk_kib) * 1024,
-        // Half a second of ticks at 1 kHz (two messages each) may wait for the writer.
-        pool: 1024,
+        // Two seconds of ticks (two messages each) may wait for the writer: a synced chunk on a
+        // busy disk has been seen to hold it for over half a second.
+        pool: pool_for(params.servo_rate_hz),
         buffer_bytes: 4096,
         output: Output::disk(params.record_fsync),
     }
@@ -106,6 +130,13 @@ pub(crate) fn start(params: &NodeParams, reliable: bool) -> Result<Recording, No
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn pools_hold_two_seconds_of_ticks() {
+        // Two messages a tick for two seconds; never under 1024.
+        assert_eq!(pool_for(1000.0), 4000);
+        assert_eq!(pool_for(100.0), 1024);
+    }
 
     #[test]
     fn qos_is_yaml_rosbags_reads() {
