@@ -622,6 +622,12 @@ impl Loop {
                     .check(&traj.points, t0, self.period_s, &self.s.joint_names)
             });
             if let Some(why) = trouble {
+                // Where in the walk it happened, for whoever reads the report.
+                let why = format!(
+                    "{why}; the walker {} at walk time {:.3} s",
+                    walker.state().name(),
+                    self.now_sample.gait_time
+                );
                 self.guard.trip(t);
                 self.guard.fill_hold(&mut traj.points, t0);
                 let st = &self.s.stats;
