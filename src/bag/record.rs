@@ -1,7 +1,8 @@
 //! The node's recorder: a writer thread that owns the bag, fed by [`Tap`]s.
 //!
 //! A tap never blocks and never allocates once warm: it takes a buffer from its own pool (a
-//! bounded channel prefilled with buffers), serialises the message into it as CDR (the
+//! bounded channel that starts with [`PREFILL`] buffers and is topped up, one buffer at a time up
+//! to its size, only when the writer falls further behind than it ever has), serialises the message into it as CDR (the
 //! encapsulation header, then the body), and hands it to the writer thread with `try_send`; the
 //! writer appends it to the bag and sends the buffer back to the pool. When the pool is empty
 //! (the writer is behind by a whole pool) the message is dropped and counted, and the servo loop
@@ -108,8 +109,16 @@ pub(crate) struct Tap {
     free: Receiver<Vec<u8>>,
     spare: Option<Vec<u8>>,
     pool: u8,
+    /// Buffers this tap has made, and the most it may make (the pool's size).
+    made: usize,
+    cap: usize,
+    buffer_bytes: usize,
     stats: Arc<RecordStats>,
 }
+
+/// Buffers each pool starts with; the rest of the pool is made when the writer first falls that
+/// far behind (so a tap that never needs its whole pool never holds it).
+const PREFILL: usize = 256;
 
 impl Recorder {
     /// Create the bag and start the writer thread, with one [`Tap`] per producer. The bag is
@@ -132,7 +141,8 @@ impl Recorder {
         let mut out = Vec::new();
         for i in 0..taps {
             let (ptx, prx) = mpsc::sync_channel(opts.pool);
-            for _ in 0..opts.pool {
+            let prefill = opts.pool.min(PREFILL);
+            for _ in 0..prefill {
                 let _ = ptx.try_send(Vec::with_capacity(opts.buffer_bytes));
             }
             pools.push(ptx);
@@ -141,6 +151,9 @@ impl Recorder {
                 free: prx,
                 spare: None,
                 pool: i as u8,
+                made: prefill,
+                cap: opts.pool,
+                buffer_bytes: opts.buffer_bytes,
                 stats: Arc::clone(&stats),
             });
         }
@@ -256,6 +269,13 @@ impl Tap {
             Some(b) => Some(b),
             None => self.free.try_recv().ok(),
         };
+        // The writer is further behind than ever before: one more buffer, up to the pool's size.
+        let buf = buf.or_else(|| {
+            (self.made < self.cap).then(|| {
+                self.made += 1;
+                Vec::with_capacity(self.buffer_bytes)
+            })
+        });
         let Some(mut buf) = buf else {
             self.stats.dropped.fetch_add(1, Ordering::Relaxed);
             return;
@@ -296,6 +316,30 @@ mod tests {
     #[derive(Serialize)]
     struct Text {
         data: String,
+    }
+
+    /// With the writer stopped, a tap makes buffers up to its pool's size and then drops, counted.
+    #[test]
+    fn a_tap_grows_its_pool_to_its_size_and_then_drops() {
+        let (tx, rx) = mpsc::sync_channel::<Frame>(100);
+        let (_ptx, prx) = mpsc::sync_channel::<Vec<u8>>(3);
+        let stats = Arc::new(RecordStats::default());
+        let mut tap = Tap {
+            tx,
+            free: prx,
+            spare: None,
+            pool: 0,
+            made: 0,
+            cap: 3,
+            buffer_bytes: 64,
+            stats: Arc::clone(&stats),
+        };
+        for k in 0..5 {
+            tap.record(0, k, &Text { data: "x".into() });
+        }
+        assert_eq!(rx.try_iter().count(), 3, "frames handed to the writer");
+        assert_eq!(stats.dropped.load(Ordering::Relaxed), 2);
+        assert_eq!(tap.made, 3);
     }
 
     /// The `i`-th message: about 200 bytes, different for each `i`.
