@@ -8,6 +8,11 @@ cd "$(dirname "$0")/.."
 RE_GAIT_PYTHON="$(bash tests/peers/setup_venv.sh | tail -n 1)"
 export RE_GAIT_PYTHON
 echo "peers: $RE_GAIT_PYTHON"
+# ROS 2 from wheels (rclpy over Fast DDS, Python 3.12), pinned, in .venv-ros-<distro>, with msgs/
+# built by rosidl: the rclpy tests. RE_GAIT_ROS_DISTRO=kilted runs them against Kilted instead.
+RE_GAIT_ROS_PYTHON="$(bash tests/peers/setup_ros.sh "${RE_GAIT_ROS_DISTRO:-jazzy}" | tail -n 1)"
+export RE_GAIT_ROS_PYTHON
+echo "ROS 2: $RE_GAIT_ROS_PYTHON"
 
 cargo fmt --all -- --check
 cargo clippy --all-targets -- -D warnings
