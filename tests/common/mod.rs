@@ -292,6 +292,32 @@ pub fn peer(script: &str) -> Command {
     cmd
 }
 
+/// The ROS 2 venv's python wrapper (`<venv>/bin/ros-python`, made by `tests/peers/setup_ros.sh`),
+/// from `RE_GAIT_ROS_PYTHON`; panics with how to get it when unset.
+pub fn ros_python() -> PathBuf {
+    match std::env::var_os("RE_GAIT_ROS_PYTHON") {
+        Some(p) if !p.is_empty() => PathBuf::from(p),
+        _ => panic!(
+            "RE_GAIT_ROS_PYTHON is not set: this test needs ROS 2 (rclpy) from the venv that \
+             tests/peers/setup_ros.sh makes; run `bash tests/run_all.sh`, or \
+             RE_GAIT_ROS_PYTHON=$(bash tests/peers/setup_ros.sh | tail -n1) cargo test --test {} \
+             -- --include-ignored",
+            env!("CARGO_CRATE_NAME")
+        ),
+    }
+}
+
+/// `tests/peers/<script>` under ROS 2's python on `domain`, rclpy over Fast DDS, run from the
+/// repository root.
+pub fn rclpy_peer(script: &str, domain: u16) -> Command {
+    let mut cmd = Command::new(ros_python());
+    cmd.arg(root().join("tests/peers").join(script))
+        .current_dir(root())
+        .env("ROS_DOMAIN_ID", domain.to_string())
+        .env("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp");
+    cmd
+}
+
 /// Run a peer to its end; its output (panics with its stdout and stderr if it fails).
 pub fn run_peer<S: AsRef<OsStr>>(script: &str, args: &[S]) -> Output {
     output_ok(peer(script).args(args), script)
@@ -334,6 +360,8 @@ pub fn pin_check(request: &Value, dir: &Path, stem: &str) -> Value {
 pub const NODE_DOMAINS: RangeInclusive<u16> = 1..=100;
 /// The domains of the bag tests (tests/bag.rs).
 pub const BAG_DOMAINS: RangeInclusive<u16> = 101..=200;
+/// The domains of the rclpy tests (tests/node_rclpy.rs).
+pub const RCLPY_DOMAINS: RangeInclusive<u16> = 201..=232;
 
 /// A ROS_DOMAIN_ID in `range` that no test of this crate has taken and whose participant-0
 /// unicast ports are free on this machine.
