@@ -300,31 +300,97 @@ fn states(s: &Session, step: i64) -> Vec<String> {
         .collect()
 }
 
-/// `/optimize_gait` from rclpy with the generated types, fields set by name: a value out of
-/// bounds refused naming the field and the bound; a few iterations answered with the result; a
-/// second request while one runs refused as busy; an apply that makes the robot walk; `/walk
-/// false` that brings it back to the stand; `/walk true` that walks again.
+/// The node at 100 Hz on a random domain, from a params file with `extra` lines; its domain.
+fn optimizing_node(dir: &TempDir, extra: &str) -> (Proc, u16) {
+    let params = dir.file(
+        "params.yaml",
+        &node_params(&format!("      servo_rate_hz: 100\n{extra}")),
+    );
+    let domain = free_domain(RCLPY_DOMAINS);
+    (ros_node(domain, &params, &[], dir), domain)
+}
+
+/// `/optimize_gait` refusals from rclpy with the generated types, fields set by name: a value out
+/// of bounds refused naming the field and the bound, and a second request while one runs refused
+/// at once as busy; `/walk true` meanwhile refused for want of a gait. (Only short answers: the
+/// long request's own answer is not awaited.)
 #[test]
 #[ignore = "needs the peers: bash tests/run_all.sh"]
-fn optimize_gait_refused_answered_busy_applied_then_walk() {
+fn optimize_gait_refuses_a_bound_and_a_second_request_while_one_runs() {
     let _one = serial();
-    with_timeout(Duration::from_secs(180), || {
-        let dir = TempDir::new("optimize");
-        // The long request of the busy pair ends at the time budget.
-        let params = dir.file(
-            "params.yaml",
-            &node_params("      servo_rate_hz: 100\n      optimize_timeout_s: 4\n"),
-        );
-        let domain = free_domain(RCLPY_DOMAINS);
-        let node = ros_node(domain, &params, &[], &dir);
+    with_timeout(Duration::from_secs(90), || {
+        let dir = TempDir::new("refuse");
+        let (node, domain) = optimizing_node(&dir, "");
         let script = json!([
             {"optimize_gait": {"step_length": 0.5, "iterations": 3}, "timeout": 15},
-            {"optimize_gait": {"iterations": 3, "seed": 1}, "timeout": 60},
-            {"optimize_gait": {"iterations": 2000, "seed": 2}, "wait": false, "timeout": 60},
+            {"optimize_gait": {"population": 10, "selected": 10}, "timeout": 15},
+            {"optimize_gait": {"iterations": 2000, "seed": 2}, "wait": false},
             {"record": 0.3},
             {"optimize_gait": {"iterations": 3}, "timeout": 15},
-            {"await": 2},
-            {"optimize_gait": {"iterations": 5, "seed": 3, "apply": true}, "timeout": 60},
+            {"walk": true, "timeout": 15},
+            {"record": 1.0},
+        ]);
+        let s = session(
+            domain,
+            &script,
+            &[],
+            Some(&node),
+            &dir,
+            Duration::from_secs(80),
+        );
+        let fail = |what: &str, r: &Value| format!("{what}: {r}\nnode stderr: {}", node.stderr());
+        let r = s.response(0);
+        assert_eq!(r["success"], false, "{}", fail("out of bounds", r));
+        assert_eq!(
+            r["message"],
+            "step_length (gait.step_length_m) = 0.5 is out of bounds: must be a finite number in \
+             [0, 0.12] m",
+            "{r}"
+        );
+        let r = s.response(1);
+        assert_eq!(r["success"], false, "{}", fail("Q = P", r));
+        assert!(
+            r["message"]
+                .as_str()
+                .is_some_and(|m| m.contains("must satisfy 2 <= Q < P = 10")),
+            "{r}"
+        );
+        let r = s.response(4);
+        let msg = r["message"].as_str().unwrap_or_default();
+        assert_eq!(r["success"], false, "{}", fail("busy", r));
+        assert!(
+            msg.starts_with("busy: an optimisation has been running for ")
+                && msg.contains("requests are not queued"),
+            "{msg}"
+        );
+        let r = s.response(5);
+        assert_eq!(r["success"], false, "{}", fail("walk true", r));
+        assert_eq!(r["message"], NO_GAIT, "{r}");
+        assert!(
+            states(&s, 6).iter().all(|x| x == "standing"),
+            "{:?}",
+            states(&s, 6)
+        );
+        check_streams(&s, 6, 100.0, 4);
+        assert!(!node.stderr().contains("panicked"), "{}", node.stderr());
+    });
+}
+
+/// `/optimize_gait` answered to rclpy: a few iterations give the result (iterations, evaluations,
+/// seed, the joints and the key poses); the time budget ends a long run with the best so far; an
+/// apply makes the robot walk; `/walk false` brings it back to the stand; `/walk true` walks
+/// again.
+#[test]
+#[ignore = "needs the peers: bash tests/run_all.sh"]
+fn optimize_gait_answers_then_apply_walks_and_walk_false_stands() {
+    let _one = serial();
+    with_timeout(Duration::from_secs(150), || {
+        let dir = TempDir::new("optimize");
+        let (node, domain) = optimizing_node(&dir, "      optimize_timeout_s: 2\n");
+        let script = json!([
+            {"optimize_gait": {"iterations": 3, "seed": 1}, "timeout": 30},
+            {"optimize_gait": {"iterations": 2000, "seed": 2}, "timeout": 30},
+            {"optimize_gait": {"iterations": 5, "seed": 3, "apply": true}, "timeout": 40},
             {"record": 3.0},
             {"walk": false, "timeout": 15},
             {"record": 5.0},
@@ -342,15 +408,6 @@ fn optimize_gait_refused_answered_busy_applied_then_walk() {
         let fail = |what: &str, r: &Value| format!("{what}: {r}\nnode stderr: {}", node.stderr());
 
         let r = s.response(0);
-        assert_eq!(r["success"], false, "{}", fail("out of bounds", r));
-        assert_eq!(
-            r["message"],
-            "step_length (gait.step_length_m) = 0.5 is out of bounds: must be a finite number in \
-             [0, 0.12] m",
-            "{r}"
-        );
-
-        let r = s.response(1);
         let population = u64::from(re_gait::app::params::Params::default().optimizer.population);
         assert_eq!(r["success"], true, "{}", fail("3 iterations", r));
         assert_eq!(r["iterations"], 3, "{r}");
@@ -365,32 +422,25 @@ fn optimize_gait_refused_answered_busy_applied_then_walk() {
         );
         assert!(r["cost"].as_f64().is_some_and(|c| c > 0.0), "{r}");
 
-        let r = s.response(4);
-        let msg = r["message"].as_str().unwrap_or_default();
-        assert_eq!(r["success"], false, "{}", fail("busy", r));
-        assert!(
-            msg.starts_with("busy: an optimisation has been running for "),
-            "{msg}"
-        );
-        let r = s.response(2);
+        let r = s.response(1);
         assert!(
             r["message"]
                 .as_str()
-                .is_some_and(|m| m.contains("node.optimize_timeout_s = 4 s")),
+                .is_some_and(|m| m.contains("node.optimize_timeout_s = 2 s")),
             "{}",
             fail("the long request", r)
         );
 
-        let r = s.response(6);
+        let r = s.response(2);
         assert_eq!(r["success"], true, "{}", fail("apply", r));
         assert_eq!(r["feasible"], true, "{r}");
         // Walking: the diagnostics say so, the /zmp phase leaves double stance, the gait time runs.
         assert!(
-            states(&s, 7).iter().any(|x| x == "walking"),
+            states(&s, 3).iter().any(|x| x == "walking"),
             "states after the apply: {:?}",
-            states(&s, 7)
+            states(&s, 3)
         );
-        let zmp = s.on("zmp", Some(7));
+        let zmp = s.on("zmp", Some(3));
         assert!(
             zmp.iter().any(|m| m["phase"] != 2),
             "never left double stance"
@@ -399,21 +449,21 @@ fn optimize_gait_refused_answered_busy_applied_then_walk() {
             zmp.iter().any(|m| m["gait_time"].as_f64() > Some(1.0)),
             "the gait time did not run"
         );
-        let moved = s.on("joint_trajectory", Some(7));
+        let moved = s.on("joint_trajectory", Some(3));
         assert!(
             moved.first().map(|m| &m["q"]) != moved.last().map(|m| &m["q"]),
             "the setpoints did not move while walking"
         );
 
-        let r = s.response(8);
+        let r = s.response(4);
         assert_eq!(r["success"], true, "{}", fail("walk false", r));
-        let after = states(&s, 9);
+        let after = states(&s, 5);
         assert_eq!(
             after.last().map(String::as_str),
             Some("standing"),
             "states after /walk false: {after:?}"
         );
-        let last = s.on("zmp", Some(9));
+        let last = s.on("zmp", Some(5));
         assert!(
             last.last()
                 .is_some_and(|m| m["phase"] == 2 && m["gait_time"] == 0.0),
@@ -421,14 +471,14 @@ fn optimize_gait_refused_answered_busy_applied_then_walk() {
             last.last()
         );
 
-        let r = s.response(10);
+        let r = s.response(6);
         assert_eq!(r["success"], true, "{}", fail("walk true", r));
         assert!(
-            states(&s, 11).iter().any(|x| x == "walking"),
+            states(&s, 7).iter().any(|x| x == "walking"),
             "states after /walk true: {:?}",
-            states(&s, 11)
+            states(&s, 7)
         );
-        check_streams(&s, 9, 100.0, 4);
+        check_streams(&s, 5, 100.0, 4);
         assert!(!node.stderr().contains("panicked"), "{}", node.stderr());
     });
 }

@@ -22,7 +22,7 @@ A request step may carry "timeout" (s, default 60) and "wait": false (go on at o
 --ready, the file is written once the subscriptions exist (and discovery is done).
 
 Every message received goes to OUT.jsonl, one JSON object a line, tagged with the index of the
-step running when it arrived (-1 before the first) and the time since the script began, s. Prints
+step running when it arrived (-1 before the first, len(SCRIPT) after the last) and the time since the script began, s. Prints
 one JSON object on stdout: the graph, the joint names, and each step's answer.
 """
 
@@ -225,6 +225,8 @@ def main():
         else:
             fail(f"unknown step {s}")
         entry["end_s"] = time.monotonic() - t0
+    # The last messages in flight, tagged as after the last step.
+    state["step"] = len(script)
     spin_for(0.2)
     out.close()
     report["joint_names"] = names.get("first", [])
