@@ -621,3 +621,117 @@ fn record_while_rclpy_listens_then_replay_into_rclpy() {
         assert_eq!(names, urdf_joint_names());
     });
 }
+
+/// ROS command-line conventions, seen from rclpy in the graph: `-r __ns:=/robot1` and
+/// `-r __node:=legs` name the node, `-r joint_trajectory:=/arm/joint_trajectory` moves one topic
+/// (absolute), `-r walk:=~/walk` a service into the node's own namespace, the rest follow the
+/// namespace; `-p node.servo_rate_hz:=50` overrides the params file's rate.
+#[test]
+#[ignore = "needs the peers: bash tests/run_all.sh"]
+fn ros_args_name_the_node_remap_its_endpoints_and_override_a_param() {
+    let _one = serial();
+    with_timeout(Duration::from_secs(90), || {
+        let dir = TempDir::new("remap");
+        let params = dir.file(
+            "params.yaml",
+            &node_params("      servo_rate_hz: 100\n      lookahead_points: 2\n"),
+        );
+        let domain = free_domain(RCLPY_DOMAINS);
+        let node = ros_node(
+            domain,
+            &params,
+            &[
+                "-r",
+                "__ns:=/robot1",
+                "-r",
+                "__node:=legs",
+                "-r",
+                "joint_trajectory:=/arm/joint_trajectory",
+                "--remap",
+                "walk:=~/walk",
+                "-p",
+                "node.servo_rate_hz:=50",
+            ],
+            &dir,
+        );
+        let script = json!([{"record": 3.0}, {"walk": true}, {"record": 0.5}]);
+        let args = [
+            "--node",
+            "legs",
+            "--namespace",
+            "/robot1",
+            "--topic-prefix",
+            "/robot1/",
+            "--at",
+            "joint_trajectory=/arm/joint_trajectory",
+            "--at",
+            "walk=/robot1/legs/walk",
+        ];
+        let s = session(
+            domain,
+            &script,
+            &args,
+            Some(&node),
+            &dir,
+            Duration::from_secs(60),
+        );
+        let g = &s.report["graph"];
+        let has = |kind: &str, name: &str, ty: &str| {
+            g[kind]
+                .as_array()
+                .expect(kind)
+                .iter()
+                .any(|e| *e == json!([name, [ty]]))
+        };
+        assert!(
+            g["nodes"]
+                .as_array()
+                .expect("nodes")
+                .contains(&json!("/robot1/legs")),
+            "nodes: {}",
+            g["nodes"]
+        );
+        for (kind, name, ty) in [
+            (
+                "publishers",
+                "/arm/joint_trajectory",
+                "trajectory_msgs/msg/JointTrajectory",
+            ),
+            ("publishers", "/robot1/zmp", "re_gait_msgs/msg/ZmpState"),
+            (
+                "publishers",
+                "/robot1/diagnostics",
+                "diagnostic_msgs/msg/DiagnosticArray",
+            ),
+            (
+                "services",
+                "/robot1/optimize_gait",
+                "re_gait_msgs/srv/OptimizeGait",
+            ),
+            ("services", "/robot1/legs/walk", "std_srvs/srv/SetBool"),
+        ] {
+            assert!(
+                has(kind, name, ty),
+                "no {name} ({ty}) among the {kind}: {}",
+                g[kind]
+            );
+        }
+        assert!(!has(
+            "publishers",
+            "/joint_trajectory",
+            "trajectory_msgs/msg/JointTrajectory"
+        ));
+        check_streams(&s, 0, 50.0, 2);
+        let walk = s.response(1);
+        assert_eq!(walk["message"], NO_GAIT, "{walk}");
+        let logged = s.on("rosout", None).iter().any(|l| {
+            l["name"] == "legs" && l["msg"].as_str().is_some_and(|m| m.contains("/walk true"))
+        });
+        assert!(
+            logged,
+            "no /walk line from `legs` on /rosout: {:?}",
+            s.on("rosout", None)
+        );
+        assert!(!node.stderr().contains("panicked"), "{}", node.stderr());
+    });
+}

@@ -56,7 +56,13 @@ fn optimiser_priority_from_env() -> Result<Priority> {
 pub struct RosArgs {
     /// `--params-file FILE`.
     pub params_files: Vec<PathBuf>,
-    /// Understood but not acted on (remaps, log settings, `-p`), reported as warnings.
+    /// Remaps, `-r FROM:=TO` or a bare `FROM:=TO`, in order; `__ns` and `__node` (or `__name`)
+    /// set the namespace and the node's name.
+    pub remaps: Vec<(String, String)>,
+    /// `-p NAME:=VALUE`: a parameter of the params file's tree by its dotted name
+    /// (`node.servo_rate_hz:=50`), the value read as YAML.
+    pub params: Vec<(String, String)>,
+    /// Understood but not acted on (log settings), reported as warnings.
     pub ignored: Vec<String>,
     /// Not understood; the node refuses to start with them.
     pub problems: Vec<String>,
@@ -64,10 +70,6 @@ pub struct RosArgs {
 
 /// ROS arguments that take a value and that this node does not act on.
 const IGNORED_WITH_VALUE: &[&str] = &[
-    "-p",
-    "--param",
-    "-r",
-    "--remap",
     "--log-level",
     "-e",
     "--enclave",
@@ -95,6 +97,22 @@ pub fn split_ros_args(args: impl IntoIterator<Item = OsString>) -> (Vec<OsString
                     Some(f) => ros.params_files.push(PathBuf::from(f)),
                     None => ros.problems.push("--params-file needs a file".into()),
                 },
+                flag @ ("-r" | "--remap" | "-p" | "--param") => {
+                    let v = it.next().map(|v| v.to_string_lossy().into_owned());
+                    match v.as_deref().and_then(|v| v.split_once(":=")) {
+                        Some((from, to)) if !from.is_empty() && !to.is_empty() => {
+                            let pair = (from.to_string(), to.to_string());
+                            if flag == "-p" || flag == "--param" {
+                                ros.params.push(pair);
+                            } else {
+                                ros.remaps.push(pair);
+                            }
+                        }
+                        _ => ros
+                            .problems
+                            .push(format!("{flag} needs NAME:=VALUE, not {v:?}")),
+                    }
+                }
                 flag if IGNORED_WITH_VALUE.contains(&flag) => match it.next() {
                     Some(v) => ros.ignored.push(format!("{flag} {}", v.to_string_lossy())),
                     None => ros.problems.push(format!("{flag} needs a value")),
@@ -102,7 +120,12 @@ pub fn split_ros_args(args: impl IntoIterator<Item = OsString>) -> (Vec<OsString
                 flag if flag.starts_with("--enable-") || flag.starts_with("--disable-") => {
                     ros.ignored.push(flag.to_string())
                 }
-                remap if remap.contains(":=") => ros.ignored.push(remap.to_string()),
+                remap if remap.contains(":=") => match remap.split_once(":=") {
+                    Some((from, to)) if !from.is_empty() && !to.is_empty() => {
+                        ros.remaps.push((from.to_string(), to.to_string()))
+                    }
+                    _ => ros.problems.push(format!("bad remap `{remap}`")),
+                },
                 other => ros.problems.push(format!("unknown ROS argument `{other}`")),
             }
         }
@@ -125,6 +148,49 @@ fn params_path(args: &NodeArgs, ros: &RosArgs) -> Result<Option<PathBuf>> {
             all.len()
         ),
     }
+}
+
+/// The node's name, namespace and remaps from the `--ros-args` remaps.
+fn ros_names(ros: &RosArgs) -> node::RosNames {
+    let mut names = node::RosNames::default();
+    for (from, to) in &ros.remaps {
+        match from.as_str() {
+            "__ns" if to.starts_with('/') => names.namespace = to.clone(),
+            "__ns" => names.namespace = format!("/{to}"),
+            "__node" | "__name" => names.node = to.clone(),
+            _ => names.remaps.push((from.clone(), to.clone())),
+        }
+    }
+    if names.namespace.len() > 1 {
+        names.namespace = names.namespace.trim_end_matches('/').to_string();
+    }
+    names
+}
+
+/// `params` with the `-p NAME:=VALUE` overrides set, validated as a params file is; a name the
+/// tree does not have, or a bad value, is refused naming it.
+fn with_overrides(params: Params, overrides: &[(String, String)]) -> Result<Params> {
+    if overrides.is_empty() {
+        return Ok(params);
+    }
+    let mut doc: serde_yaml::Value = serde_yaml::from_str(&params.to_yaml()?)?;
+    let tree = doc
+        .get_mut("re_gait")
+        .and_then(|n| n.get_mut("ros__parameters"))
+        .context("the params tree")?;
+    for (name, value) in overrides {
+        let mut at = &mut *tree;
+        for key in name.split('.') {
+            at = match at.get_mut(key) {
+                Some(v) => v,
+                None => bail!("-p {name}:={value}: the params have no `{name}`"),
+            };
+        }
+        *at = serde_yaml::from_str(value)
+            .with_context(|| format!("-p {name}:={value}: not a YAML value"))?;
+    }
+    let text = serde_yaml::to_string(&doc)?;
+    Ok(Params::from_yaml(&text, "the -p overrides")?)
 }
 
 /// Stop the node on SIGINT or SIGTERM; exit at once on a second one, and regardless if shutting
@@ -155,10 +221,11 @@ fn handle_signals(shutdown: Arc<Shutdown>, budget: Duration) -> Result<()> {
 
 /// Run the node.
 pub fn run(args: NodeArgs, ros: RosArgs) -> Result<()> {
-    let mut all = match params_path(&args, &ros)? {
+    let all = match params_path(&args, &ros)? {
         Some(p) => Params::from_file(&p)?,
         None => Params::default(),
     };
+    let mut all = with_overrides(all, &ros.params)?;
     if let Some(dir) = &args.record {
         all.node.record_dir = dir.to_string_lossy().into_owned();
     }
@@ -209,6 +276,7 @@ pub fn run(args: NodeArgs, ros: RosArgs) -> Result<()> {
         optimiser,
         shutdown,
         notes,
+        names: ros_names(&ros),
         timing_gait,
     })?;
     Ok(())
@@ -234,8 +302,41 @@ mod tests {
         ]);
         assert_eq!(ours, vec![OsString::from("re-gait")]);
         assert_eq!(ros.params_files, vec![PathBuf::from("/tmp/p.yaml")]);
-        assert_eq!(ros.ignored, vec!["-r __node:=re_gait".to_string()]);
-        assert!(ros.problems.is_empty());
+        assert_eq!(ros.remaps, vec![("__node".into(), "re_gait".into())]);
+        assert!(ros.ignored.is_empty() && ros.problems.is_empty());
+    }
+
+    #[test]
+    fn remaps_name_the_node_its_namespace_and_its_topics() {
+        let (_, ros) = split(&[
+            "re-gait",
+            "--ros-args",
+            "-r",
+            "__ns:=/robot1",
+            "--remap",
+            "__node:=legs",
+            "joint_trajectory:=/arm/joint_trajectory",
+            "-r",
+            "walk:=~/walk",
+            "-p",
+            "node.servo_rate_hz:=50",
+        ]);
+        let names = ros_names(&ros);
+        assert_eq!(names.node_fqn(), "/robot1/legs");
+        assert_eq!(names.resolve("joint_trajectory"), "/arm/joint_trajectory");
+        assert_eq!(names.resolve("zmp"), "/robot1/zmp");
+        assert_eq!(names.resolve("walk"), "/robot1/legs/walk");
+        let p = with_overrides(Params::default(), &ros.params).expect("override");
+        assert_eq!(p.node.servo_rate_hz, 50.0);
+        let bad = |n: &str, v: &str| {
+            with_overrides(Params::default(), &[(n.into(), v.into())])
+                .expect_err(n)
+                .to_string()
+        };
+        assert!(bad("node.servo_rate", "50").contains("no `node.servo_rate`"));
+        assert!(bad("node.servo_rate_hz", "5000").contains("node.servo_rate_hz = 5000"));
+        let (_, ros) = split(&["re-gait", "--ros-args", "-p", "x"]);
+        assert_eq!(ros.problems.len(), 1, "{:?}", ros.problems);
     }
 
     #[test]

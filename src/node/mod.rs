@@ -128,6 +128,8 @@ impl Shutdown {
 /// Log to the terminal (stderr, as ROS 2 does) and to `/rosout`. Not for the servo thread.
 pub(crate) struct Log {
     handle: Option<NodeLoggingHandle>,
+    /// The node's name (its logger's name on `/rosout`).
+    name: String,
 }
 
 impl Log {
@@ -135,12 +137,13 @@ impl Log {
         let now = Time::now();
         let ns = now.to_nanos();
         eprintln!(
-            "[{tag}] [{}.{:09}] [{NODE_NAME}]: {msg}",
+            "[{tag}] [{}.{:09}] [{}]: {msg}",
             ns.div_euclid(1_000_000_000),
-            ns.rem_euclid(1_000_000_000)
+            ns.rem_euclid(1_000_000_000),
+            self.name
         );
         if let Some(h) = &self.handle {
-            h.rosout_raw(now, level, NODE_NAME, msg, file!(), "", line!());
+            h.rosout_raw(now, level, &self.name, msg, file!(), "", line!());
         }
     }
 
@@ -160,6 +163,68 @@ impl Log {
     }
 }
 
+/// The node's name and namespace and the remaps of its topics and services, as ROS command lines
+/// give them (`--ros-args -r __ns:=/robot1 -r __node:=NAME -r joint_trajectory:=/arm/joint_trajectory`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct RosNames {
+    /// Absolute: `/`, or `/robot1`.
+    pub namespace: String,
+    /// The node's base name.
+    pub node: String,
+    /// `(from, to)`, relative names taken in the namespace (`~/x` in the node's own), in order:
+    /// the first that matches a name wins.
+    pub remaps: Vec<(String, String)>,
+}
+
+impl Default for RosNames {
+    fn default() -> RosNames {
+        RosNames {
+            namespace: "/".into(),
+            node: NODE_NAME.into(),
+            remaps: Vec::new(),
+        }
+    }
+}
+
+impl RosNames {
+    /// The node's fully qualified name, e.g. `/robot1/re_gait`.
+    pub fn node_fqn(&self) -> String {
+        self.absolute(&self.node)
+    }
+
+    /// `name` made absolute: as is with a leading slash, in the node's own namespace with `~/`,
+    /// else in the namespace.
+    fn absolute(&self, name: &str) -> String {
+        if name.starts_with('/') {
+            name.to_string()
+        } else if let Some(rest) = name.strip_prefix("~/") {
+            format!("{}/{rest}", self.node_fqn())
+        } else if self.namespace == "/" {
+            format!("/{name}")
+        } else {
+            format!("{}/{name}", self.namespace)
+        }
+    }
+
+    /// The absolute name of the node's topic or service `base` after the remaps.
+    pub fn resolve(&self, base: &str) -> String {
+        let full = self.absolute(base);
+        self.remaps
+            .iter()
+            .find(|(from, _)| self.absolute(from) == full)
+            .map_or(full, |(_, to)| self.absolute(to))
+    }
+
+    /// A ros2-client name for `base`, resolved; an error names it.
+    fn name(&self, base: &str) -> Result<Name, NodeError> {
+        let full = self.resolve(base);
+        Name::parse(&full).map_err(|e| NodeError::Dds {
+            what: "a name",
+            message: format!("`{full}` (for {base}): {e:?}"),
+        })
+    }
+}
+
 /// Everything the node is started with.
 pub struct NodeSetup {
     /// Validated parameters.
@@ -176,6 +241,8 @@ pub struct NodeSetup {
     pub shutdown: Arc<Shutdown>,
     /// Warnings from startup to put on rosout once it exists (e.g. ignored `--ros-args`).
     pub notes: Vec<String>,
+    /// Its name, namespace and remaps.
+    pub names: RosNames,
     /// A gait like the ones the node will stream (e.g. the optimiser's starting one), to time a
     /// walking tick before the stream starts; `None`: no check.
     pub timing_gait: Option<Arc<GaitPlan>>,
@@ -282,6 +349,7 @@ pub fn root_name(base: &str) -> Result<Name, NodeError> {
 /// A publisher of `M` (or of a wrapper `T` that serialises as `M`) on `/topic`.
 fn publisher<M: RosMessage, T: serde::Serialize>(
     node: &mut Node,
+    names: &RosNames,
     topic: &str,
     reliable: bool,
 ) -> Result<Publisher<T>, NodeError> {
@@ -289,7 +357,7 @@ fn publisher<M: RosMessage, T: serde::Serialize>(
     let ty = M::DEFINITION;
     let t = node
         .create_topic(
-            &root_name(topic)?,
+            &names.name(topic)?,
             MessageTypeName::new(ty.package, ty.name),
             &qos,
         )
@@ -300,6 +368,7 @@ fn publisher<M: RosMessage, T: serde::Serialize>(
 
 fn server<S: RosService>(
     node: &mut Node,
+    names: &RosNames,
     name: &str,
     mapping: Mapping,
 ) -> Result<Server<S::Request, S::Response>, NodeError>
@@ -310,7 +379,7 @@ where
     let ty = S::DEFINITION;
     node.create_server::<S::Request, S::Response>(
         ros_mapping(mapping),
-        &root_name(name)?,
+        &names.name(name)?,
         &ServiceTypeName::new(ty.package, ty.name),
         service_qos(),
         service_qos(),
@@ -327,25 +396,35 @@ pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
     };
     let ctx = Context::with_options(ContextOptions::new().domain_id(setup.domain_id))
         .map_err(dds("the DDS participant"))?;
-    let node_name = NodeName::new("/", NODE_NAME).map_err(dds("the node name"))?;
+    let names = &setup.names;
+    let node_name = NodeName::new(&names.namespace, &names.node).map_err(|e| NodeError::Dds {
+        what: "the node name",
+        message: format!(
+            "namespace `{}`, name `{}`: {e:?}",
+            names.namespace, names.node
+        ),
+    })?;
     let mut node = ctx
         .new_node(node_name, NodeOptions::new().enable_rosout(true))
         .map_err(dds("the node"))?;
     let log = Log {
         handle: Some(node.logging_handle()),
+        name: names.node.clone(),
     };
     let rate = setup.params.servo_rate_hz;
     let reliable = setup.params.stream_reliability.reliable_at(rate);
     let traj = publisher::<JointTrajectory, Shared<JointTrajectory>>(
         &mut node,
+        names,
         "joint_trajectory",
         reliable,
     )?;
-    let zmp = publisher::<ZmpState, Shared<ZmpState>>(&mut node, "zmp", reliable)?;
+    let zmp = publisher::<ZmpState, Shared<ZmpState>>(&mut node, names, "zmp", reliable)?;
     // Once a period: a reliable window of 8192 lasts hours.
-    let diag = publisher::<DiagnosticArray, DiagnosticArray>(&mut node, "diagnostics", true)?;
-    let mut walk_srv = server::<SetBool>(&mut node, "walk", setup.mapping)?;
-    let mut opt_srv = server::<OptimizeGait>(&mut node, "optimize_gait", setup.mapping)?;
+    let diag =
+        publisher::<DiagnosticArray, DiagnosticArray>(&mut node, names, "diagnostics", true)?;
+    let mut walk_srv = server::<SetBool>(&mut node, names, "walk", setup.mapping)?;
+    let mut opt_srv = server::<OptimizeGait>(&mut node, names, "optimize_gait", setup.mapping)?;
     let spinner = node.spinner().map_err(dds("the spinner"))?;
     std::thread::Builder::new()
         .name("re_gait spinner".into())

@@ -4,10 +4,10 @@ re_gait_msgs types built from msgs/ by rosidl (tests/peers/setup_ros.sh). Run wi
 bin/ros-python, ROS_DOMAIN_ID set and RMW_IMPLEMENTATION=rmw_fastrtps_cpp.
 
     rclpy_session.py --script SCRIPT.json --stream OUT.jsonl [--node re_gait] [--namespace /]
-                     [--topic-prefix /] [--no-node] [--best-effort] [--ready FILE]
+                     [--topic-prefix /] [--at BASE=NAME] [--no-node] [--best-effort] [--ready FILE]
 
 Subscribes to <prefix>joint_trajectory, <prefix>zmp, <prefix>diagnostics and /rosout, typed, and
-makes clients of <prefix>walk and <prefix>optimize_gait. Unless --no-node it first waits (up to
+makes clients of <prefix>walk and <prefix>optimize_gait (each at the name --at gives, if it does). Unless --no-node it first waits (up to
 --discovery s) until the node is in the graph, both services answer and both streams are matched,
 and takes a snapshot of the graph: every node, and the node's publishers, subscribers and
 services with their types. Then it runs SCRIPT, a JSON list of steps, in order:
@@ -80,6 +80,9 @@ def main():
     ap.add_argument("--node", default="re_gait")
     ap.add_argument("--namespace", default="/")
     ap.add_argument("--topic-prefix", default="/")
+    ap.add_argument("--at", action="append", default=[], metavar="BASE=NAME",
+                    help="the full name of one topic or service (a remapped one), e.g. "
+                         "joint_trajectory=/arm/joint_trajectory")
     ap.add_argument("--no-node", action="store_true", help="no node to wait for (a replay)")
     ap.add_argument("--best-effort", action="store_true", help="best-effort stream readers")
     ap.add_argument("--discovery", type=float, default=20.0)
@@ -91,6 +94,8 @@ def main():
     rclpy.init()
     node = rclpy.create_node("re_gait_rclpy_peer")
     pre = args.topic_prefix
+    at = dict(a.split("=", 1) for a in args.at)
+    name = lambda base: at.get(base, pre + base)
     stream_qos = QoSProfile(
         depth=1000, history=HistoryPolicy.KEEP_LAST,
         reliability=ReliabilityPolicy.BEST_EFFORT if args.best_effort else ReliabilityPolicy.RELIABLE,
@@ -134,14 +139,14 @@ def main():
         emit("rosout", {"name": m.name, "level": int(m.level), "msg": m.msg})
 
     subs = [
-        node.create_subscription(JointTrajectory, pre + "joint_trajectory", on_trajectory, stream_qos),
-        node.create_subscription(ZmpState, pre + "zmp", on_zmp, stream_qos),
-        node.create_subscription(DiagnosticArray, pre + "diagnostics", on_diagnostics, 100),
+        node.create_subscription(JointTrajectory, name("joint_trajectory"), on_trajectory, stream_qos),
+        node.create_subscription(ZmpState, name("zmp"), on_zmp, stream_qos),
+        node.create_subscription(DiagnosticArray, name("diagnostics"), on_diagnostics, 100),
         node.create_subscription(Log, "/rosout", on_rosout, rosout_qos),
     ]
     clients = {
-        "walk": node.create_client(SetBool, pre + "walk"),
-        "optimize_gait": node.create_client(OptimizeGait, pre + "optimize_gait"),
+        "walk": node.create_client(SetBool, name("walk")),
+        "optimize_gait": node.create_client(OptimizeGait, name("optimize_gait")),
     }
 
     def spin_for(seconds):
