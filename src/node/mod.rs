@@ -164,7 +164,8 @@ impl Log {
 }
 
 /// The node's name and namespace and the remaps of its topics and services, as ROS command lines
-/// give them (`--ros-args -r __ns:=/robot1 -r __node:=NAME -r joint_trajectory:=/arm/joint_trajectory`).
+/// give them (`--ros-args -r __ns:=/robot1 -r __node:=NAME -r
+/// joint_trajectory:=/arm/joint_trajectory`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct RosNames {
     /// Absolute: `/`, or `/robot1`.
