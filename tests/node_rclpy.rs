@@ -400,10 +400,10 @@ fn optimize_gait_answers_then_apply_walks_and_walk_false_stands() {
         let s = session(
             domain,
             &script,
-            &[],
+            &["--stop-unanswered"],
             Some(&node),
             &dir,
-            Duration::from_secs(170),
+            Duration::from_secs(140),
         );
         let fail = |what: &str, r: &Value| format!("{what}: {r}\nnode stderr: {}", node.stderr());
 

@@ -5,6 +5,7 @@ bin/ros-python, ROS_DOMAIN_ID set and RMW_IMPLEMENTATION=rmw_fastrtps_cpp.
 
     rclpy_session.py --script SCRIPT.json --stream OUT.jsonl [--node re_gait] [--namespace /]
                      [--topic-prefix /] [--at BASE=NAME] [--no-node] [--best-effort] [--ready FILE]
+                     [--stop-unanswered]
 
 Subscribes to <prefix>joint_trajectory, <prefix>zmp, <prefix>diagnostics and /rosout, typed, and
 makes clients of <prefix>walk and <prefix>optimize_gait (each at the name --at gives, if it does). Unless --no-node it first waits (up to
@@ -87,6 +88,8 @@ def main():
     ap.add_argument("--best-effort", action="store_true", help="best-effort stream readers")
     ap.add_argument("--discovery", type=float, default=20.0)
     ap.add_argument("--ready")
+    ap.add_argument("--stop-unanswered", action="store_true",
+                    help="end the script at the first request not answered in time")
     args = ap.parse_args()
     with open(args.script) as f:
         script = json.load(f)
@@ -230,6 +233,9 @@ def main():
         else:
             fail(f"unknown step {s}")
         entry["end_s"] = time.monotonic() - t0
+        if args.stop_unanswered and entry.get("answered") is False:
+            report["stopped"] = f"step {i} was not answered"
+            break
     # The last messages in flight, tagged as after the last step.
     state["step"] = len(script)
     spin_for(0.2)
