@@ -602,16 +602,12 @@ fn record_while_rclpy_listens_then_replay_into_rclpy() {
                 foreign, 0,
                 "{topic}: {foreign} replayed stamps are not in the bag"
             );
-            // The player does not yet wait for its subscribers, so the first few may be lost
-            // (more on a loaded machine); from the first one received on, all of them arrive.
-            let first = *got
-                .first()
-                .unwrap_or_else(|| panic!("{topic}: nothing replayed"));
-            let due = bagged.range(first..).count();
-            assert!(
-                got.len() as f64 >= 0.98 * due as f64,
-                "{topic}: {} of the {due} recorded from the first one received on arrived ({} in \
-                 the bag)",
+            // The player waits for its subscribers (by default), so none of the first ones is
+            // lost: every recorded message arrives.
+            assert_eq!(
+                got.len(),
+                bagged.len(),
+                "{topic}: {} of the {} in the bag were replayed into rclpy",
                 got.len(),
                 bagged.len()
             );

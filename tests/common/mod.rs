@@ -314,7 +314,15 @@ pub fn rclpy_peer(script: &str, domain: u16) -> Command {
     cmd.arg(root().join("tests/peers").join(script))
         .current_dir(root())
         .env("ROS_DOMAIN_ID", domain.to_string())
-        .env("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp");
+        .env("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
+        .env(
+            "FASTRTPS_DEFAULT_PROFILES_FILE",
+            root().join("tests/peers/fastdds_lo.xml"),
+        )
+        .env(
+            "FASTDDS_DEFAULT_PROFILES_FILE",
+            root().join("tests/peers/fastdds_lo.xml"),
+        );
     cmd
 }
 
