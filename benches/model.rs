@@ -15,6 +15,10 @@
 //!   rnea), which does less: one RNEA, no contact split, no support polygon.
 //! - `robo_erectus/base_for_fixed_link`: the floating base that keeps the stance sole still,
 //!   which the gait computes before the evaluation above.
+//! - `robo_erectus/leg_ik_closed_form` and `robo_erectus/leg_ik_iterative`: the left leg's
+//!   inverse kinematics onto the sole pose of a random state, from a guess 0.05 rad off in every
+//!   leg joint, by [`Chain::solve`] (closed form, the leg has the geometry) and by
+//!   [`Chain::solve_iterative`] (damped Gauss-Newton).
 //!
 //! Each iteration takes the next of `STATES` random states (positions within the limits, random
 //! velocities, accelerations and base motion), as the Pinocchio script does, so that no single
@@ -25,7 +29,7 @@ use nalgebra::{Point2, UnitQuaternion, Vector3};
 use rand::rngs::StdRng;
 use rand::{RngExt, SeedableRng};
 use re_gait::model::{
-    BaseState, ExternalWrench, Feet, GRAVITY, JointState, Motion, Placement, Robot, RobotRoles,
+    BaseState, Chain, ExternalWrench, Feet, GRAVITY, JointState, Motion, Placement, Robot, RobotRoles,
     Side, split_min_norm, zmp_from_wrench,
 };
 use std::hint::black_box;
@@ -165,6 +169,36 @@ fn bench_model(c: &mut Criterion) {
             black_box(robot.base_for_fixed_link(&mut ws, sole, &sole_pose, &s.q, &s.qd, &s.qdd))
         })
     });
+    let chain = Chain::new(&robot, sole);
+    assert!(chain.has_closed_form(), "the Robo-Erectus leg has the closed-form geometry");
+    let targets: Vec<(Placement, Vec<f64>)> = states
+        .iter()
+        .map(|s| {
+            let mut q = s.q.clone();
+            q.iter_mut().for_each(|v| *v *= 0.5);
+            let target = chain.tip_pose(&robot, &q);
+            for &j in &chain.joints {
+                q[j] += 0.05;
+            }
+            (target, q)
+        })
+        .collect();
+    let mut q = vec![0.0; robot.dof()];
+    for (name, closed) in [("leg_ik_closed_form", true), ("leg_ik_iterative", false)] {
+        group.bench_function(name, |b| {
+            b.iter(|| {
+                i = (i + 1) % STATES;
+                let (target, guess) = black_box(&targets[i]);
+                q.copy_from_slice(guess);
+                let r = if closed {
+                    chain.solve(&robot, target, &mut q)
+                } else {
+                    chain.solve_iterative(&robot, target, &mut q)
+                };
+                black_box((r, q[0]))
+            })
+        });
+    }
     group.finish();
 }
 
