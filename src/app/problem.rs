@@ -212,20 +212,54 @@ impl Problem for GaitProblem {
 
     fn evaluate(&self, x: &[f64], scratch: &mut GaitScratch) -> Evaluation {
         let Some(plan) = self.plan(x) else {
-            let violations = Violations {
-                ik_failures: 3,
-                bad_samples: 3,
-                ..Default::default()
-            };
-            return Evaluation {
-                cost: PENALTY * (1.0 + violations.normalised()) * 10.0,
-                feasible: false,
-                violations,
-                ..Default::default()
-            };
+            return unrepairable();
         };
         let s = scratch.0.get_or_insert_with(|| EvalScratch::new(&plan));
-        let mut e = evaluate(&plan, &self.settings, s, None);
+        let e = evaluate(&plan, &self.settings, s, None);
+        self.with_walk(e, plan, s)
+    }
+
+    /// The cycle alone: the cost and the cycle's constraints, not the walk's.
+    fn screen(&self, x: &[f64], scratch: &mut GaitScratch) -> Evaluation {
+        let Some(plan) = self.plan(x) else {
+            return unrepairable();
+        };
+        let s = scratch.0.get_or_insert_with(|| EvalScratch::new(&plan));
+        evaluate(&plan, &self.settings, s, None)
+    }
+
+    /// The walk's start and stops, for a candidate whose cycle is feasible.
+    fn confirm(&self, x: &[f64], e: Evaluation, scratch: &mut GaitScratch) -> Evaluation {
+        if !e.feasible {
+            return e;
+        }
+        let Some(plan) = self.plan(x) else {
+            return unrepairable();
+        };
+        let s = scratch.0.get_or_insert_with(|| EvalScratch::new(&plan));
+        self.with_walk(e, plan, s)
+    }
+}
+
+/// The evaluation of a candidate whose key poses cannot be repaired.
+fn unrepairable() -> Evaluation {
+    let violations = Violations {
+        ik_failures: 3,
+        bad_samples: 3,
+        ..Default::default()
+    };
+    Evaluation {
+        cost: PENALTY * (1.0 + violations.normalised()) * 10.0,
+        feasible: false,
+        violations,
+        ..Default::default()
+    }
+}
+
+impl GaitProblem {
+    /// `e`, the cycle's evaluation of `plan`, with the walk's transitions checked when the
+    /// cycle is feasible: a transition that breaks a constraint refuses the candidate.
+    fn with_walk(&self, mut e: Evaluation, plan: GaitPlan, s: &mut EvalScratch) -> Evaluation {
         if e.feasible {
             let v = self.walk_violations(plan, s);
             if v.bad_samples > 0 || v.ik_failures > 0 {

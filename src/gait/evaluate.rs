@@ -495,14 +495,8 @@ fn evaluate_sample(
         share,
     };
     let ext = contact_wrenches(&total, &support, ctx, tot, &mut bad);
-    robot.rnea(
-        ws,
-        &smp.base,
-        JointState::new(&smp.q, &smp.qd, &smp.qdd),
-        &ext[..if double { 2 } else { 1 }],
-        GRAVITY,
-        &mut s.tau,
-    );
+    // The state of `required_contact_wrench` above, now with the feet's wrenches.
+    robot.rnea_same_motion(ws, &ext[..if double { 2 } else { 1 }], &mut s.tau);
     let tilt = smp.base.pose.rot[(2, 2)].clamp(-1.0, 1.0).acos();
     if tilt > settings.max_pelvis_tilt_rad * keep {
         tot.v.pelvis_tilt_rad += tilt - settings.max_pelvis_tilt_rad * keep;

@@ -78,11 +78,29 @@ impl Robot {
         tau: &mut [f64],
     ) -> Wrench {
         let JointState { q, qd, qdd } = joints;
-        self.forward_kinematics(ws, &base.pose, q);
+        self.forward_kinematics_if_changed(ws, &base.pose, q);
         let g_world = Motion::new(Vector3::zeros(), Vector3::new(0.0, 0.0, gravity));
         // Fold gravity in as an upward acceleration of the base (Featherstone 5.3).
         let g_base = base.pose.motion_to_child(&g_world);
         self.motion_pass(ws, base.twist, base.accel + g_base, qd, qdd);
+        self.force_pass(ws, external, tau)
+    }
+
+    /// [`Robot::rnea`] again for the state of the last call on `ws` (its kinematics and motion
+    /// pass are still in `ws`: no pass over `ws` may come between), with other external
+    /// wrenches: only the backward force pass runs. The result is the same as a full call's.
+    pub fn rnea_same_motion(
+        &self,
+        ws: &mut Workspace,
+        external: &[ExternalWrench],
+        tau: &mut [f64],
+    ) -> Wrench {
+        self.force_pass(ws, external, tau)
+    }
+
+    /// The backward pass of RNEA from the motion in `ws`: link forces, joint torques, and the
+    /// wrench on the base.
+    fn force_pass(&self, ws: &mut Workspace, external: &[ExternalWrench], tau: &mut [f64]) -> Wrench {
         for w in ws.ext.iter_mut() {
             *w = Wrench::zero();
         }

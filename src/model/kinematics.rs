@@ -20,6 +20,9 @@ pub struct Workspace {
     pub(crate) force: Vec<Wrench>,
     /// External wrench on each link, in the link's frame.
     pub(crate) ext: Vec<Wrench>,
+    /// The base pose and joint positions `local` and `world` were last computed for (None:
+    /// never), so a pass over the same state can skip them.
+    fk_for: Option<(Placement, Vec<f64>)>,
 }
 
 impl Workspace {
@@ -50,12 +53,21 @@ impl Robot {
             acc: vec![Motion::zero(); n],
             force: vec![Wrench::zero(); n],
             ext: vec![Wrench::zero(); n],
+            fk_for: None,
         }
     }
 
     /// Fill `ws` with every link's pose for base pose `base` (the root link in the world) and
     /// joint positions `q` (rad, URDF order).
     pub fn forward_kinematics(&self, ws: &mut Workspace, base: &Placement, q: &[f64]) {
+        match &mut ws.fk_for {
+            Some((b, v)) => {
+                *b = *base;
+                v.clear();
+                v.extend_from_slice(q);
+            }
+            None => ws.fk_for = Some((*base, q.to_vec())),
+        }
         ws.local[0] = *base;
         ws.world[0] = *base;
         for (i, link) in self.links.iter().enumerate().skip(1) {
@@ -66,6 +78,18 @@ impl Robot {
             ws.local[i] = local;
             ws.world[i] = ws.world[parent].compose(&local);
         }
+    }
+
+    /// [`Robot::forward_kinematics`] unless `ws` already holds it for exactly this `base` and
+    /// `q` (the result is the same either way).
+    pub fn forward_kinematics_if_changed(&self, ws: &mut Workspace, base: &Placement, q: &[f64]) {
+        if let Some((b, v)) = &ws.fk_for
+            && b == base
+            && v.as_slice() == q
+        {
+            return;
+        }
+        self.forward_kinematics(ws, base, q);
     }
 
     /// Whole-body centre of mass in the world, from the last kinematics pass.

@@ -386,22 +386,31 @@ impl GaussianEda {
             .collect()
     }
 
-    /// The directions, best first: with mirroring, the better of each pair (its signed step).
-    fn ranked_steps(&self, population: &[Candidate]) -> Vec<&DVector<f64>> {
+    /// The population indices of the directions, best first: with mirroring, the better of
+    /// each pair.
+    fn ranked_indices(&self, population: &[Candidate]) -> Vec<usize> {
         let f = self.ranking_costs(population);
-        let mut entries: Vec<(f64, &DVector<f64>)> = if self.settings.mirrored {
+        let mut entries: Vec<(f64, usize)> = if self.settings.mirrored {
             (0..self.pending.len() / 2)
                 .map(|k| {
                     let (a, b) = (2 * k, 2 * k + 1);
                     let w = if f[b].total_cmp(&f[a]).is_lt() { b } else { a };
-                    (f[w], &self.pending[w])
+                    (f[w], w)
                 })
                 .collect()
         } else {
-            f.iter().copied().zip(&self.pending).collect()
+            f.iter().copied().zip(0..).collect()
         };
         entries.sort_by(|a, b| a.0.total_cmp(&b.0));
-        entries.into_iter().map(|(_, y)| y).collect()
+        entries.into_iter().map(|(_, i)| i).collect()
+    }
+
+    /// The directions, best first: with mirroring, the better of each pair (its signed step).
+    fn ranked_steps(&self, population: &[Candidate]) -> Vec<&DVector<f64>> {
+        self.ranked_indices(population)
+            .into_iter()
+            .map(|i| &self.pending[i])
+            .collect()
     }
 
     /// One estimation step from the ranked steps (tutorial eqs. 41 to 47).
@@ -502,6 +511,18 @@ impl Optimizer for GaussianEda {
         self.update(&refs);
         self.pending.clear();
         self.keep_in_range();
+    }
+
+    /// The `mu` best directions (with mirroring: the better of each pair), ranked as
+    /// [`Optimizer::tell`] ranks them: the candidates the mean and the positive covariance update
+    /// learn from.
+    fn selected(&self, population: &[Candidate]) -> Option<Vec<usize>> {
+        if population.len() != self.pending.len() || population.is_empty() {
+            return None;
+        }
+        let mut ranked = self.ranked_indices(population);
+        ranked.truncate(self.settings.selected);
+        Some(ranked)
     }
 
     fn model(&self) -> (Vec<f64>, Vec<f64>) {

@@ -53,8 +53,20 @@ pub trait Problem: Sync {
     fn initial(&self) -> &[f64];
     /// Fresh buffers.
     fn scratch(&self) -> Self::Scratch;
-    /// Score one candidate.
+    /// Score one candidate completely.
     fn evaluate(&self, x: &[f64], scratch: &mut Self::Scratch) -> Self::Eval;
+    /// The first part of [`Problem::evaluate`], which [`Problem::confirm`] completes, for a
+    /// problem whose evaluation ends with a costlier check that [`run`] needs only for some
+    /// candidates (see there). By default the whole evaluation.
+    fn screen(&self, x: &[f64], scratch: &mut Self::Scratch) -> Self::Eval {
+        self.evaluate(x, scratch)
+    }
+    /// The rest of the evaluation of `x` after [`Problem::screen`] gave `eval`:
+    /// `confirm(x, screen(x))` equals `evaluate(x)`. By default nothing is left.
+    fn confirm(&self, x: &[f64], eval: Self::Eval, scratch: &mut Self::Scratch) -> Self::Eval {
+        let _ = (x, scratch);
+        eval
+    }
 }
 
 /// A candidate and its evaluation (for the optimisers: its [`Score`]).
@@ -86,6 +98,13 @@ pub trait Optimizer {
     fn tell(&mut self, population: &[Candidate]);
     /// The model's per-variable mean and standard deviation.
     fn model(&self) -> (Vec<f64>, Vec<f64>);
+    /// The candidates of a scored population (indices) whose evaluations must be complete
+    /// before [`Optimizer::tell`]: those it selects to learn from. None (the default): every
+    /// candidate.
+    fn selected(&self, population: &[Candidate]) -> Option<Vec<usize>> {
+        let _ = population;
+        None
+    }
 }
 
 /// One iteration's summary.
@@ -151,37 +170,34 @@ pub struct RunResult<E = Score> {
     pub evaluations: u32,
 }
 
-/// Evaluate `xs` on up to `threads` threads, in order.
-pub fn evaluate_all<P: Problem>(
+/// `f(item, scratch)` for each of `items` on up to `threads` threads (each with its own
+/// scratch, each taking a contiguous share), the results in order.
+fn map_parallel<P: Problem, T: Send, R: Send>(
     problem: &P,
-    xs: Vec<Vec<f64>>,
+    items: Vec<T>,
     threads: usize,
-) -> Vec<Candidate<P::Eval>> {
-    let threads = threads.max(1).min(xs.len().max(1));
+    f: impl Fn(T, &mut P::Scratch) -> R + Sync,
+) -> Vec<R> {
+    let threads = threads.max(1).min(items.len().max(1));
     if threads == 1 {
         let mut s = problem.scratch();
-        return xs
-            .into_iter()
-            .map(|x| {
-                let eval = problem.evaluate(&x, &mut s);
-                Candidate { x, eval }
-            })
-            .collect();
+        return items.into_iter().map(|x| f(x, &mut s)).collect();
     }
-    let chunk = xs.len().div_ceil(threads);
-    let mut out: Vec<Candidate<P::Eval>> = Vec::with_capacity(xs.len());
+    let chunk = items.len().div_ceil(threads);
+    let mut parts: Vec<Vec<T>> = Vec::with_capacity(threads);
+    let mut items = items.into_iter().peekable();
+    while items.peek().is_some() {
+        parts.push(items.by_ref().take(chunk).collect());
+    }
+    let mut out: Vec<R> = Vec::new();
+    let f = &f;
     std::thread::scope(|scope| {
-        let handles: Vec<_> = xs
-            .chunks(chunk)
+        let handles: Vec<_> = parts
+            .into_iter()
             .map(|part| {
                 scope.spawn(move || {
                     let mut s = problem.scratch();
-                    part.iter()
-                        .map(|x| Candidate {
-                            x: x.clone(),
-                            eval: problem.evaluate(x, &mut s),
-                        })
-                        .collect::<Vec<_>>()
+                    part.into_iter().map(|x| f(x, &mut s)).collect::<Vec<_>>()
                 })
             })
             .collect();
@@ -195,7 +211,76 @@ pub fn evaluate_all<P: Problem>(
     out
 }
 
+/// Evaluate `xs` completely on up to `threads` threads, in order.
+pub fn evaluate_all<P: Problem>(
+    problem: &P,
+    xs: Vec<Vec<f64>>,
+    threads: usize,
+) -> Vec<Candidate<P::Eval>> {
+    let evals = map_parallel(problem, xs.iter().collect(), threads, |x, s| {
+        problem.evaluate(x, s)
+    });
+    xs.into_iter()
+        .zip(evals)
+        .map(|(x, eval)| Candidate { x, eval })
+        .collect()
+}
+
+/// The index of the lowest cost (the first of equals).
+fn lowest(population: &[Candidate]) -> Option<usize> {
+    (0..population.len()).min_by(|&a, &b| population[a].eval.cost.total_cmp(&population[b].eval.cost))
+}
+
+/// Evaluate a population with the costlier part of the evaluation only where it matters:
+/// every candidate is screened ([`Problem::screen`]); then, in rounds, the candidates the
+/// optimiser would select from the scores so far ([`Optimizer::selected`]) and the
+/// population's best are confirmed ([`Problem::confirm`]) if they are not yet, until a round
+/// finds them all confirmed. A confirmation can only raise a cost (a refused candidate takes its
+/// penalty and drops out of the selection), so the rounds end, at the latest when every
+/// candidate is confirmed. The others keep their screened evaluation. The result depends only
+/// on the candidates, not on the thread count.
+pub fn evaluate_selected<P: Problem, O: Optimizer + ?Sized>(
+    problem: &P,
+    optimizer: &O,
+    xs: Vec<Vec<f64>>,
+    threads: usize,
+) -> Vec<Candidate<P::Eval>> {
+    let evals = map_parallel(problem, xs.iter().collect(), threads, |x, s| {
+        problem.screen(x, s)
+    });
+    let mut pop: Vec<Candidate<P::Eval>> = xs
+        .into_iter()
+        .zip(evals)
+        .map(|(x, eval)| Candidate { x, eval })
+        .collect();
+    let mut confirmed = vec![false; pop.len()];
+    loop {
+        let scored: Vec<Candidate> = pop.iter().map(Candidate::scored).collect();
+        let mut need = optimizer
+            .selected(&scored)
+            .unwrap_or_else(|| (0..pop.len()).collect());
+        need.extend(lowest(&scored));
+        need.sort_unstable();
+        need.dedup();
+        need.retain(|&i| i < pop.len() && !confirmed[i]);
+        if need.is_empty() {
+            return pop;
+        }
+        let jobs: Vec<(&[f64], P::Eval)> = need
+            .iter()
+            .map(|&i| (pop[i].x.as_slice(), pop[i].eval.clone()))
+            .collect();
+        let done = map_parallel(problem, jobs, threads, |(x, e), s| problem.confirm(x, e, s));
+        for (&i, eval) in need.iter().zip(done) {
+            pop[i].eval = eval;
+            confirmed[i] = true;
+        }
+    }
+}
+
 /// Run `optimizer` on `problem`. Deterministic for a given seed, whatever the thread count.
+/// The starting point is evaluated completely; each population through [`evaluate_selected`],
+/// so the best of every population (and so the best so far) has a complete evaluation.
 pub fn run<P: Problem, O: Optimizer + ?Sized>(
     problem: &P,
     optimizer: &mut O,
@@ -210,7 +295,7 @@ pub fn run<P: Problem, O: Optimizer + ?Sized>(
     let mut history = Vec::with_capacity(settings.iterations as usize);
     for it in 1..=settings.iterations {
         let xs = optimizer.ask(&mut rng);
-        let pop = evaluate_all(problem, xs, settings.threads);
+        let pop = evaluate_selected(problem, &*optimizer, xs, settings.threads);
         evaluations += pop.len() as u32;
         let scored: Vec<Candidate> = pop.iter().map(Candidate::scored).collect();
         let costs: Vec<f64> = scored.iter().map(|c| c.eval.cost).collect();
