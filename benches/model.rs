@@ -29,8 +29,8 @@ use nalgebra::{Point2, UnitQuaternion, Vector3};
 use rand::rngs::StdRng;
 use rand::{RngExt, SeedableRng};
 use re_gait::model::{
-    BaseState, Chain, ExternalWrench, Feet, GRAVITY, JointState, Motion, Placement, Robot, RobotRoles,
-    Side, split_min_norm, zmp_from_wrench,
+    BaseState, Chain, ExternalWrench, Feet, GRAVITY, JointState, Motion, Placement, Robot,
+    RobotRoles, Side, split_min_norm, zmp_from_wrench,
 };
 use std::hint::black_box;
 use std::path::Path;
@@ -170,7 +170,10 @@ fn bench_model(c: &mut Criterion) {
         })
     });
     let chain = Chain::new(&robot, sole);
-    assert!(chain.has_closed_form(), "the Robo-Erectus leg has the closed-form geometry");
+    assert!(
+        chain.has_closed_form(),
+        "the Robo-Erectus leg has the closed-form geometry"
+    );
     let targets: Vec<(Placement, Vec<f64>)> = states
         .iter()
         .map(|s| {

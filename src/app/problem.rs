@@ -423,6 +423,38 @@ mod tests {
         assert!(all.violations.joint_position_rad > 0.0, "{all:?}");
     }
 
+    /// Screening then confirming a candidate is its whole evaluation, bit for bit: for a
+    /// feasible one (the walk is checked) and for one whose cycle breaks a bound (nothing to
+    /// confirm).
+    #[test]
+    fn screen_then_confirm_is_the_whole_evaluation() {
+        let (params, plan) = feasible_gait();
+        let ctx = plan.context().clone();
+        let problem = GaitProblem::new(
+            ctx,
+            *plan.spec(),
+            params.cost,
+            plan.key_poses().clone(),
+            params.optimizer.search_radius_rad,
+        );
+        let mut s = problem.scratch();
+        let good = problem.initial().to_vec();
+        let whole = problem.evaluate(&good, &mut s);
+        assert!(whole.feasible, "{whole:?}");
+        let screened = problem.screen(&good, &mut s);
+        assert_eq!(problem.confirm(&good, screened, &mut s), whole);
+        let start = GaitProblem::from_params(plan.context().clone(), &params, None).expect("p");
+        let bad = start.initial().to_vec();
+        let whole = start.evaluate(&bad, &mut s);
+        assert!(
+            !whole.feasible,
+            "the physically reasoned start breaks the torque bound"
+        );
+        let screened = start.screen(&bad, &mut s);
+        assert_eq!(screened, whole);
+        assert_eq!(start.confirm(&bad, screened, &mut s), whole);
+    }
+
     /// The claim behind [`STOP_STEPS`]: the stops with steps 3 and 4 are those with steps 1 and 2
     /// moved forward by two step lengths, sample for sample (angles, speeds, torques, ZMP margin).
     #[test]

@@ -100,7 +100,12 @@ impl Robot {
 
     /// The backward pass of RNEA from the motion in `ws`: link forces, joint torques, and the
     /// wrench on the base.
-    fn force_pass(&self, ws: &mut Workspace, external: &[ExternalWrench], tau: &mut [f64]) -> Wrench {
+    fn force_pass(
+        &self,
+        ws: &mut Workspace,
+        external: &[ExternalWrench],
+        tau: &mut [f64],
+    ) -> Wrench {
         for w in ws.ext.iter_mut() {
             *w = Wrench::zero();
         }

@@ -246,7 +246,9 @@ impl ClosedForm {
         let ankle_now = g.rot * self.ankle + g.pos;
         let reach = (ankle_now - self.hip).norm();
         let (knees, nk) = rotations_at_distance(&w[3], &r[3], &self.ankle, &self.hip, reach);
-        let q4 = nearest(&knees[..nk], |&a| (nearest_turn(a, guess[3]) - guess[3]).abs())?;
+        let q4 = nearest(&knees[..nk], |&a| {
+            (nearest_turn(a, guess[3]) - guess[3]).abs()
+        })?;
         let q4 = nearest_turn(q4, guess[3]);
         let e4 = screw(&w[3], &r[3], q4);
         let e4_inv = e4.inverse();
@@ -294,7 +296,11 @@ fn pose_error(target: &Placement, pose: &Placement) -> f64 {
 
 /// Solve `h x = b` in place for symmetric positive definite `h` (n x n, top-left of the
 /// buffers) by Cholesky; false when `h` is not positive definite.
-fn cholesky_solve(h: &mut [[f64; MAX_JOINTS]; MAX_JOINTS], b: &mut [f64; MAX_JOINTS], n: usize) -> bool {
+fn cholesky_solve(
+    h: &mut [[f64; MAX_JOINTS]; MAX_JOINTS],
+    b: &mut [f64; MAX_JOINTS],
+    n: usize,
+) -> bool {
     for j in 0..n {
         let mut d = h[j][j];
         for k in 0..j {
@@ -470,5 +476,143 @@ impl Chain {
         } else {
             Err(IkError { residual })
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::app::pipeline::embedded_urdf;
+    use rand::rngs::StdRng;
+    use rand::{RngExt, SeedableRng};
+
+    fn robot(name: &str) -> Robot {
+        Robot::from_urdf_str(embedded_urdf(name).expect("embedded")).expect("loads")
+    }
+
+    fn leg(robot: &Robot, side: &str) -> Chain {
+        Chain::new(
+            robot,
+            robot.link_index(&format!("{side}_sole")).expect("sole"),
+        )
+    }
+
+    /// A leg pose away from the straight-knee singularity: every leg joint within the inner 80 %
+    /// of its range, the knee bent at least 0.3 rad; the other joints at zero.
+    fn leg_pose(robot: &Robot, chain: &Chain, rng: &mut StdRng) -> Vec<f64> {
+        let mut q = vec![0.0; robot.dof()];
+        for &j in &chain.joints {
+            let joint = &robot.joints()[j];
+            let (mut lo, mut hi) = (joint.limits.lower, joint.limits.upper);
+            if joint.name.ends_with("knee") {
+                lo = lo.max(0.3);
+            }
+            let margin = 0.1 * (hi - lo);
+            q[j] = rng.random_range(lo + margin..hi - margin);
+        }
+        q
+    }
+
+    /// The Robo-Erectus legs have the geometry; the sagittal model's 3-joint legs do not.
+    #[test]
+    fn the_closed_form_is_found_where_the_geometry_is() {
+        let re = robot("robo_erectus");
+        assert!(leg(&re, "left").has_closed_form());
+        assert!(leg(&re, "right").has_closed_form());
+        let sagittal = robot("re_sagittal7");
+        assert!(!leg(&sagittal, "left").has_closed_form());
+    }
+
+    /// On 2,000 random leg poses of each leg, from a guess up to 0.1 rad off in every joint: the
+    /// closed form's own answer (before any polish) reaches the sole pose forward kinematics gave
+    /// within 1e-12, and equals the iterative solver's answer from the same guess within 1e-9
+    /// rad (the same branch).
+    #[test]
+    fn the_closed_form_agrees_with_forward_kinematics_and_the_iterative_solver() {
+        let re = robot("robo_erectus");
+        let mut rng = StdRng::seed_from_u64(14);
+        for side in ["left", "right"] {
+            let chain = leg(&re, side);
+            let cf = chain.closed.as_ref().expect("closed form");
+            let mut worst_pose: f64 = 0.0;
+            let mut worst_gap: f64 = 0.0;
+            for _ in 0..2000 {
+                let truth = leg_pose(&re, &chain, &mut rng);
+                let target = chain.tip_pose(&re, &truth);
+                let mut guess = truth.clone();
+                for &j in &chain.joints {
+                    guess[j] += rng.random_range(-0.1..0.1);
+                }
+                let g: [f64; 6] = std::array::from_fn(|k| guess[chain.joints[k]]);
+                let sol = cf.solve(&target, &g).expect("reachable");
+                let mut q = guess.clone();
+                for (k, &j) in chain.joints.iter().enumerate() {
+                    q[j] = sol[k];
+                }
+                worst_pose = worst_pose.max(pose_error(&target, &chain.tip_pose(&re, &q)));
+                let mut it = guess.clone();
+                chain
+                    .solve_iterative(&re, &target, &mut it)
+                    .expect("iterative converges");
+                for &j in &chain.joints {
+                    worst_gap = worst_gap.max((it[j] - q[j]).abs());
+                }
+                let mut full = guess.clone();
+                chain.solve(&re, &target, &mut full).expect("solve");
+                assert!(pose_error(&target, &chain.tip_pose(&re, &full)) < TOLERANCE);
+            }
+            assert!(
+                worst_pose < 1e-12,
+                "{side}: closed-form pose error {worst_pose:.3e}"
+            );
+            assert!(
+                worst_gap < 1e-9,
+                "{side}: closed form vs iterative {worst_gap:.3e} rad"
+            );
+        }
+    }
+
+    /// A leg whose ankle axes do not meet (the ankle roll joint moved 1 cm below the ankle
+    /// pitch axis) has no closed form: `solve` falls back to the iterative solver and still
+    /// reaches every target.
+    #[test]
+    fn a_leg_without_the_geometry_falls_back_to_the_iterative_solver() {
+        let text = embedded_urdf("robo_erectus").expect("embedded");
+        let at = text.find("<joint name=\"left_ankle_roll\"").expect("joint");
+        let origin = at
+            + text[at..]
+                .find("<origin xyz=\"0.0 0.0 0.0\"")
+                .expect("origin");
+        let edited = format!(
+            "{}<origin xyz=\"0.0 0.0 -0.01\"{}",
+            &text[..origin],
+            &text[origin + "<origin xyz=\"0.0 0.0 0.0\"".len()..]
+        );
+        let robot = Robot::from_urdf_str(&edited).expect("edited URDF");
+        let chain = leg(&robot, "left");
+        assert!(!chain.has_closed_form());
+        assert!(leg(&robot, "right").has_closed_form());
+        let mut rng = StdRng::seed_from_u64(7);
+        for _ in 0..200 {
+            let truth = leg_pose(&robot, &chain, &mut rng);
+            let target = chain.tip_pose(&robot, &truth);
+            let mut q = truth.clone();
+            for &j in &chain.joints {
+                q[j] += rng.random_range(-0.1..0.1);
+            }
+            chain.solve(&robot, &target, &mut q).expect("iterative");
+            assert!(pose_error(&target, &chain.tip_pose(&robot, &q)) < TOLERANCE);
+        }
+    }
+
+    /// An unreachable target (the sole 1 m below the hip) is refused by both solvers alike.
+    #[test]
+    fn an_unreachable_target_is_an_error() {
+        let re = robot("robo_erectus");
+        let chain = leg(&re, "left");
+        let mut q = vec![0.0; re.dof()];
+        let mut target = chain.tip_pose(&re, &q);
+        target.pos.z -= 1.0;
+        assert!(chain.solve(&re, &target, &mut q).is_err());
     }
 }

@@ -228,7 +228,8 @@ pub fn evaluate_all<P: Problem>(
 
 /// The index of the lowest cost (the first of equals).
 fn lowest(population: &[Candidate]) -> Option<usize> {
-    (0..population.len()).min_by(|&a, &b| population[a].eval.cost.total_cmp(&population[b].eval.cost))
+    (0..population.len())
+        .min_by(|&a, &b| population[a].eval.cost.total_cmp(&population[b].eval.cost))
 }
 
 /// Evaluate a population with the costlier part of the evaluation only where it matters:
@@ -331,5 +332,135 @@ pub fn run<P: Problem, O: Optimizer + ?Sized>(
         best,
         history,
         evaluations,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A candidate's score and whether its costly part ran.
+    #[derive(Clone, Debug, PartialEq)]
+    struct Checked {
+        score: Score,
+        confirmed: bool,
+    }
+
+    impl Scored for Checked {
+        fn score(&self) -> Score {
+            self.score
+        }
+    }
+
+    /// The sphere around (0.3, 0.3); the costly part refuses every candidate with x0 > 0.35.
+    struct Refusing;
+
+    impl Problem for Refusing {
+        type Scratch = ();
+        type Eval = Checked;
+        fn dim(&self) -> usize {
+            2
+        }
+        fn bounds(&self) -> (&[f64], &[f64]) {
+            (&[-1.0, -1.0], &[1.0, 1.0])
+        }
+        fn initial(&self) -> &[f64] {
+            &[0.0, 0.0]
+        }
+        fn scratch(&self) {}
+        fn evaluate(&self, x: &[f64], s: &mut ()) -> Checked {
+            let e = self.screen(x, s);
+            self.confirm(x, e, s)
+        }
+        fn screen(&self, x: &[f64], _: &mut ()) -> Checked {
+            let cost = (x[0] - 0.3).powi(2) + (x[1] - 0.3).powi(2);
+            Checked {
+                score: Score {
+                    cost,
+                    feasible: true,
+                },
+                confirmed: false,
+            }
+        }
+        fn confirm(&self, x: &[f64], mut e: Checked, _: &mut ()) -> Checked {
+            e.confirmed = true;
+            if x[0] > 0.35 {
+                e.score.cost += 1000.0;
+                e.score.feasible = false;
+            }
+            e
+        }
+    }
+
+    fn eda() -> GaussianEda {
+        GaussianEda::new(
+            GaussianEdaSettings::new(20),
+            &[0.0, 0.0],
+            &[0.3, 0.3],
+            &[-1.0, -1.0],
+            &[1.0, 1.0],
+        )
+        .expect("eda")
+    }
+
+    /// The rule of `evaluate_selected`: after it, the candidates the EDA selects (from the final
+    /// scores) and the population's best are all confirmed, some others are not, and the result
+    /// is the same on 1 and 2 threads. An optimiser without a selection rule gets every candidate
+    /// confirmed.
+    #[test]
+    fn the_selected_candidates_and_the_best_are_confirmed_and_only_they() {
+        let mut opt = eda();
+        let mut rng = StdRng::seed_from_u64(5);
+        let mut skipped = 0;
+        for _ in 0..30 {
+            let xs = opt.ask(&mut rng);
+            let pop = evaluate_selected(&Refusing, &opt, xs.clone(), 1);
+            assert_eq!(pop, evaluate_selected(&Refusing, &opt, xs, 2));
+            let scored: Vec<Candidate> = pop.iter().map(Candidate::scored).collect();
+            let selected = opt.selected(&scored).expect("the EDA selects");
+            assert_eq!(selected.len(), opt.settings().selected);
+            for i in selected.iter().copied().chain(lowest(&scored)) {
+                assert!(pop[i].eval.confirmed, "candidate {i} used unconfirmed");
+            }
+            skipped += pop.iter().filter(|c| !c.eval.confirmed).count();
+            opt.tell(&scored);
+        }
+        assert!(
+            skipped > 30 * 10,
+            "only {skipped} of 600 candidates skipped the costly part"
+        );
+
+        let pbilc = Pbilc::new(
+            PbilcSettings {
+                population: 10,
+                selected: 3,
+                learning_rate: 0.1,
+            },
+            &[0.0, 0.0],
+            &[0.3, 0.3],
+            &[-1.0, -1.0],
+            &[1.0, 1.0],
+        );
+        let xs = vec![vec![0.1, 0.2], vec![0.5, 0.1], vec![-0.2, 0.9]];
+        let pop = evaluate_selected(&Refusing, &pbilc, xs, 2);
+        assert!(pop.iter().all(|c| c.eval.confirmed));
+    }
+
+    /// A run's best is confirmed: a refused candidate never becomes the best so far.
+    #[test]
+    fn the_best_of_a_run_is_confirmed() {
+        let settings = RunSettings {
+            iterations: 40,
+            seed: 3,
+            threads: 2,
+            tracked: 0,
+        };
+        let out = run(&Refusing, &mut eda(), &settings, &mut Silent);
+        assert!(
+            out.best.eval.confirmed && out.best.eval.score.feasible,
+            "{:?}",
+            out.best
+        );
+        assert!(out.best.x[0] <= 0.35);
     }
 }
