@@ -11,6 +11,7 @@
 #   bash benches/optimize_speed.sh                      # seeds 1-10
 #   bash benches/optimize_speed.sh --seeds 1-3          # quick
 #   bash benches/optimize_speed.sh --base b95b3aa
+#   NEW_BIN=target/release/re-gait bash benches/optimize_speed.sh   # no build of the current tree
 #
 # The base build is kept in /tmp/re-gait-speed-base-<commit> (worktree and target) so a second
 # run does not rebuild it; its dependencies are seeded from this tree's target/release when it
@@ -34,8 +35,11 @@ last="${BASH_REMATCH[2]}"
 base="$(git rev-parse --short "$base")"
 target_dir="${CARGO_TARGET_DIR:-$root/target}"
 
-cargo build --release --quiet
-new_bin="$target_dir/release/re-gait"
+new_bin="${NEW_BIN:-}"
+if [[ -z "$new_bin" ]]; then
+    cargo build --release --quiet
+    new_bin="$target_dir/release/re-gait"
+fi
 base_dir="/tmp/re-gait-speed-base-$base"
 if [[ ! -x "$base_dir/target/release/re-gait" ]]; then
     [[ -d "$base_dir/tree" ]] || git worktree add --detach "$base_dir/tree" "$base" >/dev/null

@@ -302,35 +302,29 @@ fn cholesky_solve(
     n: usize,
 ) -> bool {
     for j in 0..n {
-        let mut d = h[j][j];
-        for k in 0..j {
-            d -= h[j][k] * h[j][k];
-        }
-        if !(d > 0.0) {
+        let d = h[j][..j].iter().fold(h[j][j], |d, v| d - v * v);
+        if d.is_nan() || d <= 0.0 {
             return false;
         }
         let d = d.sqrt();
         h[j][j] = d;
         for i in j + 1..n {
-            let mut s = h[i][j];
-            for k in 0..j {
-                s -= h[i][k] * h[j][k];
-            }
+            let s = h[i][..j]
+                .iter()
+                .zip(&h[j][..j])
+                .fold(h[i][j], |s, (a, b)| s - a * b);
             h[i][j] = s / d;
         }
     }
     for i in 0..n {
-        let mut s = b[i];
-        for k in 0..i {
-            s -= h[i][k] * b[k];
-        }
+        let s = h[i][..i]
+            .iter()
+            .zip(&b[..i])
+            .fold(b[i], |s, (a, v)| s - a * v);
         b[i] = s / h[i][i];
     }
     for i in (0..n).rev() {
-        let mut s = b[i];
-        for k in i + 1..n {
-            s -= h[k][i] * b[k];
-        }
+        let s = (i + 1..n).fold(b[i], |s, k| s - h[k][i] * b[k]);
         b[i] = s / h[i][i];
     }
     true
@@ -503,7 +497,7 @@ mod tests {
         let mut q = vec![0.0; robot.dof()];
         for &j in &chain.joints {
             let joint = &robot.joints()[j];
-            let (mut lo, mut hi) = (joint.limits.lower, joint.limits.upper);
+            let (mut lo, hi) = (joint.limits.lower, joint.limits.upper);
             if joint.name.ends_with("knee") {
                 lo = lo.max(0.3);
             }
