@@ -387,7 +387,13 @@ fn stance_sole_fixed_swing_clear_apex_and_landing() {
                 let dp = (sole.pos - print.pos).norm();
                 let da = rotation_angle(&sole.rot, &print.rot);
                 worst_stance = worst_stance.max(dp);
-                assert!(dp < 1e-3, "{name}: {side:?} sole moved {dp} m at t = {t}");
+                // The landed foot starts double support `landing_clearance_m` (1 mm) above its
+                // footprint and is set down from there: at most that far, up to rounding.
+                let allowed = spec.landing_clearance_m.max(1e-3) + 1e-12;
+                assert!(
+                    dp <= allowed,
+                    "{name}: {side:?} sole moved {dp} m at t = {t}"
+                );
                 assert!(
                     da < 1e-3,
                     "{name}: {side:?} sole turned {da} rad at t = {t}"
