@@ -9,6 +9,11 @@
 //! its active bounds at the sampled instants, still passes the node's check of the whole walk at
 //! 1 kHz against the bounds themselves (without the margin a default run's best gait broke the
 //! torque limit by 3e-7 N m between samples and was refused).
+//!
+//! The walk check is the costlier part of an evaluation and comes last: [`Problem::screen`] is
+//! the cycle alone, [`Problem::confirm`] adds the walk for a candidate whose cycle is feasible,
+//! and [`Problem::evaluate`] is both. The optimiser's run confirms only the candidates its
+//! selection and its best need ([`crate::optim::evaluate_selected`]).
 
 use super::params::Params;
 use crate::gait::evaluate::{
