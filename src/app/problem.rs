@@ -9,6 +9,11 @@
 //! its active bounds at the sampled instants, still passes the node's check of the whole walk at
 //! 1 kHz against the bounds themselves (without the margin a default run's best gait broke the
 //! torque limit by 3e-7 N m between samples and was refused).
+//!
+//! The walk check is the costlier part of an evaluation and comes last: [`Problem::screen`] is
+//! the cycle alone, [`Problem::confirm`] adds the walk for a candidate whose cycle is feasible,
+//! and [`Problem::evaluate`] is both. The optimiser's run confirms only the candidates its
+//! selection and its best need ([`crate::optim::evaluate_selected`]).
 
 use super::params::Params;
 use crate::gait::evaluate::{
@@ -212,20 +217,54 @@ impl Problem for GaitProblem {
 
     fn evaluate(&self, x: &[f64], scratch: &mut GaitScratch) -> Evaluation {
         let Some(plan) = self.plan(x) else {
-            let violations = Violations {
-                ik_failures: 3,
-                bad_samples: 3,
-                ..Default::default()
-            };
-            return Evaluation {
-                cost: PENALTY * (1.0 + violations.normalised()) * 10.0,
-                feasible: false,
-                violations,
-                ..Default::default()
-            };
+            return unrepairable();
         };
         let s = scratch.0.get_or_insert_with(|| EvalScratch::new(&plan));
-        let mut e = evaluate(&plan, &self.settings, s, None);
+        let e = evaluate(&plan, &self.settings, s, None);
+        self.with_walk(e, plan, s)
+    }
+
+    /// The cycle alone: the cost and the cycle's constraints, not the walk's.
+    fn screen(&self, x: &[f64], scratch: &mut GaitScratch) -> Evaluation {
+        let Some(plan) = self.plan(x) else {
+            return unrepairable();
+        };
+        let s = scratch.0.get_or_insert_with(|| EvalScratch::new(&plan));
+        evaluate(&plan, &self.settings, s, None)
+    }
+
+    /// The walk's start and stops, for a candidate whose cycle is feasible.
+    fn confirm(&self, x: &[f64], e: Evaluation, scratch: &mut GaitScratch) -> Evaluation {
+        if !e.feasible {
+            return e;
+        }
+        let Some(plan) = self.plan(x) else {
+            return unrepairable();
+        };
+        let s = scratch.0.get_or_insert_with(|| EvalScratch::new(&plan));
+        self.with_walk(e, plan, s)
+    }
+}
+
+/// The evaluation of a candidate whose key poses cannot be repaired.
+fn unrepairable() -> Evaluation {
+    let violations = Violations {
+        ik_failures: 3,
+        bad_samples: 3,
+        ..Default::default()
+    };
+    Evaluation {
+        cost: PENALTY * (1.0 + violations.normalised()) * 10.0,
+        feasible: false,
+        violations,
+        ..Default::default()
+    }
+}
+
+impl GaitProblem {
+    /// `e`, the cycle's evaluation of `plan`, with the walk's transitions checked when the
+    /// cycle is feasible: a transition that breaks a constraint refuses the candidate.
+    fn with_walk(&self, mut e: Evaluation, plan: GaitPlan, s: &mut EvalScratch) -> Evaluation {
         if e.feasible {
             let v = self.walk_violations(plan, s);
             if v.bad_samples > 0 || v.ik_failures > 0 {
@@ -387,6 +426,38 @@ mod tests {
         let all = check_walk_stops(&tight_plan, &params.cost);
         assert!(!all.feasible, "{all:?}");
         assert!(all.violations.joint_position_rad > 0.0, "{all:?}");
+    }
+
+    /// Screening then confirming a candidate is its whole evaluation, bit for bit: for a
+    /// feasible one (the walk is checked) and for one whose cycle breaks a bound (nothing to
+    /// confirm).
+    #[test]
+    fn screen_then_confirm_is_the_whole_evaluation() {
+        let (params, plan) = feasible_gait();
+        let ctx = plan.context().clone();
+        let problem = GaitProblem::new(
+            ctx,
+            *plan.spec(),
+            params.cost,
+            plan.key_poses().clone(),
+            params.optimizer.search_radius_rad,
+        );
+        let mut s = problem.scratch();
+        let good = problem.initial().to_vec();
+        let whole = problem.evaluate(&good, &mut s);
+        assert!(whole.feasible, "{whole:?}");
+        let screened = problem.screen(&good, &mut s);
+        assert_eq!(problem.confirm(&good, screened, &mut s), whole);
+        let start = GaitProblem::from_params(plan.context().clone(), &params, None).expect("p");
+        let bad = start.initial().to_vec();
+        let whole = start.evaluate(&bad, &mut s);
+        assert!(
+            !whole.feasible,
+            "the physically reasoned start breaks the torque bound"
+        );
+        let screened = start.screen(&bad, &mut s);
+        assert_eq!(screened, whole);
+        assert_eq!(start.confirm(&bad, screened, &mut s), whole);
     }
 
     /// The claim behind [`STOP_STEPS`]: the stops with steps 3 and 4 are those with steps 1 and 2
