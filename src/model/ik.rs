@@ -476,12 +476,14 @@ impl Chain {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::app::pipeline::embedded_urdf;
     use rand::rngs::StdRng;
     use rand::{RngExt, SeedableRng};
 
+    /// The checked-in `urdf/<name>.urdf` (the model layer reads files, not the app's embedded
+    /// copies).
     fn robot(name: &str) -> Robot {
-        Robot::from_urdf_str(embedded_urdf(name).expect("embedded")).expect("loads")
+        let path = format!("{}/urdf/{name}.urdf", env!("CARGO_MANIFEST_DIR"));
+        Robot::from_urdf_file(&path).expect("loads")
     }
 
     fn leg(robot: &Robot, side: &str) -> Chain {
@@ -571,7 +573,11 @@ mod tests {
     /// reaches every target.
     #[test]
     fn a_leg_without_the_geometry_falls_back_to_the_iterative_solver() {
-        let text = embedded_urdf("robo_erectus").expect("embedded");
+        let text = std::fs::read_to_string(format!(
+            "{}/urdf/robo_erectus.urdf",
+            env!("CARGO_MANIFEST_DIR")
+        ))
+        .expect("the checked-in URDF");
         let at = text.find("<joint name=\"left_ankle_roll\"").expect("joint");
         let origin = at
             + text[at..]
