@@ -3,8 +3,9 @@
 //! advances the [`Walker`], samples the setpoint at the tick and at each look-ahead point, puts
 //! the message through the last guard ([`super::guard`]: the URDF limits, then each joint's
 //! change per tick against its velocity limit), and publishes `/joint_trajectory` and `/zmp` with
-//! one stamp, the tick's nominal time (ROS time at the start plus k periods). The messages are allocated once and refilled in place; a publish never waits
-//! (`WhenFull::Fail`: a full send window drops the sample and counts it). Between ticks the
+//! one stamp, the tick's nominal time (ROS time at the start plus k periods). The messages are
+//! allocated once and refilled in place; a publish never waits (`WhenFull::Fail`: a full send
+//! window drops the sample and counts it). Between ticks the
 //! thread waits on its command channel, so `/walk` and gait changes take effect promptly at any
 //! rate; a command whose asker has stopped waiting is dropped, never carried out late.
 //! Everything it reports goes through atomics (and, for the rare fault message, a lock it only
