@@ -16,7 +16,8 @@
 # RE_GAIT_ROS_PYTHON="$(tests/peers/setup_ros.sh | tail -n1)".
 #
 # A fresh machine needs Python 3.12 with venv (found as python3.12 on PATH, or in pyenv's
-# versions), a C and C++ compiler and make; cmake comes from the pins.
+# versions; Debian 12 has no package for it); a C and C++ compiler and make are installed with
+# apt-get (build-essential) when missing; cmake comes from the pins.
 set -euo pipefail
 
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
@@ -28,9 +29,17 @@ venv="${RE_GAIT_ROS_VENV:-$repo_root/.venv-ros-$distro}"
 log() { printf 'setup_ros: %s\n' "$*" >&2; }
 
 [[ -f "$req" ]] || { log "no pins for distribution '$distro' ($req): jazzy or kilted"; exit 1; }
+# shellcheck source=tests/peers/apt.sh
+. "$here/apt.sh"
 for tool in cc c++ make; do
-    command -v "$tool" >/dev/null \
-        || { log "no $tool on PATH: building msgs/ needs a C and C++ compiler and make"; exit 1; }
+    if ! command -v "$tool" >/dev/null; then
+        apt_install "no $tool on PATH (building msgs/ needs a C and C++ compiler and make)" \
+            build-essential
+        break
+    fi
+done
+for tool in cc c++ make; do
+    command -v "$tool" >/dev/null || { log "still no $tool on PATH"; exit 1; }
 done
 
 # Python 3.12, the wheels' ABI (cp312). A pyenv shim named python3.12 exists even when 3.12 is

@@ -19,22 +19,18 @@ venv="${RE_GAIT_VENV:-$repo_root/.venv}"
 base_python="${RE_GAIT_BASE_PYTHON:-python3}"
 
 log() { printf 'setup_venv: %s\n' "$*" >&2; }
+# shellcheck source=tests/peers/apt.sh
+. "$(dirname "${BASH_SOURCE[0]}")/apt.sh"
 
 [[ -f "$req" ]] || { log "missing $req"; exit 1; }
 command -v "$base_python" >/dev/null || { log "no $base_python on PATH"; exit 1; }
 
 # `python3 -m venv` needs ensurepip, which Debian's python3 ships separately.
 if ! "$base_python" -c 'import venv, ensurepip' >/dev/null 2>&1; then
-    log "$base_python lacks venv/ensurepip support; installing python3-venv with apt-get"
-    if [[ $(id -u) -ne 0 ]] || ! command -v apt-get >/dev/null; then
-        log "cannot install python3-venv (need root and apt-get)"; exit 1
-    fi
-    export DEBIAN_FRONTEND=noninteractive
-    apt-get update >&2
     pyver="$("$base_python" -c 'import sys; print("%d.%d" % sys.version_info[:2])')"
     # python3-venv covers Debian's default python3; python3.X-venv a versioned one.
     # (This helps only a Debian interpreter: a pyenv/custom build carries its own.)
-    apt-get install -y --no-install-recommends python3-venv >&2 \
+    apt_install "$base_python lacks venv/ensurepip support" python3-venv \
         || apt-get install -y --no-install-recommends "python${pyver}-venv" >&2
     "$base_python" -c 'import venv, ensurepip' \
         || { log "still no ensurepip in $base_python"; exit 1; }
