@@ -3,10 +3,12 @@
 # `re-gait node`, reads its CPU time (utime + stime, /proc/PID/stat fields 14 and 15) over a window
 # while it stands, asks it for the default gait (`re-gait call optimize --seed 1 --apply`), makes
 # it walk (`re-gait call walk true`) and reads the CPU time over the same window while it walks.
-# The optimisation itself runs between the two windows and is not counted.
+# The optimisation itself runs between the two windows and is not counted. With BEFORE_BIN set,
+# each rate is measured with that binary too, right before this one, for a side-by-side ratio.
 #
 #   bash benches/walk_cpu.sh                 # 100 and 1000 Hz, 8 s windows
 #   SECONDS_PER_RUN=20 bash benches/walk_cpu.sh 100
+#   BEFORE_BIN=/tmp/re-gait-old SECONDS_PER_RUN=20 bash benches/walk_cpu.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bin="${RE_GAIT_BIN:-}"
@@ -18,7 +20,13 @@ window="${SECONDS_PER_RUN:-8}"
 rates=("$@")
 [[ ${#rates[@]} -gt 0 ]] || rates=(100 1000)
 tck="$(getconf CLK_TCK)"
+runs=()
 for rate in "${rates[@]}"; do
+    [[ -z "${BEFORE_BIN:-}" ]] || runs+=("$rate before $BEFORE_BIN")
+    runs+=("$rate now $bin")
+done
+for run in "${runs[@]}"; do
+    read -r rate label bin <<<"$run"
     work="$(mktemp -d)"
     cat >"$work/params.yaml" <<YAML
 re_gait:
@@ -42,6 +50,6 @@ YAML
     walk=$(awk -v d=$((b - a)) -v t="$tck" -v w="$window" 'BEGIN { printf "%.2f", 100 * d / t / w }')
     kill -INT "$pid"
     wait "$pid" 2>/dev/null || true
-    echo "$rate Hz: standing $stand % of a core, walking $walk % (walk: $(tail -n 1 "$work/walk.log"))"
+    echo "$rate Hz, $label ($bin): standing $stand % of a core, walking $walk % (walk: $(tail -n 1 "$work/walk.log"))"
     rm -rf "$work"
 done

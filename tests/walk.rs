@@ -5,7 +5,9 @@
 use re_gait::app::params::Params;
 use re_gait::gait::evaluate::{CostSettings, record};
 use re_gait::gait::walk::{Stage, Walk};
-use re_gait::gait::walker::{CHECK_STEPS, WalkError, check_walk, shift_duration};
+use re_gait::gait::walker::{
+    CHECK_STEPS, GIVE_STEP_S, TickSamples, WalkError, check_walk, shift_duration,
+};
 use re_gait::gait::{GaitContext, GaitPlan, GaitSample, KeyPoses, Setpoint, StandPose, Walker};
 use re_gait::gait::{Phase, WalkState};
 use re_gait::gait::{SET_DOWN_RATIO, SampleScratch};
@@ -479,4 +481,100 @@ fn commands_change_per_tick_within_the_velocity_limits() {
         "joint {} moves {worst:.3} of its velocity limit in one tick at {at:.3} s",
         ctx.robot.joints()[joint].name
     );
+}
+
+/// The servo loop's tick samples ([`TickSamples`]) give what [`Walker::sample`] gives at every
+/// tick of a walk with a stop, at 1 kHz (where the give's rates come from the neighbouring
+/// ticks) and at 100 Hz (where they take two more evaluations a tick): positions exactly, the
+/// rates to rounding. And each tick is evaluated once: a tick and its four look-ahead points
+/// cost one evaluation at 1 kHz and three at 100 Hz in a steady walk, where sampling each point
+/// costs fifteen.
+#[test]
+fn tick_samples_equal_the_walkers_and_evaluate_each_tick_once() {
+    let p = plan();
+    let ctx = p.context().clone();
+    let limits: Vec<_> = ctx.robot.joints().iter().map(|j| j.limits).collect();
+    for (rate, per_tick) in [(1000.0, 1), (100.0, 3)] {
+        let period = 1.0 / rate;
+        let mut w = Walker::standing(ctx.robot.clone(), &RobotRoles::default(), ctx.stand.clone());
+        w.set_settings(settings());
+        w.apply(p.clone(), true, 0.0).expect("apply");
+        let points = 4;
+        let mut ticks = TickSamples::new(ctx.robot.dof(), period, points);
+        let (mut got, mut want) = (
+            Setpoint::new(ctx.robot.dof()),
+            Setpoint::new(ctx.robot.dof()),
+        );
+        let stop_at = shift_duration(&p) + 3.5 * p.spec().step_period_s;
+        let (mut stopped, mut changes, mut n) = (false, 0, 0_u64);
+        let (mut worst_v, mut worst_a, mut compared): (f64, f64, u64) = (0.0, 0.0, 0);
+        for k in 0..(30.0 * rate) as u64 {
+            let t = ticks.time(k);
+            let g = w.generation();
+            w.update(t).expect("update");
+            if !stopped && t > stop_at {
+                w.request_walk(false, t).expect("stop");
+                stopped = true;
+            }
+            changes += u64::from(w.generation() != g);
+            for i in k..=k + points as u64 {
+                assert!(ticks.setpoint(&w, i, &mut got), "a tick sample at tick {i}");
+                // Where the support phase changes within the differences' reach, the two may
+                // take their samples on either side of the contact change by a rounding of the
+                // time: compare the rates elsewhere.
+                let mut phases = [Phase::DoubleStance; 4];
+                let near = [
+                    ticks.time(i) - GIVE_STEP_S,
+                    ticks.time(i) + GIVE_STEP_S,
+                    ticks.time(i.saturating_sub(1)),
+                    ticks.time(i + 1),
+                ];
+                for (ph, t) in phases.iter_mut().zip(near) {
+                    assert!(w.sample(t, &mut want), "a setpoint near tick {i}");
+                    *ph = want.phase;
+                }
+                assert!(w.sample(ticks.time(i), &mut want), "a setpoint at tick {i}");
+                assert_eq!(
+                    got.positions, want.positions,
+                    "the commands at tick {i} ({rate} Hz)"
+                );
+                assert_eq!(got.zmp, want.zmp, "the ZMP at tick {i}");
+                if phases.iter().any(|&ph| ph != phases[0]) {
+                    continue;
+                }
+                compared += 1;
+                for j in 0..limits.len() {
+                    let dv = (got.velocities[j] - want.velocities[j]).abs();
+                    worst_v = worst_v.max(dv / limits[j].velocity);
+                    worst_a = worst_a.max((got.accelerations[j] - want.accelerations[j]).abs());
+                }
+            }
+            n = k;
+            if stopped && w.state() == WalkState::Standing {
+                break;
+            }
+        }
+        assert_eq!(w.state(), WalkState::Standing, "the walk did not end");
+        assert!(compared > n, "rates compared at {compared} ticks only");
+        assert!(
+            worst_v < 1e-7,
+            "at {rate} Hz a streamed velocity differs from the walker's by {worst_v:.2e} of the \
+             joint's velocity limit"
+        );
+        assert!(
+            worst_a < 1e-3,
+            "an acceleration differs by {worst_a:.2e} rad/s^2"
+        );
+        // Each tick adds one new tick at the end of the window; each change of the motion (the
+        // stop, the stand reached) costs at most a whole window again.
+        let most = per_tick * ((n + 1) + (points as u64 + 2) * (changes + 1));
+        assert!(
+            ticks.evaluations() <= most,
+            "{} evaluations for {} ticks with {changes} changes of the motion at {rate} Hz (at \
+             most {most})",
+            ticks.evaluations(),
+            n + 1
+        );
+        assert!(changes >= 2, "the walk's stop and stand were not seen");
+    }
 }

@@ -58,7 +58,7 @@ pub enum WalkError {
 }
 
 /// Half-width of the central difference that gives the rates of the servo give, s.
-const GIVE_STEP_S: f64 = 0.001;
+pub const GIVE_STEP_S: f64 = 0.001;
 
 /// Steps of the walk checked before a gait is accepted.
 pub const CHECK_STEPS: i64 = 4;
@@ -135,6 +135,8 @@ pub struct Walker {
     scratch: RefCell<Option<EvalScratch>>,
     /// The servo give (command minus angle) just before and after a sampled time, per joint.
     give: RefCell<[Vec<f64>; 2]>,
+    /// Changes whenever what [`Self::sample`] gives for some time may have changed.
+    generation: u64,
 }
 
 impl Walker {
@@ -170,12 +172,14 @@ impl Walker {
             restart: false,
             scratch: RefCell::new(scratch),
             give: RefCell::new([vec![0.0; dof], vec![0.0; dof]]),
+            generation: 0,
         }
     }
 
     /// The cost settings used for the diagnostics and for checking gaits; their servo model turns
     /// the planned angles into the streamed commands (see [`super::actuator`]), standing included.
     pub fn set_settings(&mut self, settings: CostSettings) {
+        self.generation += 1;
         self.settings = settings;
         self.stand_sample.positions.copy_from_slice(&self.stand.q);
         if let Some(ctx) = &self.ctx {
@@ -222,6 +226,13 @@ impl Walker {
         self.gait.as_ref()
     }
 
+    /// A number that changes whenever the motion may have changed (a walk started, a stop
+    /// planned, a gait or settings applied, a stand reached): while it stays the same,
+    /// [`Self::sample`] gives the same setpoint for the same time, so samples may be kept.
+    pub fn generation(&self) -> u64 {
+        self.generation
+    }
+
     /// What it is doing.
     pub fn state(&self) -> WalkState {
         match &self.mode {
@@ -242,6 +253,7 @@ impl Walker {
             return Ok(());
         }
         let origin_x = motion.final_origin_x().unwrap_or(0.0);
+        self.generation += 1;
         self.mode = Mode::Standing { origin_x };
         if let Some(g) = self.next_gait.take() {
             self.gait = Some(g);
@@ -254,6 +266,7 @@ impl Walker {
 
     /// Ask to walk (true) or to stop at the next double support and stand (false).
     pub fn request_walk(&mut self, walk: bool, t: f64) -> Result<(), WalkError> {
+        self.generation += 1;
         match (&mut self.mode, walk) {
             (Mode::Standing { origin_x }, true) => {
                 let gait = self.gait.clone().ok_or(WalkError::NoGait)?;
@@ -286,6 +299,7 @@ impl Walker {
     /// (the servo loop's guard holds it after a fault). A pending gait becomes the gait; a
     /// pending restart is forgotten.
     pub fn halt(&mut self) {
+        self.generation += 1;
         if let Mode::Walking { motion, .. } = &self.mode {
             let origin_x = motion.final_origin_x().unwrap_or(0.0);
             self.mode = Mode::Standing { origin_x };
@@ -302,6 +316,7 @@ impl Walker {
         if let Some(why) = self.plan_mismatch(&plan) {
             return Err(WalkError::Mismatch(why));
         }
+        self.generation += 1;
         // Nothing changes unless the whole request can be carried out.
         match self.mode {
             Mode::Standing { origin_x } => {
@@ -400,6 +415,74 @@ impl Walker {
         self.sample_motion(motion, u, out)
     }
 
+    /// The setpoint at time `t` as [`Self::sample`] gives it, but with the plan's joint rates
+    /// alone (the servo give's rates left out), and the give itself (command minus planned
+    /// angle, rad) in `give`: one evaluation instead of three. [`TickSamples`] adds the give's
+    /// rates from the neighbouring ticks. False as for [`Self::sample`].
+    #[must_use]
+    pub fn sample_plain(&self, t: f64, out: &mut Setpoint, give: &mut [f64]) -> bool {
+        match &self.mode {
+            Mode::Standing { .. } => {
+                let ok = self.sample(t, out);
+                for ((g, c), q) in give.iter_mut().zip(&out.positions).zip(&self.stand.q) {
+                    *g = c - q;
+                }
+                ok
+            }
+            Mode::Walking { motion, t0 } => self.sample_walk_plain(motion, t - t0, out, give),
+        }
+    }
+
+    /// [`Self::sample_plain`] `u` s into `motion`, as [`Self::sample_walk`] is to
+    /// [`Self::sample`]: for timing the stream before it starts.
+    #[must_use]
+    pub fn sample_walk_plain(
+        &self,
+        motion: &Walk,
+        u: f64,
+        out: &mut Setpoint,
+        give: &mut [f64],
+    ) -> bool {
+        let mut guard = self.scratch.borrow_mut();
+        let Some(scratch) = guard.as_mut() else {
+            return false;
+        };
+        if !self.fill_motion(motion, u, scratch, out) {
+            return false;
+        }
+        let (smp, _) = scratch.last();
+        for ((g, c), q) in give.iter_mut().zip(&out.positions).zip(&smp.q) {
+            *g = c - q;
+        }
+        true
+    }
+
+    /// Evaluate `motion` at `u` (clamped at 0) into `scratch` and copy the commands, the plan's
+    /// rates and the diagnostics into `out`.
+    fn fill_motion(
+        &self,
+        motion: &Walk,
+        u: f64,
+        scratch: &mut EvalScratch,
+        out: &mut Setpoint,
+    ) -> bool {
+        if !diagnose(motion, &self.settings, scratch, u.max(0.0)) {
+            return false;
+        }
+        let (smp, d) = scratch.last();
+        let servo = self.settings.servo();
+        servo.commands(&self.robot, &smp.q, scratch.torques(), &mut out.positions);
+        out.velocities.copy_from_slice(&smp.qd);
+        out.accelerations.copy_from_slice(&smp.qdd);
+        out.zmp = d.zmp;
+        out.desired_zmp = d.desired;
+        out.com = d.com;
+        out.margin = d.margin;
+        out.phase = smp.phase;
+        out.gait_time = u.max(0.0);
+        true
+    }
+
     fn sample_motion(&self, motion: &Walk, u: f64, out: &mut Setpoint) -> bool {
         let mut guard = self.scratch.borrow_mut();
         let Some(scratch) = guard.as_mut() else {
@@ -422,27 +505,142 @@ impl Walker {
                 }
             }
         }
-        ok &= diagnose(motion, &self.settings, scratch, u.max(0.0));
-        let (smp, d) = scratch.last();
+        ok &= self.fill_motion(motion, u, scratch, out);
         if !ok {
             return false;
         }
-        servo.commands(&self.robot, &smp.q, scratch.torques(), &mut out.positions);
-        out.velocities.copy_from_slice(&smp.qd);
-        out.accelerations.copy_from_slice(&smp.qdd);
         if rates {
+            let (smp, _) = scratch.last();
             for j in 0..out.positions.len() {
                 let (a, b, c) = (give[0][j], out.positions[j] - smp.q[j], give[1][j]);
                 out.velocities[j] += (c - a) / (2.0 * h);
                 out.accelerations[j] += (c - 2.0 * b + a) / (h * h);
             }
         }
-        out.zmp = d.zmp;
-        out.desired_zmp = d.desired;
-        out.com = d.com;
-        out.margin = d.margin;
-        out.phase = smp.phase;
-        out.gait_time = u.max(0.0);
+        true
+    }
+}
+
+/// The setpoints of the servo's ticks (tick `i` at `i` periods), each evaluated once while the
+/// walker's [`Walker::generation`] stays the same: the stream's look-ahead points of one tick
+/// are mostly those of the tick before, so in a steady walk a tick evaluates one new point.
+/// Their rates are [`Walker::sample`]'s: the give's rates are central differences over
+/// +-[`GIVE_STEP_S`], taken from the neighbouring ticks when the period is that long (1 kHz:
+/// one evaluation a tick), from two more evaluations at +-1 ms when it is longer (three a
+/// tick). Pure computation, no allocation after [`TickSamples::new`].
+#[derive(Debug)]
+pub struct TickSamples {
+    period_s: f64,
+    /// The neighbouring ticks give the give's rates (the period is [`GIVE_STEP_S`]).
+    neighbours: bool,
+    generation: Option<u64>,
+    slots: Vec<TickSlot>,
+    /// For the evaluations at +-[`GIVE_STEP_S`].
+    spare: Setpoint,
+    evaluations: u64,
+}
+
+#[derive(Debug)]
+struct TickSlot {
+    /// Tick index held, with whether its sample succeeded; None when empty.
+    tick: Option<(u64, bool)>,
+    sample: Setpoint,
+    /// The give at the tick, and (when not from the neighbours) at -+[`GIVE_STEP_S`] from it.
+    give: [Vec<f64>; 3],
+}
+
+impl TickSamples {
+    /// Room for the ticks one look-ahead window uses: the tick itself, `points` ahead, and the
+    /// neighbours on either side for the rates.
+    pub fn new(dof: usize, period_s: f64, points: usize) -> TickSamples {
+        TickSamples {
+            period_s,
+            neighbours: (period_s - GIVE_STEP_S).abs() < 1e-12,
+            generation: None,
+            evaluations: 0,
+            spare: Setpoint::new(dof),
+            slots: (0..Self::span(points))
+                .map(|_| TickSlot {
+                    tick: None,
+                    sample: Setpoint::new(dof),
+                    give: std::array::from_fn(|_| vec![0.0; dof]),
+                })
+                .collect(),
+        }
+    }
+
+    /// Walker samples evaluated so far.
+    pub fn evaluations(&self) -> u64 {
+        self.evaluations
+    }
+
+    /// Ticks held for `points` look-ahead points: the most a tick evaluates.
+    pub fn span(points: usize) -> usize {
+        points + 3
+    }
+
+    /// Tick `i`'s time, s.
+    pub fn time(&self, i: u64) -> f64 {
+        i as f64 * self.period_s
+    }
+
+    /// The slot of tick `i`, evaluated now unless held.
+    fn slot(&mut self, walker: &Walker, i: u64) -> usize {
+        let n = self.slots.len();
+        let k = (i % n as u64) as usize;
+        let t = self.time(i);
+        let slot = &mut self.slots[k];
+        if slot.tick.map(|(held, _)| held) != Some(i) {
+            let mut ok = walker.sample_plain(t, &mut slot.sample, &mut slot.give[1]);
+            self.evaluations += 1;
+            let gives = walker.settings.servo().stall_error_rad > 0.0;
+            if gives && !self.neighbours && ok && slot.sample.gait_time >= GIVE_STEP_S {
+                for (g, dt) in [(0, -GIVE_STEP_S), (2, GIVE_STEP_S)] {
+                    ok &= walker.sample_plain(t + dt, &mut self.spare, &mut slot.give[g]);
+                    self.evaluations += 1;
+                }
+            }
+            slot.tick = Some((i, ok));
+        }
+        k
+    }
+
+    /// The setpoint of tick `i` into `out`, as [`Walker::sample`] gives it. False when the
+    /// walker has none there; `out` is then left as it was.
+    #[must_use]
+    pub fn setpoint(&mut self, walker: &Walker, i: u64, out: &mut Setpoint) -> bool {
+        if self.generation != Some(walker.generation()) {
+            self.generation = Some(walker.generation());
+            for s in &mut self.slots {
+                s.tick = None;
+            }
+        }
+        let c = self.slot(walker, i);
+        if self.slots[c].tick != Some((i, true)) {
+            return false;
+        }
+        out.clone_from(&self.slots[c].sample);
+        // The walker leaves the give's rates out without a servo model, and in the walk's first
+        // GIVE_STEP_S (at rest).
+        if walker.settings.servo().stall_error_rad <= 0.0 || out.gait_time < GIVE_STEP_S || i == 0 {
+            return true;
+        }
+        let h = GIVE_STEP_S;
+        let (lo, hi) = if self.neighbours {
+            let (a, b) = (self.slot(walker, i - 1), self.slot(walker, i + 1));
+            let ok = |k: usize| self.slots[k].tick.is_some_and(|(_, ok)| ok);
+            if !(ok(a) && ok(b)) {
+                return false;
+            }
+            (&self.slots[a].give[1], &self.slots[b].give[1])
+        } else {
+            (&self.slots[c].give[0], &self.slots[c].give[2])
+        };
+        let mid = &self.slots[c].give[1];
+        for j in 0..out.velocities.len() {
+            out.velocities[j] += (hi[j] - lo[j]) / (2.0 * h);
+            out.accelerations[j] += (hi[j] - 2.0 * mid[j] + lo[j]) / (h * h);
+        }
         true
     }
 }

@@ -262,9 +262,10 @@ fn check_tick_budget(
         return Ok(None);
     };
     let budget = servo::TICK_BUDGET_SHARE * period;
-    let per_point = took.as_secs_f64() / (points + 1) as f64;
+    let span = crate::gait::walker::TickSamples::span(points);
+    let per_point = took.as_secs_f64() / span as f64;
     if took.as_secs_f64() > budget {
-        let fit = ((budget / per_point).floor() as i64 - 1).max(0);
+        let fit = ((budget / per_point).floor() as i64 - (span - points) as i64).max(0);
         return Err(NodeError::TickBudget(format!(
             "node.servo_rate_hz = {} with node.lookahead_points = {points}: a walking tick takes \
              {:.3} ms to sample on this machine ({:.1} us a point), over {:.0} % of the {:.3} ms \

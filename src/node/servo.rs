@@ -14,7 +14,7 @@
 
 use super::guard::{Guard, Mode as GuardMode};
 use crate::gait::walk::Walk;
-use crate::gait::walker::shift_duration;
+use crate::gait::walker::{TickSamples, shift_duration};
 use crate::gait::{GaitPlan, Setpoint, WalkState, Walker};
 use crate::model::JointLimits;
 use crate::msgs::{
@@ -312,7 +312,8 @@ fn set_realtime(priority: u32) -> Result<(), String> {
 pub(crate) const TICK_BUDGET_SHARE: f64 = 0.5;
 
 /// The time a walking tick of `points` look-ahead points takes to sample on this machine, for
-/// `plan`: the fastest of ticks spread across a start and two steps. The fastest, because it is
+/// `plan`, when none of its samples are held from the tick before (the first tick after the
+/// motion changed: [`TickSamples`] evaluates `points + 3` ticks then, one in a steady walk): the fastest of ticks spread across a start and two steps. The fastest, because it is
 /// the work itself: on a busy machine the others also hold the time spent waiting for a core,
 /// which says how busy the machine was at start, not whether the configuration fits. `None` when
 /// the plan cannot be walked.
@@ -325,13 +326,15 @@ pub(crate) fn walking_tick_time(
     let motion = Walk::new(plan.clone(), 0.0, shift_duration(plan)).ok()?;
     let span = shift_duration(plan) + 2.0 * plan.spec().step_period_s;
     let mut sp = Setpoint::new(walker.dof());
+    let mut give = vec![0.0; walker.dof()];
     const TICKS: usize = 21;
     let took: Vec<Duration> = (0..TICKS)
         .map(|i| {
             let t = span * i as f64 / TICKS as f64;
             let began = Instant::now();
-            for k in 0..=points {
-                let _ = walker.sample_walk(&motion, t + k as f64 * period_s, &mut sp);
+            for k in 0..TickSamples::span(points) {
+                let u = t + k as f64 * period_s;
+                let _ = walker.sample_walk_plain(&motion, u, &mut sp, &mut give);
             }
             began.elapsed()
         })
@@ -349,6 +352,9 @@ struct Loop {
     start_ns: i64,
     now_sample: Setpoint,
     ahead_sample: Setpoint,
+    /// Each tick's setpoint, evaluated once for the tick itself and the look-ahead points of the
+    /// ticks before it.
+    ticks: TickSamples,
     trajectory: Arc<JointTrajectory>,
     zmp: Arc<ZmpState>,
     guard: Guard,
@@ -412,6 +418,7 @@ impl Loop {
             guard: Guard::new(&s.limits, &first.positions, 0.0),
             now_sample: first.clone(),
             ahead_sample: first,
+            ticks: TickSamples::new(dof, period_s, s.lookahead_points),
             s,
             period_ns,
             period_s,
@@ -587,7 +594,8 @@ impl Loop {
         let jump = self.injected(self.s.inject.jump_at, t);
         let stamp = self.stamp(k);
         let walker = &mut self.s.walker;
-        let sampled = walker.sample(t, &mut self.now_sample) && !ik;
+        let ticks = &mut self.ticks;
+        let sampled = ticks.setpoint(walker, k, &mut self.now_sample) && !ik;
         let Some(traj) = Arc::get_mut(&mut self.trajectory) else {
             // Unreachable while the writer drops its handle in `publish`; never block on it.
             self.s
@@ -602,12 +610,12 @@ impl Loop {
         let mode = self.guard.mode();
         if mode == GuardMode::Pass {
             let mut trouble = (!sampled).then(|| format!("no setpoint at {t:.3} s"));
-            for (k, point) in traj.points.iter_mut().enumerate() {
+            for (i, point) in (k + 1..).zip(traj.points.iter_mut()) {
                 if trouble.is_some() {
                     break;
                 }
-                let tk = t + (k as f64 + 1.0) * self.period_s;
-                if !walker.sample(tk, &mut self.ahead_sample) || ik {
+                let tk = ticks.time(i);
+                if !ticks.setpoint(walker, i, &mut self.ahead_sample) || ik {
                     trouble = Some(format!(
                         "no setpoint at {tk:.3} s (the walk's kinematics failed)"
                     ));
@@ -645,9 +653,8 @@ impl Loop {
             self.guard
                 .may_return(t, walker.state() == WalkState::Standing);
             if self.guard.mode() == GuardMode::Return {
-                for (k, point) in traj.points.iter_mut().enumerate() {
-                    let tk = t + (k as f64 + 1.0) * self.period_s;
-                    if walker.sample(tk, &mut self.ahead_sample) {
+                for (i, point) in (k + 1..).zip(traj.points.iter_mut()) {
+                    if ticks.setpoint(walker, i, &mut self.ahead_sample) {
                         clamped += fill_point(point, &self.ahead_sample, &self.s.limits);
                     }
                 }
