@@ -543,9 +543,9 @@ fn tick_samples_equal_the_walkers_and_evaluate_each_tick_once() {
                     continue;
                 }
                 compared += 1;
-                for j in 0..limits.len() {
+                for (j, l) in limits.iter().enumerate() {
                     let dv = (got.velocities[j] - want.velocities[j]).abs();
-                    worst_v = worst_v.max(dv / limits[j].velocity);
+                    worst_v = worst_v.max(dv / l.velocity);
                     worst_a = worst_a.max((got.accelerations[j] - want.accelerations[j]).abs());
                 }
             }
