@@ -42,7 +42,7 @@ for round in $(seq "$rounds"); do
         # A domain of its own, so other nodes on the machine do not answer.
         domain=$((120 + RANDOM % 100))
         ROS_DOMAIN_ID=$domain RE_GAIT_OPTIMIZER_PRIORITY=$policy \
-            "$bin" node --params "$work/params.yaml" >"$work/node.log" 2>&1 &
+            XDG_CACHE_HOME="$work/cache" "$bin" node --params "$work/params.yaml" >"$work/node.log" 2>&1 &
         node=$!
         if ! "$py" tests/peers/dds_gaps.py --domain "$domain" --request '{"seed": 1}' \
             >"$work/gaps.json" 2>"$work/gaps.err"; then

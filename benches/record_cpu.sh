@@ -37,7 +37,7 @@ cpu_ticks() { # utime + stime of PID, in clock ticks
 run() { # $1: label, rest: extra node arguments; prints % of a core
     local label="$1"; shift
     ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$(( RANDOM % 50 + 180 ))}" \
-        "$bin" node --params "$work/params.yaml" "$@" >"$work/$label.log" 2>&1 &
+        XDG_CACHE_HOME="$work/cache" "$bin" node --params "$work/params.yaml" "$@" >"$work/$label.log" 2>&1 &
     local pid=$!
     sleep "$warmup"
     local t0 c0 t1 c1

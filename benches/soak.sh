@@ -163,7 +163,7 @@ done
 [[ -f "$work/ready" ]] || { say "the subscriber did not start:"; cat "$work/listen.err" >&2; exit 1; }
 
 # 2. The node.
-env -u RMW_IMPLEMENTATION ROS_DOMAIN_ID="$domain" \
+env -u RMW_IMPLEMENTATION ROS_DOMAIN_ID="$domain" XDG_CACHE_HOME="$work/cache" \
     "$bin" node --params "$work/params.yaml" --record "$work/bag" \
     >"$work/node.out" 2>"$work/node.err" &
 node=$!

@@ -37,7 +37,7 @@ re_gait:
 YAML
     # A domain of its own, so other nodes on the machine do not answer.
     export ROS_DOMAIN_ID=$((40 + RANDOM % 50))
-    "$bin" node --params "$work/params.yaml" >"$work/node.log" 2>&1 &
+    XDG_CACHE_HOME="$work/cache" "$bin" node --params "$work/params.yaml" >"$work/node.log" 2>&1 &
     pid=$!
     ticks() { awk '{print $14 + $15}' "/proc/$pid/stat"; }
     sleep 3

@@ -71,4 +71,5 @@ re_gait:
       diagnostics_period_s: 1.0  # period of /diagnostics
       servo_priority: 50         # real-time priority of the servo thread when allowed
       optimize_timeout_s: 60.0   # [0.1, 3600] /optimize_gait answers the best so far after this
+      gait_cache_dir: ""         # gaits found are kept here; "" = ~/.cache/re-gait/gaits, off = none
       shutdown_timeout_s: 3.0    # [0.1, 30] SIGINT/SIGTERM while walking: controlled stop within this

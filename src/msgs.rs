@@ -125,6 +125,8 @@ pub struct OptimizeGaitRequest {
     pub seed: u64,
     /// Stream the result (start or keep walking with it).
     pub apply: bool,
+    /// Where the search starts: `cold` (or empty) or `warm` (see `app::service`).
+    pub start: String,
 }
 
 /// `re_gait_msgs/srv/OptimizeGait` response.
@@ -154,6 +156,10 @@ pub struct OptimizeGaitResponse {
     pub joint_names: Vec<String>,
     /// Row-major: key pose k, joint j at `k * joint_names.len() + j`, rad.
     pub key_poses: Vec<f64>,
+    /// What the answer started from: `cache`, `initial guess` or `cached gait <file>`.
+    pub started_from: String,
+    /// Answered from the gait cache.
+    pub cached: bool,
 }
 
 impl OptimizeGaitResponse {

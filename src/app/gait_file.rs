@@ -74,6 +74,10 @@ pub struct GaitFile {
     pub evaluation: Evaluation,
     /// The optimiser.
     pub optimizer: OptimizerRecord,
+    /// What the search started from, when not the initial guess (a warm start: the cached
+    /// gait's file name).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub started_from: Option<String>,
     /// Convergence history.
     pub history: Vec<IterationReport>,
 }

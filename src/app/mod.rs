@@ -6,6 +6,7 @@
 //! speaks the service's wire types). The binary's commands and the
 //! node's shell call these; so do the tests.
 
+pub mod gait_cache;
 pub mod gait_file;
 pub mod params;
 pub mod pipeline;

@@ -525,6 +525,11 @@ pub struct NodeParams {
     /// the stand for a few ticks, closes the bag and exits 0; past this budget it stops streaming
     /// wherever the walk is. A second signal exits at once. Default 3, bounds [0.1, 30].
     pub shutdown_timeout_s: f64,
+    /// Where `/optimize_gait` keeps the gaits it found (gait files; see
+    /// [`crate::app::gait_cache`]): empty (default) for the user's cache directory
+    /// (`$XDG_CACHE_HOME/re-gait/gaits`, else `~/.cache/re-gait/gaits`), `off` for no cache, else
+    /// the directory.
+    pub gait_cache_dir: String,
 }
 
 impl Default for NodeParams {
@@ -542,6 +547,7 @@ impl Default for NodeParams {
             record_fsync: true,
             optimize_timeout_s: 60.0,
             shutdown_timeout_s: 3.0,
+            gait_cache_dir: String::new(),
         }
     }
 }

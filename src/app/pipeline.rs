@@ -326,6 +326,7 @@ pub fn optimize_within(
             samples_per_step: params.cost.samples_per_step,
             zmp_weight: params.cost.zmp_weight,
         },
+        started_from: None,
         history: result.history,
     };
     Ok(Optimized {

@@ -5,16 +5,18 @@
 //! lowest priority (nice 19 by default, see [`GaitService::with_priority`]), with the
 //! evaluation workers it starts, so that it only takes the CPU the stream leaves.
 
+use super::gait_cache::{Cached, GaitCache, WARM_REACH};
 use super::params::{ParamError, Params};
 use super::pipeline::optimize_within;
 use super::problem::GaitProblem;
 use crate::exec::{self, Priority};
+use crate::gait::evaluate::{EvalScratch, evaluate};
 use crate::gait::walker::check_walk_stops;
-use crate::gait::{GaitContext, GaitPlan, GaitSpec, KeyPoses};
+use crate::gait::{GaitContext, GaitPlan, KeyPoses};
 use crate::msgs::{OptimizeGaitRequest, OptimizeGaitResponse};
 use crate::optim::Silent;
 use std::sync::Arc;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 /// Request field for each parameter the service can set, to name it in errors.
 const FIELDS: [(&str, &str); 8] = [
@@ -99,23 +101,52 @@ pub const OPTIMISE_THREAD: &str = "re_gait search";
 /// process wait for; nice 19 still gets a small share and lets go sooner).
 pub const DEFAULT_PRIORITY: Priority = Priority::Nice19;
 
-/// The service's optimiser for one robot context: the configured parameters, the last feasible
-/// optimum, which a request with the same step parameters starts from, and the priority its work
-/// runs at.
+/// Where a request's search starts (its `start` field).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Start {
+    /// From the initial guess, as `re-gait optimize` does; a request the cache has the answer
+    /// to (same settings; the same seed, or seed 0) is answered from it.
+    Cold,
+    /// From the cached gait of this robot and cost whose step parameters are nearest (within
+    /// [`WARM_REACH`]); from the initial guess when there is none.
+    Warm,
+}
+
+impl Start {
+    /// The request's `start` field: `cold` (or empty) or `warm`.
+    pub fn parse(s: &str) -> Result<Start, String> {
+        match s {
+            "" | "cold" => Ok(Start::Cold),
+            "warm" => Ok(Start::Warm),
+            other => Err(format!(
+                "start = '{other}' is not a start: must be 'cold' (or empty) or 'warm'"
+            )),
+        }
+    }
+}
+
+/// What a response's `started_from` says of the initial guess.
+pub const FROM_INITIAL_GUESS: &str = "initial guess";
+/// What a response's `started_from` says of an answer from the cache.
+pub const FROM_CACHE: &str = "cache";
+
+/// The service's optimiser for one robot context: the configured parameters, the gait cache
+/// (when there is one), and the priority its work runs at. A request starts where its `start`
+/// says ([`Start`]), never silently from an earlier answer.
 pub struct GaitService {
     params: Params,
     ctx: Arc<GaitContext>,
-    current: Option<(GaitSpec, KeyPoses)>,
+    cache: Option<GaitCache>,
     priority: Priority,
 }
 
 impl GaitService {
-    /// The service for the walker's robot context `ctx`, configured by `params`.
+    /// The service for the walker's robot context `ctx`, configured by `params`, without a cache.
     pub fn new(params: Params, ctx: Arc<GaitContext>) -> GaitService {
         GaitService {
             params,
             ctx,
-            current: None,
+            cache: None,
             priority: DEFAULT_PRIORITY,
         }
     }
@@ -123,6 +154,16 @@ impl GaitService {
     /// The service with its work run at `priority` (default [`DEFAULT_PRIORITY`]).
     pub fn with_priority(self, priority: Priority) -> GaitService {
         GaitService { priority, ..self }
+    }
+
+    /// The service keeping its gaits in `cache` (none: every request is optimised).
+    pub fn with_cache(self, cache: Option<GaitCache>) -> GaitService {
+        GaitService { cache, ..self }
+    }
+
+    /// The gait cache, when there is one.
+    pub fn cache(&self) -> Option<&GaitCache> {
+        self.cache.as_ref()
     }
 
     /// The priority an optimisation runs at.
@@ -147,34 +188,79 @@ impl GaitService {
     }
 
     fn optimise_here(&mut self, r: &OptimizeGaitRequest) -> ServiceOutcome {
+        let began = Instant::now();
         let p = match request_params(&self.params, r) {
             Ok(p) => p,
             Err(m) => return ServiceOutcome::answer(OptimizeGaitResponse::refused(m)),
         };
+        let start = match Start::parse(&r.start) {
+            Ok(s) => s,
+            Err(m) => return ServiceOutcome::answer(OptimizeGaitResponse::refused(m)),
+        };
         let spec = p.gait;
-        let start = match &self.current {
-            Some((s, k)) if *s == spec => k.clone(),
-            _ => match KeyPoses::initial(&self.ctx, &spec) {
-                Ok(k) => k,
-                Err(e) => {
-                    return ServiceOutcome::answer(OptimizeGaitResponse::refused(format!(
-                        "no starting gait for these step parameters: {e}"
-                    )));
+        // What the cache passed over, for the answer's message.
+        let mut notes: Vec<String> = Vec::new();
+        if let (Start::Cold, Some(cache)) = (start, &self.cache) {
+            let (hit, skipped) = cache.exact(&self.ctx, &p, r.seed);
+            notes.extend(skipped.into_iter().map(|s| format!("passed over {s}")));
+            if let Some(hit) = hit {
+                match self.answer_cached(&p, r, &hit, began) {
+                    Ok(mut outcome) => {
+                        for n in notes {
+                            outcome.response.message.push_str("; ");
+                            outcome.response.message.push_str(&n);
+                        }
+                        return outcome;
+                    }
+                    Err(why) => notes.push(format!("passed over {}: {why}", hit.path.display())),
                 }
-            },
+            }
+        }
+        let initial = || {
+            KeyPoses::initial(&self.ctx, &spec)
+                .map_err(|e| format!("no starting gait for these step parameters: {e}"))
+        };
+        let (key, warm_from) = match (start, &self.cache) {
+            (Start::Warm, Some(cache)) => {
+                let (near, skipped) = cache.nearest(&self.ctx, &p);
+                notes.extend(skipped.into_iter().map(|s| format!("passed over {s}")));
+                match near.map(|c| (c.file.key_poses(&self.ctx), c)) {
+                    Some((Ok(k), c)) => (Ok(k), Some(file_name(&c.path))),
+                    Some((Err(e), c)) => {
+                        notes.push(format!("passed over {}: {e}", c.path.display()));
+                        (initial(), None)
+                    }
+                    None => {
+                        notes.push(format!(
+                            "no cached gait within reach ({WARM_REACH} relative) for a warm start"
+                        ));
+                        (initial(), None)
+                    }
+                }
+            }
+            (Start::Warm, None) => {
+                notes.push("no gait cache (node.gait_cache_dir: off) for a warm start".into());
+                (initial(), None)
+            }
+            (Start::Cold, _) => (initial(), None),
+        };
+        let key = match key {
+            Ok(k) => k,
+            Err(m) => return ServiceOutcome::answer(OptimizeGaitResponse::refused(m)),
         };
         let problem = GaitProblem::new(
             self.ctx.clone(),
             spec,
             p.cost,
-            start,
+            key,
             p.optimizer.search_radius_rad,
         );
         let budget = Duration::from_secs_f64(p.node.optimize_timeout_s);
-        let out = match optimize_within(&p, &problem, &mut Silent, Some(budget)) {
+        let mut out = match optimize_within(&p, &problem, &mut Silent, Some(budget)) {
             Ok(o) => o,
             Err(e) => return ServiceOutcome::answer(OptimizeGaitResponse::refused(e.to_string())),
         };
+        out.file.started_from = warm_from.clone();
         let plan = Arc::new(out.plan);
         let e = &out.file.evaluation;
         let walk = check_walk_stops(&plan, &p.cost);
@@ -201,6 +287,11 @@ impl GaitService {
             seed: out.file.optimizer.seed,
             joint_names: self.ctx.robot.joint_names(),
             key_poses: plan.key_poses().poses.iter().flatten().copied().collect(),
+            started_from: match &warm_from {
+                Some(f) => format!("cached gait {f}"),
+                None => FROM_INITIAL_GUESS.into(),
+            },
+            cached: false,
         };
         if !feasible {
             let why = if e.feasible {
@@ -211,20 +302,100 @@ impl GaitService {
             } else {
                 format!("no feasible gait found ({:?}); not applied", e.violations)
             };
-            response.message = if budget_note.is_empty() {
-                why
-            } else {
-                format!("{budget_note}; {why}")
-            };
+            notes.insert(0, why);
+            if !budget_note.is_empty() {
+                notes.insert(0, budget_note);
+            }
+            response.message = notes.join("; ");
             response.success = !r.apply;
             return ServiceOutcome::answer(response);
         }
-        self.current = Some((spec, plan.key_poses().clone()));
+        // Only a whole run is kept: a run cut short by the time budget is not what the same
+        // request gives.
+        if let (Some(cache), false) = (&self.cache, out.timed_out) {
+            match cache.store(&self.ctx, &p, &out.file) {
+                Ok(path) => notes.push(format!("kept in the gait cache as {}", file_name(&path))),
+                Err(e) => notes.push(format!("not kept in the gait cache: {e}")),
+            }
+        }
+        if !budget_note.is_empty() {
+            notes.insert(0, budget_note);
+        }
+        response.message = notes.join("; ");
         ServiceOutcome {
             response,
             apply: r.apply.then_some(plan),
         }
     }
+
+    /// The answer from the cached gait `hit` for `r` (whose parameters are `p`): its plan rebuilt
+    /// and evaluated again with today's code, refused (`Err`, why) when that no longer gives the
+    /// cost it was kept with or when its walk's start or stop no longer checks.
+    fn answer_cached(
+        &self,
+        p: &Params,
+        r: &OptimizeGaitRequest,
+        hit: &Cached,
+        began: Instant,
+    ) -> Result<ServiceOutcome, String> {
+        let key = hit.file.key_poses(&self.ctx).map_err(|e| e.to_string())?;
+        let plan =
+            Arc::new(GaitPlan::new(self.ctx.clone(), p.gait, key).map_err(|e| e.to_string())?);
+        let mut scratch = EvalScratch::new(&plan);
+        let now = evaluate(&plan, &p.cost, &mut scratch, None);
+        let kept = &hit.file.evaluation;
+        let close = (now.cost - kept.cost).abs() <= 1e-9 * kept.cost.abs().max(1.0);
+        if !(now.feasible && kept.feasible && close) {
+            return Err(format!(
+                "evaluated again it costs {} (feasible: {}), kept as {} (feasible: {})",
+                now.cost, now.feasible, kept.cost, kept.feasible
+            ));
+        }
+        let walk = check_walk_stops(&plan, &p.cost);
+        if !walk.feasible {
+            return Err(format!(
+                "its start or stop no longer checks ({:?})",
+                walk.violations
+            ));
+        }
+        let o = &hit.file.optimizer;
+        let response = OptimizeGaitResponse {
+            success: true,
+            message: format!(
+                "answered from the gait cache: {} (found by {} in {} iterations, {} evaluations, \
+                 seed {}); ask another seed or start warm to optimise again",
+                file_name(&hit.path),
+                o.algorithm,
+                o.iterations,
+                o.evaluations,
+                o.seed
+            ),
+            feasible: true,
+            cost: kept.cost,
+            zmp_cost: kept.zmp_cost,
+            torque_cost: kept.torque_cost,
+            iterations: 0,
+            evaluations: 1,
+            elapsed: began.elapsed().as_secs_f64(),
+            seed: o.seed,
+            joint_names: self.ctx.robot.joint_names(),
+            key_poses: plan.key_poses().poses.iter().flatten().copied().collect(),
+            started_from: FROM_CACHE.into(),
+            cached: true,
+        };
+        Ok(ServiceOutcome {
+            response,
+            apply: r.apply.then_some(plan),
+        })
+    }
+}
+
+/// A path's last part, for messages.
+fn file_name(p: &std::path::Path) -> String {
+    p.file_name().map_or_else(
+        || p.display().to_string(),
+        |n| n.to_string_lossy().into_owned(),
+    )
 }
 
 #[cfg(test)]
@@ -362,5 +533,206 @@ mod tests {
         assert_eq!(a.evaluations, 1 + 20 * a.iterations);
         assert!(took < 30.0, "the budget of 0.3 s took {took} s");
         assert!(out.apply.is_none(), "nothing to apply without `apply`");
+    }
+
+    /// A directory of its own under the system's temporary directory, removed when dropped.
+    struct Scratch(std::path::PathBuf);
+
+    impl Scratch {
+        fn new(tag: &str) -> Scratch {
+            let d = std::env::temp_dir().join(format!("re_gait_{tag}_{}", std::process::id()));
+            let _ = std::fs::remove_dir_all(&d);
+            Scratch(d)
+        }
+    }
+
+    impl Drop for Scratch {
+        fn drop(&mut self) {
+            let _ = std::fs::remove_dir_all(&self.0);
+        }
+    }
+
+    /// Small runs: 12 iterations of the default eda on one thread.
+    fn small() -> Params {
+        let mut p = Params::default();
+        p.optimizer.threads = 1;
+        p
+    }
+
+    fn request(seed: u64, start: &str) -> OptimizeGaitRequest {
+        OptimizeGaitRequest {
+            iterations: 12,
+            seed,
+            start: start.into(),
+            ..Default::default()
+        }
+    }
+
+    /// What `re-gait optimize` runs for `params` with `seed` and 12 iterations: its cost and
+    /// key poses.
+    fn offline(params: &Params, seed: u64) -> (f64, Vec<f64>) {
+        let mut p = params.clone();
+        p.optimizer.seed = seed;
+        p.optimizer.iterations = 12;
+        let problem = crate::app::pipeline::problem_for(&p, None).expect("problem");
+        let out = crate::app::pipeline::optimize(&p, &problem, &mut Silent).expect("run");
+        let key = out
+            .plan
+            .key_poses()
+            .poses
+            .iter()
+            .flatten()
+            .copied()
+            .collect();
+        (out.file.evaluation.cost, key)
+    }
+
+    /// A cold request with a seed is `re-gait optimize` with that seed, bit for bit, however
+    /// often it is asked: nothing is carried over from the answer before (the service used to
+    /// start again from its last optimum when the step parameters matched).
+    #[test]
+    fn a_cold_request_is_re_gait_optimize_with_its_seed() {
+        let params = small();
+        let ctx = context_for(&params).expect("the embedded robot");
+        let mut service = GaitService::new(params.clone(), ctx);
+        let (cost, key) = offline(&params, 21);
+        for k in 0..3 {
+            let a = service
+                .optimise(&request(21, if k == 1 { "cold" } else { "" }))
+                .response;
+            assert!(a.success && a.feasible, "{}", a.message);
+            assert_eq!(
+                a.cost.to_bits(),
+                cost.to_bits(),
+                "request {k}: cost {} not {cost}",
+                a.cost
+            );
+            assert_eq!(a.key_poses, key, "request {k}: other key poses");
+            assert_eq!(a.started_from, FROM_INITIAL_GUESS);
+            assert!(!a.cached);
+        }
+        let bad = service.optimise(&request(21, "hot")).response;
+        assert!(!bad.success);
+        assert!(bad.message.starts_with("start = 'hot'"), "{}", bad.message);
+    }
+
+    /// With a cache, the same request (same seed, or seed 0) is answered from it with the same
+    /// gait and no search, also by a service started afresh on the same directory; another
+    /// seed is optimised; a file that does not read is passed over and named.
+    #[test]
+    fn the_same_request_is_answered_from_the_cache() {
+        let dir = Scratch::new("cache_same");
+        let params = small();
+        let ctx = context_for(&params).expect("the embedded robot");
+        let cached = || {
+            GaitService::new(params.clone(), ctx.clone()).with_cache(Some(GaitCache::new(&dir.0)))
+        };
+        let mut service = cached();
+        let first = service.optimise(&request(5, "cold")).response;
+        assert!(first.success && first.feasible, "{}", first.message);
+        assert!(!first.cached);
+        assert!(
+            first.message.contains("kept in the gait cache"),
+            "{}",
+            first.message
+        );
+        std::fs::write(
+            dir.0.join(format!("{}77.yaml", exact_prefix(&dir.0))),
+            "not: [a gait",
+        )
+        .expect("a bad file");
+        for (k, mut s) in [(0, service), (1, cached())] {
+            for seed in [5, 0] {
+                let a = s.optimise(&request(seed, "")).response;
+                assert!(a.cached, "service {k}, seed {seed}: {}", a.message);
+                assert_eq!(a.started_from, FROM_CACHE);
+                assert_eq!(a.cost.to_bits(), first.cost.to_bits());
+                assert_eq!(a.key_poses, first.key_poses);
+                assert_eq!((a.iterations, a.seed), (0, 5));
+                assert!(a.message.contains("passed over"), "{}", a.message);
+            }
+            let other = s.optimise(&request(6 + k, "")).response;
+            assert!(!other.cached && other.success, "{}", other.message);
+            assert_eq!(other.seed, 6 + k);
+        }
+    }
+
+    /// The family and settings part of the name of the one file in the cache `dir`.
+    fn exact_prefix(dir: &std::path::Path) -> String {
+        let name = std::fs::read_dir(dir)
+            .expect("the cache")
+            .flatten()
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .find(|n| n.ends_with(".yaml"))
+            .expect("a cached gait");
+        let parts: Vec<&str> = name.split('-').collect();
+        format!("{}-{}-", parts[0], parts[1])
+    }
+
+    /// A warm request starts at the nearest cached gait: for the same step parameters it ends
+    /// no worse than that gait (the start is the search's first candidate), for steps 20 %
+    /// longer it starts there too, and out of reach it starts from the initial guess and says
+    /// so. Its result is kept apart: a cold request with the warm one's seed is still
+    /// `re-gait optimize` with that seed.
+    #[test]
+    fn a_warm_request_starts_at_the_nearest_cached_gait() {
+        let dir = Scratch::new("cache_warm");
+        let params = small();
+        let ctx = context_for(&params).expect("the embedded robot");
+        let mut service =
+            GaitService::new(params.clone(), ctx).with_cache(Some(GaitCache::new(&dir.0)));
+        let mut long = request(5, "");
+        long.iterations = 60;
+        let base = service.optimise(&long).response;
+        assert!(base.success && base.feasible, "{}", base.message);
+        let mut warm = request(9, "warm");
+        warm.iterations = 2;
+        let a = service.optimise(&warm).response;
+        assert!(
+            a.started_from.starts_with("cached gait "),
+            "{}",
+            a.started_from
+        );
+        assert!(!a.cached);
+        assert!(
+            a.cost <= base.cost,
+            "warm {} ended above its start {}",
+            a.cost,
+            base.cost
+        );
+        let mut cold = request(9, "");
+        cold.iterations = 2;
+        let c = service.optimise(&cold).response;
+        assert_eq!(c.started_from, FROM_INITIAL_GUESS);
+        assert!(
+            c.cost > base.cost,
+            "two iterations from the guess reached {}",
+            c.cost
+        );
+        let mut near = warm.clone();
+        near.step_length = 1.2 * params.gait.step_length_m;
+        let n = service.optimise(&near).response;
+        assert!(
+            n.started_from.starts_with("cached gait "),
+            "{}",
+            n.started_from
+        );
+        let mut far = warm.clone();
+        far.step_length = 3.0 * params.gait.step_length_m;
+        far.step_period = 0.9 * params.gait.step_period_s;
+        let f = service.optimise(&far).response;
+        assert_eq!(f.started_from, FROM_INITIAL_GUESS, "{}", f.message);
+        assert!(
+            f.message.contains("no cached gait within reach"),
+            "{}",
+            f.message
+        );
+        // The cold request with seed 9 after the warm one with seed 9: optimised, as offline.
+        let mut p9 = params.clone();
+        p9.optimizer.iterations = 2;
+        p9.optimizer.seed = 9;
+        let problem = crate::app::pipeline::problem_for(&p9, None).expect("problem");
+        let off = crate::app::pipeline::optimize(&p9, &problem, &mut Silent).expect("run");
+        assert_eq!(c.cost.to_bits(), off.file.evaluation.cost.to_bits());
     }
 }

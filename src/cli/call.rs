@@ -74,6 +74,10 @@ pub struct OptimizeArgs {
     /// Stream the result.
     #[arg(long)]
     pub apply: bool,
+    /// Where the search starts: cold (the initial guess; a request the node's gait cache has
+    /// answered before is answered from it) or warm (the nearest cached gait).
+    #[arg(long, default_value = "cold", value_parser = ["cold", "warm"])]
+    pub start: String,
 }
 
 impl OptimizeArgs {
@@ -89,6 +93,7 @@ impl OptimizeArgs {
             iterations: self.iterations,
             seed: self.seed,
             apply: self.apply,
+            start: self.start.clone(),
         }
     }
 }

@@ -6,6 +6,7 @@
 
 use super::model::load_robot;
 use anyhow::{Context, Result, bail};
+use re_gait::app::gait_cache::GaitCache;
 use re_gait::app::params::Params;
 use re_gait::app::problem::GaitProblem;
 use re_gait::app::service::{DEFAULT_PRIORITY, GaitService};
@@ -261,8 +262,12 @@ pub fn run(args: NodeArgs, ros: RosArgs) -> Result<()> {
         .ok()
         .and_then(|p| p.plan(p.initial()))
         .map(Arc::new);
-    let optimiser: Box<dyn GaitOptimiser> =
-        Box::new(GaitService::new(all, ctx).with_priority(priority));
+    let cache = GaitCache::configured(&all.node.gait_cache_dir);
+    let optimiser: Box<dyn GaitOptimiser> = Box::new(
+        GaitService::new(all, ctx)
+            .with_priority(priority)
+            .with_cache(cache),
+    );
     let notes = ros
         .ignored
         .iter()

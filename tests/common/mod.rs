@@ -168,9 +168,15 @@ pub struct Proc {
 }
 
 impl Proc {
+    /// Start `cmd` with its output in `dir`. Unless the caller set `XDG_CACHE_HOME`, it is
+    /// `dir/cache`: a node's gait cache (`node.gait_cache_dir` by default under it) is then the
+    /// test's own, never the user's nor another test's, and lasts across the test's restarts.
     pub fn spawn(mut cmd: Command, dir: &TempDir, name: &str) -> Proc {
         let out = dir.join(&format!("{name}.out"));
         let err = dir.join(&format!("{name}.err"));
+        if !cmd.get_envs().any(|(k, _)| k == "XDG_CACHE_HOME") {
+            cmd.env("XDG_CACHE_HOME", dir.join("cache"));
+        }
         cmd.stdin(Stdio::null())
             .stdout(fs::File::create(&out).expect("stdout file"))
             .stderr(fs::File::create(&err).expect("stderr file"));

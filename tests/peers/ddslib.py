@@ -136,6 +136,7 @@ class OptimizeGaitRequest(IdlStruct, typename="re_gait_msgs::srv::dds_::Optimize
     iterations: uint32
     seed: uint64
     apply: bool
+    start: str
 
 
 @dataclass
@@ -154,6 +155,8 @@ class OptimizeGaitResponse(IdlStruct, typename="re_gait_msgs::srv::dds_::Optimiz
     seed: uint64
     joint_names: sequence[str]
     key_poses: sequence[float64]
+    started_from: str
+    cached: bool
 
 
 # The node's services: name -> (request type, response type).
@@ -169,7 +172,7 @@ GAIT_INTS = ("population", "selected", "iterations", "seed")
 def gait_request(client_id, seq, fields):
     """An /optimize_gait request from {field: value}; missing fields are 0 / false, and floats may
     be given as "nan", "inf", "-inf"."""
-    unknown = set(fields) - set(GAIT_FLOATS) - set(GAIT_INTS) - {"apply"}
+    unknown = set(fields) - set(GAIT_FLOATS) - set(GAIT_INTS) - {"apply", "start"}
     if unknown:
         raise SystemExit(f"unknown request fields {sorted(unknown)}")
     f = {k: float(fields.get(k, 0.0)) for k in GAIT_FLOATS}  # float("nan"), float("-inf") work
@@ -177,7 +180,7 @@ def gait_request(client_id, seq, fields):
     return OptimizeGaitRequest(client_id, seq, f["step_length"], f["step_height"],
                                f["step_period"], f["zmp_weight"], i["population"], i["selected"],
                                f["learning_rate"], i["iterations"], i["seed"],
-                               bool(fields.get("apply", False)))
+                               bool(fields.get("apply", False)), str(fields.get("start", "")))
 
 
 def new_client_id():
