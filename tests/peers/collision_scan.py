@@ -30,11 +30,15 @@ reported too as a cross-check. Prints one JSON summary on stdout; exit status 1 
 
 import argparse
 import sys
+from pathlib import Path
 
 import mujoco
 import numpy as np
 
-from peerlib import mujoco_urdf, print_summary, read_walk_csv
+from peerlib import print_summary, read_walk_csv
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "sim"))
+from robot_model import mujoco_urdf  # noqa: E402
 
 DISTMAX = 0.05  # m: pairs farther apart than this are reported as >= DISTMAX
 

@@ -63,143 +63,38 @@ air), and where the soles end up against the plan.
 
 import argparse
 import math
-import re
 import sys
+from pathlib import Path
 
 import mujoco
 import numpy as np
 
-from peerlib import mujoco_urdf, print_summary, read_walk_csv
+from peerlib import print_summary, read_walk_csv
 
-DT = 1e-3
-SETTLE_S = 0.5
-FRICTION = 1.0
-SOLREF = (0.01, 1.0)
-SERVO_ERROR_AT_STALL_RAD = math.radians(3.0)
-ARMATURE = 0.01
-TILT_FALL_DEG = 30.0
-HEIGHT_FALL_RATIO = 0.7
+# The model is the simulated robot's (sim/robot_model.py), so that both run the same physics.
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "sim"))
+from robot_model import (  # noqa: E402
+    ARMATURE,
+    DT,
+    FRICTION,
+    HEIGHT_FALL_RATIO,
+    MIN_AIR_S,
+    SETTLE_S,
+    SOLES,
+    SOLREF,
+    TILT_FALL_DEG,
+    build_model,
+    contact_wrenches,
+    floor_geoms,
+    foot_geom,
+    hull,
+    lowest_corner,
+    margin,
+    sole_corners,
+    tilt_deg,
+)
+
 COP_TOLERANCE_M = 0.0
-MIN_AIR_S = 0.05
-SOLES = ("left", "right")  # phase 0 = left stance, 1 = right stance, 2 = double
-
-
-def build_model(urdf_text, joint_names, kp_scale=1.0, effort_scale=1.0):
-    """The MJCF: URDF + free base + floor + light + servos. Returns (model, spec info)."""
-    spec = mujoco.MjSpec.from_string(mujoco_urdf(urdf_text))
-    spec.option.timestep = DT
-    spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
-    spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
-    pelvis = spec.body("pelvis")
-    if pelvis is None:
-        sys.exit("no link `pelvis` in the URDF")
-    pelvis.add_freejoint(name="base")
-    floor = spec.worldbody.add_geom(
-        name="floor",
-        type=mujoco.mjtGeom.mjGEOM_PLANE,
-        size=[5, 5, 0.1],
-        friction=[FRICTION, 0.005, 1e-4],
-    )
-    floor.solref = SOLREF
-    spec.worldbody.add_light(pos=[0, 0, 3], dir=[0, 0, -1])
-    for g in spec.geoms:
-        g.solref = SOLREF
-    servo = {}
-    for j in spec.joints:
-        if j.type != mujoco.mjtJoint.mjJNT_HINGE:
-            continue
-        # The URDF effort arrives as the joint's actuator force range.
-        effort = float(j.actfrcrange[1]) if j.actfrclimited else None
-        if not effort:
-            sys.exit(f"joint {j.name}: no effort limit in the URDF")
-        kp = effort / SERVO_ERROR_AT_STALL_RAD * kp_scale
-        vel = _urdf_velocity(urdf_text, j.name)
-        kv = effort / vel * kp_scale
-        effort *= effort_scale
-        j.armature = ARMATURE
-        a = spec.add_actuator(name=j.name, target=j.name)
-        a.trntype = mujoco.mjtTrn.mjTRN_JOINT
-        a.set_to_position(kp=kp, kv=kv)
-        a.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
-        a.forcerange = [-effort, effort]
-        servo[j.name] = {"kp": kp, "kv": kv, "effort": effort, "no_load_speed": vel}
-    model = spec.compile()
-    names = [model.actuator(i).name for i in range(model.nu)]
-    if names != joint_names:
-        sys.exit(f"csv joints {joint_names} differ from the URDF's {names}")
-    return spec, model, servo
-
-
-def _urdf_velocity(urdf_text, joint):
-    m = re.search(
-        r'<joint\s+name="%s".*?<limit[^>]*velocity="([^"]+)"' % re.escape(joint), urdf_text, re.S
-    )
-    if not m:
-        sys.exit(f"joint {joint}: no velocity limit in the URDF")
-    return float(m.group(1))
-
-
-def foot_geom(model, side):
-    """The collision box of the `<side>_foot` link."""
-    body = model.body(f"{side}_foot").id
-    ids = [g for g in range(model.ngeom) if model.geom_bodyid[g] == body]
-    if len(ids) != 1 or model.geom_type[ids[0]] != mujoco.mjtGeom.mjGEOM_BOX:
-        sys.exit(f"{side}_foot: expected one box collision geom, found {ids}")
-    return ids[0]
-
-
-def sole_corners(data, model, g):
-    """The four bottom corners of a foot box in world, projected on the floor (2 x 4)."""
-    hx, hy, hz = model.geom_size[g]
-    R = data.geom_xmat[g].reshape(3, 3)
-    c = data.geom_xpos[g]
-    pts = [c + R @ np.array([sx * hx, sy * hy, -hz]) for sx, sy in ((1, 1), (-1, 1), (-1, -1), (1, -1))]
-    return np.array(pts)[:, :2]
-
-
-def lowest_corner(data, model, g):
-    """Height of the lowest bottom corner of a foot box above the floor, m."""
-    hx, hy, hz = model.geom_size[g]
-    R = data.geom_xmat[g].reshape(3, 3)
-    c = data.geom_xpos[g]
-    return min(float((c + R @ np.array([sx * hx, sy * hy, -hz]))[2]) for sx in (1, -1) for sy in (1, -1))
-
-
-def hull(points):
-    """Convex hull, counter-clockwise (monotone chain)."""
-    pts = sorted(map(tuple, points))
-    if len(pts) < 3:
-        return np.array(pts)
-
-    def cross(o, a, b):
-        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
-
-    lower, upper = [], []
-    for p in pts:
-        while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 0:
-            lower.pop()
-        lower.append(p)
-    for p in reversed(pts):
-        while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 0:
-            upper.pop()
-        upper.append(p)
-    return np.array(lower[:-1] + upper[:-1])
-
-
-def margin(poly, p):
-    """Signed distance from p to the edge of a CCW convex polygon, > 0 inside."""
-    best = math.inf
-    n = len(poly)
-    for i in range(n):
-        a, b = poly[i], poly[(i + 1) % n]
-        e = b - a
-        normal_in = np.array([-e[1], e[0]]) / np.linalg.norm(e)
-        best = min(best, float(normal_in @ (p - a)))
-    return best
-
-
-def tilt_deg(data, body):
-    return math.degrees(math.acos(max(-1.0, min(1.0, data.xmat[body][8]))))
 
 
 def main():
@@ -304,34 +199,11 @@ def main():
             c += kv / kp * qd_ref[k]
         data.ctrl[:] = c
 
+    floors = floor_geoms(model)
+
     def foot_wrenches():
         """Per foot: total force and moment about the world origin, and contact count."""
-        out = {s: [np.zeros(3), np.zeros(3), 0] for s in SOLES}
-        self_contacts = 0
-        f6 = np.zeros(6)
-        pairs = set()
-        for i in range(data.ncon):
-            c = data.contact[i]
-            g1, g2 = c.geom1, c.geom2
-            if floor not in (g1, g2):
-                self_contacts += 1
-                pairs.add(tuple(sorted((model.body(model.geom_bodyid[g1]).name, model.body(model.geom_bodyid[g2]).name))))
-                continue
-            other = g2 if g1 == floor else g1
-            side = foot_of_geom.get(other)
-            mujoco.mj_contactForce(model, data, i, f6)
-            frame = c.frame.reshape(3, 3)  # rows: normal, tangent1, tangent2 (world)
-            f = frame.T @ f6[:3]  # force on geom2 by geom1, in world
-            if g1 != floor:
-                f = -f  # make it the force on the robot
-            if side is None:
-                side = "other:" + model.body(model.geom_bodyid[other]).name
-                out.setdefault(side, [np.zeros(3), np.zeros(3), 0])
-            p = c.pos.copy()
-            out[side][0] += f
-            out[side][1] += np.cross(p, f)
-            out[side][2] += 1
-        return out, pairs
+        return contact_wrenches(model, data, floors, foot_of_geom)
 
     # Settle: hold the first row.
     settle_steps = int(round(SETTLE_S / DT))

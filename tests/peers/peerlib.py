@@ -7,7 +7,6 @@ The DDS wire types and helpers, which need cyclonedds, are in ddslib.py.
 
 import json
 import math
-import re
 import sys
 import xml.etree.ElementTree as ET
 
@@ -32,17 +31,6 @@ def urdf_joints(path):
 def stamp_ns(header):
     """A std_msgs/Header's stamp in ns (a Cyclone sample's or a rosbags message's)."""
     return header.stamp.sec * 1_000_000_000 + header.stamp.nanosec
-
-
-def mujoco_urdf(urdf_text):
-    """The URDF text as MuJoCo should compile it: `fusestatic="false"` (else the massless sole
-    links on fixed joints vanish) and `discardvisual` (visuals duplicate the collision boxes)."""
-    return re.sub(
-        r"(<robot\b[^>]*>)",
-        r'\1<mujoco><compiler fusestatic="false" discardvisual="true"/></mujoco>',
-        urdf_text,
-        count=1,
-    )
 
 
 def read_walk_csv(path):
