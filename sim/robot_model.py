@@ -237,11 +237,18 @@ def tilt_deg(data, body):
     return math.degrees(math.acos(max(-1.0, min(1.0, data.xmat[body][8]))))
 
 
+def _cross(p, f):
+    """Row-wise cross products of two k x 3 arrays (numpy's cross is slow for small arrays)."""
+    return np.stack([p[:, 1] * f[:, 2] - p[:, 2] * f[:, 1], p[:, 2] * f[:, 0] - p[:, 0] * f[:, 2],
+                     p[:, 0] * f[:, 1] - p[:, 1] * f[:, 0]], axis=1)
+
+
 def contact_wrenches(model, data, floors, foot_of_geom):
     """The floor's contact forces on the robot, per foot: {side: [force (world, 3), moment about
-    the world origin (3), contact count, [(point, force), ...]]}; contacts of the floor with other
-    links under `other:<link>`. Also the set of self-contact link pairs."""
-    out = {s: [np.zeros(3), np.zeros(3), 0, []] for s in SOLES}
+    the world origin (3), contact count, points (k x 3), forces (k x 3)]}; contacts of the floor
+    with other links under `other:<link>`. Also the set of self-contact link pairs."""
+    pts = {s: [] for s in SOLES}
+    frc = {s: [] for s in SOLES}
     pairs = set()
     f6 = np.zeros(6)
     for i in range(data.ncon):
@@ -261,10 +268,15 @@ def contact_wrenches(model, data, floors, foot_of_geom):
             f = -f  # make it the force on the robot
         if side is None:
             side = "other:" + model.body(model.geom_bodyid[other]).name
-            out.setdefault(side, [np.zeros(3), np.zeros(3), 0, []])
-        p = c.pos.copy()
-        out[side][0] += f
-        out[side][1] += np.cross(p, f)
-        out[side][2] += 1
-        out[side][3].append((p, f))
+            pts.setdefault(side, [])
+            frc.setdefault(side, [])
+        pts[side].append(c.pos.copy())
+        frc[side].append(f)
+    out = {}
+    for side in pts:
+        if pts[side]:
+            P, Fk = np.array(pts[side]), np.array(frc[side])
+            out[side] = [Fk.sum(axis=0), _cross(P, Fk).sum(axis=0), len(P), P, Fk]
+        else:
+            out[side] = [np.zeros(3), np.zeros(3), 0, np.zeros((0, 3)), np.zeros((0, 3))]
     return out, pairs
