@@ -280,3 +280,69 @@ def contact_wrenches(model, data, floors, foot_of_geom):
         else:
             out[side] = [np.zeros(3), np.zeros(3), 0, np.zeros((0, 3)), np.zeros((0, 3))]
     return out, pairs
+
+
+class FastContacts:
+    """contact_wrenches and sole_corners vectorised with numpy over all contacts at once, for the
+    real-time simulated robot (the same sums in another order: equal to rounding)."""
+
+    def __init__(self, model, floors, feet):
+        self.model = model
+        self.is_floor = np.zeros(model.ngeom, dtype=bool)
+        self.is_floor[list(floors)] = True
+        self.side_of_geom = np.full(model.ngeom, -1)
+        for k, s in enumerate(SOLES):
+            self.side_of_geom[feet[s]] = k
+        self.feet = [feet[s] for s in SOLES]
+        self.corners = {}
+        for g in self.feet:
+            hx, hy, hz = model.geom_size[g]
+            self.corners[g] = np.array([[sx * hx, sy * hy, -hz] for sx, sy in ((1, 1), (-1, 1), (-1, -1), (1, -1))])
+
+    def wrenches(self, data):
+        """(per sole: (force, moment about the world origin, loaded-contact count)), whether any
+        other link touches the floor, whether any two links touch."""
+        n = data.ncon
+        zero = (np.zeros(3), np.zeros(3), 0)
+        if n == 0:
+            return [zero, zero], False, False
+        con = data.contact
+        g1, g2 = np.asarray(con.geom1), np.asarray(con.geom2)
+        adr = np.asarray(con.efc_address)
+        f1, f2 = self.is_floor[g1], self.is_floor[g2]
+        self_touch = bool(np.any(~f1 & ~f2 & (adr >= 0)))
+        sel = (f1 ^ f2) & (adr >= 0)
+        if not np.any(sel):
+            return [zero, zero], False, self_touch
+        dim = np.asarray(con.dim)[sel]
+        if np.any(dim < 3):
+            raise RuntimeError("a floor contact without friction (condim < 3)")
+        a = adr[sel]
+        efc = data.efc_force
+        local = np.stack([efc[a], efc[a + 1], efc[a + 2]], axis=1)
+        frame = np.asarray(con.frame)[sel].reshape(-1, 3, 3)
+        f = np.einsum("nij,ni->nj", frame, local)  # on geom2, by geom1, world
+        f[~f1[sel]] *= -1.0  # on the robot
+        other = np.where(f1[sel], g2[sel], g1[sel])
+        side = self.side_of_geom[other]
+        P = np.asarray(con.pos)[sel]
+        M = np.stack([P[:, 1] * f[:, 2] - P[:, 2] * f[:, 1], P[:, 2] * f[:, 0] - P[:, 0] * f[:, 2],
+                      P[:, 0] * f[:, 1] - P[:, 1] * f[:, 0]], axis=1)
+        out = []
+        for k in range(len(SOLES)):
+            m = side == k
+            out.append((f[m].sum(axis=0), M[m].sum(axis=0), int(m.sum())) if m.any() else zero)
+        return out, bool(np.any(side < 0)), self_touch
+
+    def sole(self, data, k):
+        """The bottom corners of sole k's box in world, projected on the floor (4 x 2), CCW."""
+        g = self.feet[k]
+        R = data.geom_xmat[g].reshape(3, 3)
+        return (data.geom_xpos[g] + self.corners[g] @ R.T)[:, :2]
+
+
+def margin_fast(poly, p):
+    """margin() vectorised: signed distance from p to the edge of a CCW convex polygon."""
+    e = np.roll(poly, -1, axis=0) - poly
+    nrm = np.stack([-e[:, 1], e[:, 0]], axis=1) / np.hypot(e[:, 0], e[:, 1])[:, None]
+    return float(np.min(np.einsum("ij,ij->i", nrm, p - poly)))

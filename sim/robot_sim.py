@@ -35,16 +35,14 @@ from robot_model import (  # noqa: E402
     SETTLE_S,
     SOLES,
     TILT_FALL_DEG,
+    FastContacts,
     FloorSteps,
     build_model,
-    contact_wrenches,
     floor_geoms,
     foot_geom,
     hull,
     lowest_corner,
-    margin,
-    sole_corners,
-    tilt_deg,
+    margin_fast,
 )
 from trajectory import Follower  # noqa: E402
 
@@ -272,6 +270,7 @@ class Sim:
         self.feet = {s: foot_geom(m, s) for s in SOLES}
         self.foot_of_geom = {g: s for s, g in self.feet.items()}
         self.floors = floor_geoms(m)
+        self.fast = FastContacts(m, self.floors, self.feet)
         self.sens = {n: (m.sensor_adr[m.sensor(n).id], m.sensor_dim[m.sensor(n).id]) for n in ("imu_quat", "imu_gyro", "imu_accel")}
         self.effort = np.array([self.servo[n]["effort"] for n in self.names])
         self.mass = float(m.body_subtreemass[0])
@@ -370,65 +369,65 @@ class Sim:
     def _measure(self):
         m, d = self.model, self.data
         t = self.t_s()
-        tilt = tilt_deg(d, self.pelvis)
+        zz = d.xmat[self.pelvis][8]
+        tilt = math.degrees(math.acos(max(-1.0, min(1.0, zz))))
         z = float(d.xpos[self.pelvis][2])
         if self.stand_z is None and t >= SETTLE_S:
             self.stand_z = z
             self.start_xy = d.xpos[self.pelvis][:2].copy()
-        w, pairs = contact_wrenches(m, d, self.floors, self.foot_of_geom)
-        if pairs:
-            self.self_contact_ms += 1
-        if any(s not in SOLES for s in w):
-            self.other_contact_ms += 1
-        # Sole-frame wrenches for /left_foot/wrench and /right_foot/wrench.
-        for s in SOLES:
+        w, other, self_touch = self.fast.wrenches(d)
+        self.self_contact_ms += self_touch
+        self.other_contact_ms += other
+        # Sole-frame wrenches for /left_foot/wrench and /right_foot/wrench: the moment taken
+        # about the sole frame's origin, both in the sole's axes.
+        for k, s in enumerate(SOLES):
             R = d.xmat[self.sole_body[s]].reshape(3, 3)
             o = d.xpos[self.sole_body[s]]
-            F = w[s][0]
-            M = w[s][1] - np.array([o[1] * F[2] - o[2] * F[1], o[2] * F[0] - o[0] * F[2], o[0] * F[1] - o[1] * F[0]])
+            F, Mo = w[k][0], w[k][1]
+            M = Mo - np.array([o[1] * F[2] - o[2] * F[1], o[2] * F[0] - o[0] * F[2], o[0] * F[1] - o[1] * F[0]])
             self.wrench[s] = (R.T @ F, R.T @ M)
-        F = sum((v[0] for v in w.values()), np.zeros(3))
-        M = sum((v[1] for v in w.values()), np.zeros(3))
+        F = w[0][0] + w[1][0]
+        M = w[0][1] + w[1][1]
         cop, m_k, m_plan = None, None, None
-        loaded = {s: w[s][0][2] > self.contact_threshold for s in SOLES}
+        loaded = [w[k][0][2] > self.contact_threshold for k in range(len(SOLES))]
+        measuring = t >= SETTLE_S
         if F[2] > self.contact_threshold:
             cop = np.array([-M[1] / F[2], M[0] / F[2]])
-            feet = [s for s in SOLES if loaded[s]] or list(SOLES)
-            poly = hull(np.vstack([sole_corners(d, m, self.feet[s]) for s in feet]))
-            m_k = margin(poly, cop)
-            if t >= SETTLE_S:
+            if measuring:
+                feet = [k for k in range(len(SOLES)) if loaded[k]] or [0, 1]
+                m_k = margin_fast(self._support(feet), cop)
                 self.cop_samples += 1
                 self.cop_inside += m_k > 0
                 self.margins.append(m_k)
                 if m_k < self.worst_margin[0]:
                     self.worst_margin = (m_k, t)
-            ph = self.phase_at(self.t_ns()) if self.planned_phase else None
-            if ph is not None and t >= SETTLE_S:
-                pf = [SOLES[ph]] if ph in (0, 1) else list(SOLES)
-                m_plan = margin(hull(np.vstack([sole_corners(d, m, self.feet[s]) for s in pf])), cop)
-                self.cop_planned_samples += 1
-                self.cop_inside_planned += m_plan > 0
-                if m_plan < self.worst_margin_planned[0]:
-                    self.worst_margin_planned = (m_plan, t)
-        elif t >= SETTLE_S:
+                ph = self.phase_at(self.t_ns()) if self.planned_phase else None
+                if ph is not None:
+                    pf = [ph] if ph in (0, 1) else [0, 1]
+                    m_plan = m_k if pf == feet else margin_fast(self._support(pf), cop)
+                    self.cop_planned_samples += 1
+                    self.cop_inside_planned += m_plan > 0
+                    if m_plan < self.worst_margin_planned[0]:
+                        self.worst_margin_planned = (m_plan, t)
+        elif measuring:
             self.unloaded_ms += 1
-        for s in SOLES:
-            if not loaded[s]:
+        for k, s in enumerate(SOLES):
+            if not loaded[k]:
                 self.in_air[s] += 1
-            else:
-                if self.in_air[s] * DT >= MIN_AIR_S:
-                    p = d.xpos[self.sole_body[s]]
-                    self.footsteps.append({"side": s, "t_s": round(t, 4), "x_m": float(p[0]), "y_m": float(p[1])})
-                self.in_air[s] = 0
-            pos = d.xpos[self.sole_body[s]][:2].copy()
-            if loaded[s] and self.in_air[s] == 0:
-                a0 = self.anchor.setdefault(s, pos)
-                self.max_slip = max(self.max_slip, float(np.linalg.norm(pos - a0)))
-            else:
                 self.anchor.pop(s, None)
-        force = d.actuator_force
-        self.sat_ms += int(np.any(np.abs(force) >= self.effort * 0.999))
-        if t >= SETTLE_S:
+                continue
+            p = d.xpos[self.sole_body[s]]
+            if self.in_air[s] * DT >= MIN_AIR_S:
+                self.footsteps.append({"side": s, "t_s": round(t, 4), "x_m": float(p[0]), "y_m": float(p[1])})
+                self.anchor.pop(s, None)
+            self.in_air[s] = 0
+            a0 = self.anchor.get(s)
+            if a0 is None:
+                self.anchor[s] = p[:2].copy()
+            else:
+                self.max_slip = max(self.max_slip, math.hypot(p[0] - a0[0], p[1] - a0[1]))
+        self.sat_ms += int(np.any(np.abs(d.actuator_force) >= self.effort * 0.999))
+        if measuring:
             if tilt > self.worst_tilt[0]:
                 self.worst_tilt = (tilt, t)
             if z / self.stand_z < self.min_height[0]:
@@ -441,8 +440,14 @@ class Sim:
             nan2 = [math.nan, math.nan]
             self.trace.append([t, *d.xpos[self.pelvis], tilt, *(cop if cop is not None else nan2),
                                m_k if m_k is not None else math.nan, m_plan if m_plan is not None else math.nan,
-                               w["left"][0][2], w["right"][0][2], int(loaded["left"]), int(loaded["right"]),
+                               w[0][0][2], w[1][0][2], int(loaded[0]), int(loaded[1]),
                                *d.xfrc_applied[self.torso, :2]])
+
+    def _support(self, feet):
+        """The support polygon (CCW) of the soles `feet` (indices into SOLES)."""
+        if len(feet) == 1:
+            return self.fast.sole(self.data, feet[0])
+        return hull(np.vstack([self.fast.sole(self.data, k) for k in feet]))
 
     def sensors(self):
         """Joint state, IMU truth and foot wrenches now."""
