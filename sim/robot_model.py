@@ -334,6 +334,19 @@ class FastContacts:
             out.append((f[m].sum(axis=0), M[m].sum(axis=0), int(m.sum())) if m.any() else zero)
         return out, bool(np.any(side < 0)), self_touch
 
+    def foot_wrenches(self, model, data):
+        """Per sole (SOLES order): the external force on its foot link and its moment about the
+        world origin, from MuJoCo's cfrc_ext (the contact forces on the body, which it fills
+        when an acceleration sensor is present): the same as wrenches() without the loop over
+        contacts."""
+        out = []
+        for g in self.feet:
+            b = model.geom_bodyid[g]
+            c = data.subtree_com[model.body_rootid[b]]
+            tau, F = data.cfrc_ext[b, :3], data.cfrc_ext[b, 3:]
+            out.append((F.copy(), tau + np.array([c[1] * F[2] - c[2] * F[1], c[2] * F[0] - c[0] * F[2], c[0] * F[1] - c[1] * F[0]])))
+        return out
+
     def sole(self, data, k):
         """The bottom corners of sole k's box in world, projected on the floor (4 x 2), CCW."""
         g = self.feet[k]
@@ -343,6 +356,6 @@ class FastContacts:
 
 def margin_fast(poly, p):
     """margin() vectorised: signed distance from p to the edge of a CCW convex polygon."""
-    e = np.roll(poly, -1, axis=0) - poly
+    e = np.concatenate([poly[1:], poly[:1]]) - poly
     nrm = np.stack([-e[:, 1], e[:, 0]], axis=1) / np.hypot(e[:, 0], e[:, 1])[:, None]
     return float(np.min(np.einsum("ij,ij->i", nrm, p - poly)))

@@ -15,7 +15,7 @@ trajectory came within --first-timeout.
 """
 
 import argparse
-import collections
+import bisect
 import json
 import math
 import signal
@@ -271,6 +271,7 @@ class Sim:
         self.foot_of_geom = {g: s for s, g in self.feet.items()}
         self.floors = floor_geoms(m)
         self.fast = FastContacts(m, self.floors, self.feet)
+        self.check_every = int(round(1.0 / (a.control_rate * DT)))
         self.sens = {n: (m.sensor_adr[m.sensor(n).id], m.sensor_dim[m.sensor(n).id]) for n in ("imu_quat", "imu_gyro", "imu_accel")}
         self.effort = np.array([self.servo[n]["effort"] for n in self.names])
         self.mass = float(m.body_subtreemass[0])
@@ -281,7 +282,7 @@ class Sim:
         self.placed = False
         self.k = 0  # physics steps since placement
         self.t0_ns = None
-        self.planned_phase = collections.deque(maxlen=4096)  # (stamp ns, phase) from /zmp
+        self.phase_stamps, self.phases = [], []  # from /zmp, stamps increasing
         self.wrench = {s: (np.zeros(3), np.zeros(3)) for s in SOLES}
         self.trace = [] if a.trace else None
         self._init_stats()
@@ -350,21 +351,29 @@ class Sim:
         self.worst_margin = (math.inf, None)
         self.worst_margin_planned = (math.inf, None)
         self.unloaded_ms = 0
-        self.other_contact_ms = 0
-        self.self_contact_ms = 0
+        self.other_contact_periods = 0
+        self.self_contact_periods = 0
         self.sat_ms = 0
         self.max_slip = 0.0
         self.anchor = {}
         self.last_setpoint = None
+        self._hull_cache = None
+
+    def add_planned_phase(self, stamp_ns, phase):
+        """A /zmp message's stamp and phase (from the ROS thread)."""
+        with self.lock:
+            if self.phase_stamps and stamp_ns <= self.phase_stamps[-1]:
+                return  # out of order or repeated: keep the stamps increasing
+            self.phase_stamps.append(stamp_ns)
+            self.phases.append(phase)
+            if len(self.phase_stamps) > 20000:
+                del self.phase_stamps[:10000], self.phases[:10000]
 
     def phase_at(self, t_ns):
-        """The node's planned phase at t (from /zmp), or None."""
-        ph = None
-        for stamp, p in reversed(self.planned_phase):
-            if stamp <= t_ns:
-                ph = p
-                break
-        return ph
+        """The node's planned phase at t (the latest /zmp stamped at or before t), or None."""
+        with self.lock:
+            i = bisect.bisect_right(self.phase_stamps, t_ns)
+            return self.phases[i - 1] if i > 0 else None
 
     def _measure(self):
         m, d = self.model, self.data
@@ -375,9 +384,12 @@ class Sim:
         if self.stand_z is None and t >= SETTLE_S:
             self.stand_z = z
             self.start_xy = d.xpos[self.pelvis][:2].copy()
-        w, other, self_touch = self.fast.wrenches(d)
-        self.self_contact_ms += self_touch
-        self.other_contact_ms += other
+        w = self.fast.foot_wrenches(m, d)
+        if self.k % self.check_every == 0:
+            # Touches of other links (the floor, each other): sampled once a control period.
+            _, other, self_touch = self.fast.wrenches(d)
+            self.self_contact_periods += self_touch
+            self.other_contact_periods += other
         # Sole-frame wrenches for /left_foot/wrench and /right_foot/wrench: the moment taken
         # about the sole frame's origin, both in the sole's axes.
         for k, s in enumerate(SOLES):
@@ -401,7 +413,7 @@ class Sim:
                 self.margins.append(m_k)
                 if m_k < self.worst_margin[0]:
                     self.worst_margin = (m_k, t)
-                ph = self.phase_at(self.t_ns()) if self.planned_phase else None
+                ph = self.phase_at(self.t_ns())
                 if ph is not None:
                     pf = [ph] if ph in (0, 1) else [0, 1]
                     m_plan = m_k if pf == feet else margin_fast(self._support(pf), cop)
@@ -447,7 +459,13 @@ class Sim:
         """The support polygon (CCW) of the soles `feet` (indices into SOLES)."""
         if len(feet) == 1:
             return self.fast.sole(self.data, feet[0])
-        return hull(np.vstack([self.fast.sole(self.data, k) for k in feet]))
+        pts = np.vstack([self.fast.sole(self.data, k) for k in feet])
+        # The hull is the costly part at 1 kHz; both feet stand still in double support, so it is
+        # kept while no corner has moved by more than 0.05 mm.
+        c = self._hull_cache
+        if c is None or np.max(np.abs(c[0] - pts)) > 5e-5:
+            c = self._hull_cache = (pts, hull(pts))
+        return c[1]
 
     def sensors(self):
         """Joint state, IMU truth and foot wrenches now."""
@@ -463,7 +481,7 @@ class Sim:
         d = self.data
         steps = len(self.footsteps)
         prog = float(d.xpos[self.pelvis][0] - self.start_xy[0])
-        ms = np.array(self.margins) if self.margins else np.array([math.nan])
+        ms = np.array(self.margins)
         survived = None
         pushes = []
         for p in self.a.pushes:
@@ -498,8 +516,8 @@ class Sim:
                 "samples": self.cop_samples,
                 "support": "the loaded soles' hull",
                 "inside_fraction": self.cop_inside / self.cop_samples if self.cop_samples else None,
-                "margin_mean_m": float(np.nanmean(ms)),
-                "margin_p01_m": float(np.nanpercentile(ms, 1)),
+                "margin_mean_m": float(np.mean(ms)) if self.margins else None,
+                "margin_p01_m": float(np.percentile(ms, 1)) if self.margins else None,
                 "worst_margin_m": self.worst_margin[0] if self.cop_samples else None,
                 "worst_margin_time_s": self.worst_margin[1],
                 "planned_support_samples": self.cop_planned_samples,
@@ -509,8 +527,8 @@ class Sim:
                 "worst_planned_margin_time_s": self.worst_margin_planned[1],
             },
             "unloaded_ms": self.unloaded_ms,
-            "non_foot_floor_contact_ms": self.other_contact_ms,
-            "self_contact_ms": self.self_contact_ms,
+            "non_foot_floor_contact_periods": self.other_contact_periods,
+            "self_contact_periods": self.self_contact_periods,
             "saturated_ms": self.sat_ms,
             "max_stance_slip_m": self.max_slip,
             "pushes": pushes,
@@ -606,7 +624,7 @@ class Peer:
 
     def on_zmp(self, msg):
         stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-        self.sim.planned_phase.append((stamp, int(msg.phase)))
+        self.sim.add_planned_phase(stamp, int(msg.phase))
 
     def wait(self, pred, timeout):
         with self.cond:
@@ -657,6 +675,17 @@ class Peer:
             self.rclpy.shutdown()
         except Exception:
             pass
+
+
+def finite(x):
+    """The summary for JSON: a float that is not finite (no sample) becomes null."""
+    if isinstance(x, dict):
+        return {k: finite(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [finite(v) for v in x]
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    return x
 
 
 def _diag(v):
@@ -789,7 +818,7 @@ def run(a):
                       "servo_kp_Nm_per_rad": float(sim.servo[sim.names[0]]["kp"]),
                       "servo_kv_Nms_per_rad": float(sim.servo[sim.names[0]]["kv"])},
             "imu": {**imu.describe(), "published": imu.published, "dropped": imu.dropped, "nan_sent": imu.nan_sent},
-            "planned_phase_from_zmp": peer.zmp and bool(sim.planned_phase),
+            "planned_phase_from_zmp": peer.zmp and bool(sim.phase_stamps),
             "timing": {
                 "periods": timing["periods"],
                 "physics_ms_per_period_mean": timing["step_ms_sum"] / timing["periods"] if timing["periods"] else None,
@@ -803,7 +832,7 @@ def run(a):
         peer.close()
         if a.trace and sim.trace is not None:
             sim.write_trace(a.trace)
-        text = json.dumps(summary, indent=1)
+        text = json.dumps(finite(summary), indent=1, allow_nan=False)
         print(text, flush=True)
         if a.json:
             with open(a.json, "w") as f:

@@ -17,7 +17,7 @@ import math
 
 import numpy as np
 
-MAX_QUEUED = 256
+MAX_QUEUED = 4000  # messages waiting for their start time: 40 s of a 100 Hz stream
 
 
 class Segment:

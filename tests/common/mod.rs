@@ -310,8 +310,22 @@ pub fn ros_python() -> PathBuf {
 /// `tests/peers/<script>` under ROS 2's python on `domain`, rclpy over Fast DDS, run from the
 /// repository root.
 pub fn rclpy_peer(script: &str, domain: u16) -> Command {
+    rclpy_script(&root().join("tests/peers").join(script), domain)
+}
+
+/// The simulated robot, `sim/robot_sim.py`, under ROS 2's python on `domain` (rclpy over Fast
+/// DDS on loopback, as [`rclpy_peer`]), with `args`.
+pub fn robot_sim(domain: u16, args: &[&str]) -> Command {
+    let mut cmd = rclpy_script(&root().join("sim/robot_sim.py"), domain);
+    cmd.args(args);
+    cmd
+}
+
+/// A Python script under ROS 2's python on `domain`, rclpy over Fast DDS restricted to loopback
+/// (`tests/peers/fastdds_lo.xml`), run from the repository root.
+fn rclpy_script(script: &Path, domain: u16) -> Command {
     let mut cmd = Command::new(ros_python());
-    cmd.arg(root().join("tests/peers").join(script))
+    cmd.arg(script)
         .current_dir(root())
         .env("ROS_DOMAIN_ID", domain.to_string())
         .env("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")

@@ -1,0 +1,299 @@
+//! The simulated robot (`sim/robot_sim.py`: MuJoCo, the model of `tests/peers/mujoco_walk.py`)
+//! and the node binary as separate processes over ROS 2 (rclpy over Fast DDS on loopback against
+//! the node's RustDDS), on a random free ROS_DOMAIN_ID.
+//!
+//! * Real time, open loop: the node optimises a 0.04 m gait on request (`re-gait call optimize
+//!   --iterations 50 --apply`, which starts the walk; 50 iterations, a quarter of the default,
+//!   keep the test short, and their gait walks the offline replay as the default's does) while the simulated robot stands on the node's stream; the
+//!   robot must make 12 touchdowns without falling, alternating feet, each about a step length
+//!   ahead of the last, with the pelvis's progress and the centre of pressure sane (the bounds
+//!   are derived where they are checked).
+//! * Lock-step through `/clock`, with a stand-in for the node (`tests/peers/lockstep_fake_node.py`
+//!   replaying a `walk.csv` of `re-gait optimize`, until the node honours `use_sim_time`): two runs
+//!   give the same footsteps to the bit, and a node that stops answering makes the simulator exit
+//!   3 with the time it waited for.
+//!
+//! Needs the ROS 2 venv: `RE_GAIT_ROS_PYTHON=$(bash tests/peers/setup_ros.sh | tail -n1) cargo
+//! test --test sim_walk -- --include-ignored --nocapture`.
+
+mod common;
+
+use common::{
+    BIN, Proc, RCLPY_DOMAINS, TempDir, free_domain, node_command, node_params, output_ok,
+    rclpy_peer, robot_sim, root, ros_python, serial, with_timeout,
+};
+use serde_json::Value;
+use std::path::Path;
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+/// The commanded step length, m.
+const STEP_M: f64 = 0.04;
+/// Touchdowns the simulated robot waits for before it stops.
+const STEPS: usize = 12;
+
+fn f(v: &Value, path: &[&str]) -> f64 {
+    let mut x = v;
+    for k in path {
+        x = &x[*k];
+    }
+    x.as_f64().unwrap_or(f64::NAN)
+}
+
+/// Wait until `p`'s stderr contains `text` (panics with its logs after `limit`).
+fn await_stderr(p: &Proc, text: &str, limit: Duration) {
+    let t0 = Instant::now();
+    while !p.stderr().contains(text) {
+        assert!(
+            t0.elapsed() < limit,
+            "no `{text}` within {limit:?}; stderr: {}",
+            p.stderr()
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+/// What is wrong with a walk summary of `steps` touchdowns at `step_m`: an empty list when it is
+/// a walk.
+fn walk_failures(s: &Value, steps: usize, step_m: f64) -> Vec<String> {
+    let mut out = Vec::new();
+    if s["fell"].as_bool() != Some(false) {
+        out.push(format!(
+            "fell at {} s ({})",
+            s["fall_time_s"], s["fall_reason"]
+        ));
+    }
+    let fs = s["footsteps"].as_array().cloned().unwrap_or_default();
+    if fs.len() < steps {
+        out.push(format!("{} touchdowns < {steps}", fs.len()));
+    }
+    // Each touchdown alternates the foot and lands about a step length ahead of the previous
+    // one: at least half and at most one and a half step lengths (a foot that stubs or slides
+    // lands outside that). The first lands beside nothing: it is skipped.
+    for w in fs.windows(2) {
+        if w[0]["side"] == w[1]["side"] {
+            out.push(format!(
+                "two touchdowns of the {} foot in a row at {} s",
+                w[1]["side"], w[1]["t_s"]
+            ));
+        }
+        let dx = f(&w[1], &["x_m"]) - f(&w[0], &["x_m"]);
+        if !(0.5 * step_m..=1.5 * step_m).contains(&dx) {
+            out.push(format!(
+                "touchdown at {} s landed {:.1} mm ahead of the previous one (step {:.0} mm)",
+                w[1]["t_s"],
+                dx * 1000.0,
+                step_m * 1000.0
+            ));
+        }
+    }
+    // Progress of the pelvis from the stand to the last touchdown: footstep k lands about k step
+    // lengths ahead of where the foot stood, and at the n-th touchdown the pelvis is between
+    // footsteps n - 1 and n. So (n - 1) L to n L, widened by half a step on each side for the
+    // pelvis's sway along its path and the stance foot's give: [(n - 1.5) L, (n + 0.5) L].
+    let n = fs.len() as f64;
+    let progress = f(s, &["progress_m"]);
+    let (lo, hi) = ((n - 1.5) * step_m, (n + 0.5) * step_m);
+    if !(lo..=hi).contains(&progress) {
+        out.push(format!(
+            "pelvis progress {progress:.3} m outside [{lo:.3}, {hi:.3}] m for {n} touchdowns of {step_m} m"
+        ));
+    }
+    // The centre of pressure inside the support the node planned (the stance sole in single
+    // support, both soles in double support, from /zmp's phase) at >= 99 % of the milliseconds.
+    // The offline replay (tests/simulate.rs) holds it at every millisecond; over ROS in real time
+    // a sim that runs late on a loaded machine can shift a phase change by a period (10 ms, about
+    // 0.2 % of the walk per change, 26 changes in 12 steps of 0.6 s ~ 7 s): 1 % covers that.
+    let inside = f(s, &["cop", "inside_planned_fraction"]);
+    if !(inside >= 0.99) {
+        out.push(format!(
+            "centre of pressure inside the planned support {:.2} % of the time (< 99 %), worst margin {:.1} mm at {} s",
+            100.0 * inside,
+            1000.0 * f(s, &["cop", "worst_planned_margin_m"]),
+            s["cop"]["worst_planned_margin_time_s"]
+        ));
+    }
+    out
+}
+
+fn figures(s: &Value) -> String {
+    let xs: Vec<String> = s["footsteps"]
+        .as_array()
+        .map(|a| a.iter().map(|x| format!("{:.3}", f(x, &["x_m"]))).collect())
+        .unwrap_or_default();
+    format!(
+        "fell {} ({}), steps {}, progress {:.3} m, lateral drift {:.3} m, worst tilt {:.1} deg, \
+         CoP inside the planned support {:.2} % (worst margin {:.1} mm), inside the loaded soles \
+         {:.2} %, touchdown x [{}], slip {:.1} mm, timing {}, {}",
+        s["fell"],
+        s["fall_reason"],
+        s["steps"],
+        f(s, &["progress_m"]),
+        f(s, &["lateral_drift_m"]),
+        f(s, &["worst_tilt_deg"]),
+        100.0 * f(s, &["cop", "inside_planned_fraction"]),
+        1000.0 * f(s, &["cop", "worst_planned_margin_m"]),
+        100.0 * f(s, &["cop", "inside_fraction"]),
+        xs.join(", "),
+        1000.0 * f(s, &["max_stance_slip_m"]),
+        s["timing"],
+        if s["mode"] == "lockstep" {
+            format!("lock-step {}", s["lockstep"])
+        } else {
+            format!("real time {}", s["realtime"])
+        }
+    )
+}
+
+/// The simulated robot in real time with the node: stand on the node's stream, then walk the
+/// gait `/optimize_gait` applies. `sim_args` are extra options (disturbances).
+fn real_time_walk(dir: &TempDir, sim_args: &[&str]) -> Value {
+    let params = dir.file("params.yaml", &node_params("      servo_rate_hz: 100\n"));
+    let domain = free_domain(RCLPY_DOMAINS);
+    let node = Proc::spawn(node_command(domain, &params), dir, "node");
+    let trace = dir.join("trace.csv");
+    let steps = STEPS.to_string();
+    let mut args = vec![
+        "--duration",
+        "100",
+        "--max-steps",
+        &steps,
+        "--trace",
+        trace.to_str().unwrap(),
+    ];
+    args.extend_from_slice(sim_args);
+    let mut sim = Proc::spawn(robot_sim(domain, &args), dir, "sim");
+    await_stderr(&sim, "placed the robot", Duration::from_secs(30));
+    output_ok(
+        Command::new(BIN)
+            .args(["call", "optimize", "--step-length"])
+            .arg(STEP_M.to_string())
+            .args(["--iterations", "50", "--apply", "--timeout-s", "100"])
+            .env("ROS_DOMAIN_ID", domain.to_string())
+            .env_remove("RMW_IMPLEMENTATION"),
+        "re-gait call optimize --apply",
+    );
+    // 12 steps of 0.6 s after the weight shift: well within 30 s.
+    sim.json(Duration::from_secs(30), Some(&node))
+}
+
+#[test]
+#[ignore = "needs the peers: bash tests/run_all.sh"]
+fn robot_walks_twelve_steps_open_loop_with_the_node_in_real_time() {
+    ros_python();
+    let _one = serial();
+    with_timeout(Duration::from_secs(170), || {
+        let dir = TempDir::new("realtime");
+        let s = real_time_walk(&dir, &[]);
+        println!("real time, stiffness 1.0: {}", figures(&s));
+        assert_eq!(s["mode"], "realtime", "{s}");
+        assert_eq!(s["planned_phase_from_zmp"], true, "no /zmp heard: {s}");
+        assert_eq!(s["trajectories"]["rejected"], 0, "{}", s["trajectories"]);
+        let failures = walk_failures(&s, STEPS, STEP_M);
+        assert!(
+            failures.is_empty(),
+            "not a walk: {}\n{}",
+            failures.join("; "),
+            figures(&s)
+        );
+    });
+}
+
+/// `re-gait optimize --step-length 0.04 --out DIR`: its walk.csv.
+fn walk_csv(dir: &Path) -> std::path::PathBuf {
+    output_ok(
+        Command::new(BIN)
+            .args(["optimize", "--quiet", "--iterations", "50", "--step-length"])
+            .arg(STEP_M.to_string())
+            .arg("--out")
+            .arg(dir)
+            .current_dir(root()),
+        "re-gait optimize",
+    );
+    dir.join("walk.csv")
+}
+
+/// The simulated robot lock-stepped with the stand-in node replaying `csv`; (summary, exit code).
+fn lockstep_run(
+    dir: &TempDir,
+    tag: &str,
+    csv: &Path,
+    fake_args: &[&str],
+    sim_args: &[&str],
+) -> (Value, Option<i32>) {
+    let domain = free_domain(RCLPY_DOMAINS);
+    let mut fake = rclpy_peer("lockstep_fake_node.py", domain);
+    fake.arg(csv).args(fake_args);
+    let _fake = Proc::spawn(fake, dir, &format!("fake_{tag}"));
+    let mut args = vec!["--lockstep", "--quiet"];
+    args.extend_from_slice(sim_args);
+    let mut sim = Proc::spawn(robot_sim(domain, &args), dir, &format!("sim_{tag}"));
+    let code = sim.wait_exit(Duration::from_secs(90));
+    let out = sim.stdout();
+    let v = serde_json::from_str::<Value>(out.trim())
+        .unwrap_or_else(|e| panic!("sim {tag}: {e}\nstdout: {out}\nstderr: {}", sim.stderr()));
+    (v, code)
+}
+
+#[test]
+#[ignore = "needs the peers: bash tests/run_all.sh"]
+fn lockstep_walk_is_deterministic_and_a_silent_node_times_out() {
+    ros_python();
+    let _one = serial();
+    with_timeout(Duration::from_secs(200), || {
+        let dir = TempDir::new("lockstep");
+        let csv = walk_csv(dir.path());
+        // The walk.csv: 0.5 s standing, the weight shift, 10 steps, the stop: 8 s covers them.
+        let runs: Vec<Value> = ["a", "b"]
+            .iter()
+            .map(|tag| {
+                let (s, code) = lockstep_run(&dir, tag, &csv, &[], &["--duration", "8"]);
+                assert_eq!(code, Some(0), "sim {tag}: {s}");
+                println!("lock-step {tag}: {}", figures(&s));
+                s
+            })
+            .collect();
+        for s in &runs {
+            assert_eq!(s["stop_reason"], "duration", "{s}");
+            assert_eq!(
+                f(s, &["lockstep", "periods_waited"]),
+                800.0,
+                "{}",
+                s["lockstep"]
+            );
+            let failures = walk_failures(s, 10, STEP_M);
+            assert!(
+                failures.is_empty(),
+                "not a walk: {}\n{}",
+                failures.join("; "),
+                figures(s)
+            );
+        }
+        assert_eq!(
+            runs[0]["footsteps"], runs[1]["footsteps"],
+            "two lock-step runs of one walk differ"
+        );
+        assert_eq!(runs[0]["progress_m"], runs[1]["progress_m"]);
+
+        // A node that stops answering after 30 periods: the sim waits 1 s, says so and exits 3.
+        let (s, code) = lockstep_run(
+            &dir,
+            "silent",
+            &csv,
+            &["--stop-after", "30"],
+            &["--duration", "8", "--wait-timeout", "1"],
+        );
+        assert_eq!(code, Some(3), "{s}");
+        let err = s["error"].as_str().unwrap_or_default();
+        assert!(
+            err.contains("no /joint_trajectory stamped >= 0.300 s within 1 s"),
+            "{s}"
+        );
+        assert_eq!(
+            f(&s, &["lockstep", "periods_waited"]),
+            30.0,
+            "{}",
+            s["lockstep"]
+        );
+    });
+}
