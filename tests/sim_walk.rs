@@ -105,7 +105,7 @@ fn walk_failures(s: &Value, steps: usize, step_m: f64) -> Vec<String> {
     // a sim that runs late on a loaded machine can shift a phase change by a period (10 ms, about
     // 0.2 % of the walk per change, 26 changes in 12 steps of 0.6 s ~ 7 s): 1 % covers that.
     let inside = f(s, &["cop", "inside_planned_fraction"]);
-    if !(inside >= 0.99) {
+    if inside.is_nan() || inside < 0.99 {
         out.push(format!(
             "centre of pressure inside the planned support {:.2} % of the time (< 99 %), worst margin {:.1} mm at {} s",
             100.0 * inside,
