@@ -669,10 +669,16 @@ class Peer:
         self.pub["clock"].publish(c)
 
     def close(self):
+        """Stop the spinning thread first, then the node and rclpy (in another order the C++
+        side can abort at exit)."""
         try:
-            self.executor.shutdown(timeout_sec=1.0)
+            self.executor.shutdown(timeout_sec=2.0)
+        except Exception:
+            pass
+        self.thread.join(timeout=5.0)
+        try:
             self.node.destroy_node()
-            self.rclpy.shutdown()
+            self.rclpy.try_shutdown()
         except Exception:
             pass
 
