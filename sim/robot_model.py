@@ -8,7 +8,9 @@ or from a hobby servo, none tuned to make a walk pass):
   fixed joints vanish) and `discardvisual` (visuals duplicate the collision boxes).
 * A free joint `base` on the root link `pelvis` (MuJoCo's URDF import welds the root otherwise).
 * Floor: a plane at z = 0, sliding friction 1.0 (rubber-ish sole on a carpet/board), MuJoCo's
-  default torsional 0.005 and rolling 1e-4. Contact softness solref = (0.01 s, 1): critically
+  default torsional 0.005 and rolling 1e-4. The floor's geoms have priority 1, so a contact takes
+  the floor's friction (MuJoCo otherwise takes the larger of the two geoms', and the robot's are
+  1: a floor of friction 0.5 would still grip at 1). Contact softness solref = (0.01 s, 1): critically
   damped with a 10 ms time constant (at least 2 time steps, as MuJoCo needs for stability), stiff
   enough that the 4.6 kg robot sinks < 1 mm; solimp MuJoCo's default. Elliptic friction cones (the
   pyramid approximation leaks tangential force into the normal estimate, which would bias the
@@ -118,6 +120,7 @@ def build_model(urdf_text, joint_names=None, kp_scale=1.0, effort_scale=1.0, fri
             friction=[friction, 0.005, 1e-4],
         )
         floor.solref = SOLREF
+        floor.priority = 1
     else:
         # A plane below the lowest tile (nothing should reach it), then the tiles: boxes 20 mm
         # deep whose top faces are the step heights.
@@ -129,6 +132,7 @@ def build_model(urdf_text, joint_names=None, kp_scale=1.0, effort_scale=1.0, fri
             friction=[friction, 0.005, 1e-4],
         )
         base.solref = SOLREF
+        base.priority = 1
         h = floor_steps.tile / 2
         for (i, j), top in floor_steps.top.items():
             g = spec.worldbody.add_geom(
@@ -139,6 +143,7 @@ def build_model(urdf_text, joint_names=None, kp_scale=1.0, effort_scale=1.0, fri
                 friction=[friction, 0.005, 1e-4],
             )
             g.solref = SOLREF
+            g.priority = 1
     spec.worldbody.add_light(pos=[0, 0, 3], dir=[0, 0, -1])
     servo = {}
     for j in spec.joints:

@@ -13,6 +13,8 @@
 //!   give the same footsteps to the bit, and a node that stops answering makes the simulator exit
 //!   3 with the time it waited for.
 //!
+//! * `sim/test_trajectory.py`: the trajectory following's known answers (no ROS).
+//!
 //! Needs the ROS 2 venv: `RE_GAIT_ROS_PYTHON=$(bash tests/peers/setup_ros.sh | tail -n1) cargo
 //! test --test sim_walk -- --include-ignored --nocapture`.
 
@@ -296,4 +298,20 @@ fn lockstep_walk_is_deterministic_and_a_silent_node_times_out() {
             s["lockstep"]
         );
     });
+}
+
+#[test]
+#[ignore = "needs the peers: bash tests/run_all.sh"]
+fn trajectory_following_gives_the_known_answers() {
+    let out = output_ok(
+        Command::new(ros_python())
+            .arg(root().join("sim/test_trajectory.py"))
+            .current_dir(root()),
+        "sim/test_trajectory.py",
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.lines().filter(|l| l.starts_with("ok")).count() >= 13,
+        "{text}"
+    );
 }
