@@ -788,7 +788,13 @@ def run(a):
                     peer.publish_sensors(t, imu)
                     break
         else:
-            if not peer.wait(lambda: peer.first_positions is not None, a.first_timeout):
+            w0 = time.perf_counter()
+            got = lambda: peer.first_positions is not None
+            while not peer.wait(got, 0.2) and stopping["signal"] is None and time.perf_counter() - w0 < a.first_timeout:
+                pass
+            if stopping["signal"] is not None and not got():
+                reason = "signal"
+            elif not got():
                 error = f"no /joint_trajectory within {a.first_timeout:g} s"
                 exit_code = 4
             else:

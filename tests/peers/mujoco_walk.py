@@ -8,7 +8,8 @@ effort; nothing holds it up. Prints one JSON summary on stdout (and writes it to
 exit status 0 whether or not it passes: the caller (tests/simulate.rs) judges the figures, and the
 summary carries its own `pass` verdict and reasons.
 
-The model, and why each value (all derived from the URDF or from a hobby servo, none tuned to
+The model is sim/robot_model.py's (the simulated robot, sim/robot_sim.py, runs the same one); it
+is, and why each value (all derived from the URDF or from a hobby servo, none tuned to
 make a walk pass):
 
 * URDF loaded as a string with `<compiler fusestatic="false">` (else the massless sole links on
