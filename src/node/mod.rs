@@ -280,6 +280,44 @@ fn check_tick_budget(
     Ok(Some(took))
 }
 
+/// Largest serialized `/optimize_gait` answer (CDR with its 4-byte encapsulation header) the node
+/// sends, bytes: one unfragmented DATA on any path with an MTU of 1,328 bytes or more (RustDDS
+/// leaves 80 bytes of each datagram's budget, MTU - 48, for the submessage and a heartbeat). A
+/// fragmented answer is lost: RustDDS 0.15.1 writes the inline QoS of DATA_FRAG submessages one
+/// byte off, which Fast DDS drops (and its own debug build asserts on). The 23-joint robot's
+/// answer takes about 1,115 bytes without its message.
+pub const ANSWER_BUDGET: usize = 1200;
+
+/// Shorten `resp.message` (with an ellipsis) so the answer fits [`ANSWER_BUDGET`]; the whole
+/// message when it was shortened, for the log. An answer that does not fit even without its
+/// message (a robot with many joints) is left as it is.
+pub fn fit_one_datagram(resp: &mut OptimizeGaitResponse) -> Option<String> {
+    let size = |r: &OptimizeGaitResponse| {
+        let mut buf = Vec::with_capacity(2 * ANSWER_BUDGET);
+        ros2_client::dds::rustdds::cdr_encoding::to_writer::<_, byteorder::LittleEndian, _>(
+            &mut buf, r,
+        )
+        .map_or(usize::MAX, |()| buf.len() + 4)
+    };
+    let over = size(resp).saturating_sub(ANSWER_BUDGET);
+    if over == 0 {
+        return None;
+    }
+    const MORE: &str = "...";
+    let full = resp.message.clone();
+    let keep = full.len().saturating_sub(over + MORE.len());
+    let mut cut = keep;
+    while !full.is_char_boundary(cut) {
+        cut -= 1;
+    }
+    resp.message = if cut == 0 {
+        String::new()
+    } else {
+        format!("{}{MORE}", &full[..cut])
+    };
+    Some(full)
+}
+
 /// The ros2-client mapping for ours.
 pub fn ros_mapping(m: Mapping) -> ServiceMapping {
     match m {
@@ -749,7 +787,12 @@ impl Shell {
         }
     }
 
-    fn answer_optimize(&mut self, id: ros2_client::RmwRequestId, resp: OptimizeGaitResponse) {
+    fn answer_optimize(&mut self, id: ros2_client::RmwRequestId, mut resp: OptimizeGaitResponse) {
+        if let Some(full) = fit_one_datagram(&mut resp) {
+            self.log.info(&format!(
+                "/optimize_gait: the answer's message, shortened to fit one datagram: {full}"
+            ));
+        }
         if let Err(e) = self.opt_srv.send_response(id, resp) {
             self.log
                 .warn(&format!("/optimize_gait: cannot send the answer: {e}"));
@@ -798,5 +841,51 @@ impl Shell {
         }
         // Refused only when a reader stopped acknowledging; the next period tries again.
         let _ = self.diag.publish(msg);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn answer(joints: usize, message: &str) -> OptimizeGaitResponse {
+        OptimizeGaitResponse {
+            success: true,
+            message: message.into(),
+            joint_names: (0..joints).map(|j| format!("joint_{j:02}")).collect(),
+            key_poses: vec![0.1; 3 * joints],
+            started_from: "cache".into(),
+            ..Default::default()
+        }
+    }
+
+    fn wire_size(r: &OptimizeGaitResponse) -> usize {
+        let mut buf = Vec::new();
+        ros2_client::dds::rustdds::cdr_encoding::to_writer::<_, byteorder::LittleEndian, _>(
+            &mut buf, r,
+        )
+        .expect("cdr");
+        buf.len() + 4
+    }
+
+    /// A long message is cut (at a character, with an ellipsis) so that the answer fits one
+    /// datagram; a short one is left alone; an answer too big without its message loses the
+    /// message only.
+    #[test]
+    fn answers_are_kept_within_one_datagram() {
+        let long = "answered from the gait cache: é ".repeat(20);
+        let mut a = answer(23, &long);
+        assert!(wire_size(&a) > ANSWER_BUDGET);
+        assert_eq!(fit_one_datagram(&mut a).as_deref(), Some(long.as_str()));
+        assert!(wire_size(&a) <= ANSWER_BUDGET, "{}", wire_size(&a));
+        assert!(wire_size(&a) > ANSWER_BUDGET - 8, "cut more than needed");
+        assert!(a.message.ends_with("...") && long.starts_with(a.message.trim_end_matches("...")));
+        let mut short = answer(23, "kept in the gait cache");
+        assert_eq!(fit_one_datagram(&mut short), None);
+        assert_eq!(short.message, "kept in the gait cache");
+        let mut big = answer(60, "a message");
+        assert!(fit_one_datagram(&mut big).is_some());
+        assert_eq!(big.message, "");
+        assert_eq!(big.joint_names.len(), 60);
     }
 }
