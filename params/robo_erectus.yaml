@@ -68,7 +68,11 @@ re_gait:
       lookahead_points: 4        # [1, 100] trajectory points per message, (k+1)/rate apart
       service_mapping: auto      # auto (from RMW_IMPLEMENTATION) | enhanced | cyclone
       stream_reliability: auto   # auto (reliable up to 273 Hz) | reliable | best_effort
-      diagnostics_period_s: 1.0  # period of /diagnostics
-      servo_priority: 50         # real-time priority of the servo thread when allowed
+      diagnostics_period_s: 1.0  # [0.1, 60] period of /diagnostics
+      servo_priority: 50         # [0, 99] real-time priority of the servo thread when allowed (0: normal scheduler)
+      record_dir: ""             # record /joint_trajectory, /zmp and /diagnostics into this new bag directory; empty: do not record
+      record_compression: zstd   # zstd | lz4 | none: chunk compression of the recording
+      record_chunk_kib: 1024     # [16, 65536] uncompressed size of a recording's chunks
+      record_fsync: true         # sync each finished chunk to the device (false: leave it to the kernel)
       optimize_timeout_s: 60.0   # [0.1, 3600] /optimize_gait answers the best so far after this
       shutdown_timeout_s: 3.0    # [0.1, 30] SIGINT/SIGTERM while walking: controlled stop within this

@@ -36,6 +36,22 @@ pub enum ParamError {
         /// What it should be.
         expected: &'static str,
     },
+    /// A parameter name the params tree does not have.
+    #[error("the params have no `{name}`")]
+    Unknown {
+        /// The dotted name given.
+        name: String,
+    },
+    /// A value of the wrong type for its field.
+    #[error("{field} = {value}: {message}")]
+    Type {
+        /// Dotted field name.
+        field: String,
+        /// The value given.
+        value: String,
+        /// What was wrong (the type it must have).
+        message: String,
+    },
     /// The file could not be read.
     #[error("cannot read params file {path}: {message}")]
     Read {
@@ -55,39 +71,122 @@ pub enum ParamError {
 }
 
 fn check(field: &str, value: f64, lo: f64, hi: f64, unit: &str) -> Result<(), ParamError> {
-    if value.is_finite() && value >= lo && value <= hi {
-        Ok(())
-    } else {
-        Err(ParamError::Bound {
-            field: field.to_string(),
-            value: format!("{value}"),
-            bound: format!("must be a finite number in [{lo}, {hi}] {unit}"),
-        })
-    }
+    Bound::closed(field, lo, hi, unit).check(value)
 }
 
 fn check_open(field: &str, value: f64, lo: f64, hi: f64, unit: &str) -> Result<(), ParamError> {
-    if value.is_finite() && value > lo && value <= hi {
-        Ok(())
-    } else {
+    Bound::open(field, lo, hi, unit).check(value)
+}
+
+/// The simple bound of one numeric field, `[lo, hi]` or `(lo, hi]`: what the validation checks
+/// and what the node's parameter descriptions report, declared once in the rule tables below.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Bound<'a> {
+    /// Dotted field name.
+    pub field: &'a str,
+    /// The lower end.
+    pub lo: f64,
+    /// The upper end (included).
+    pub hi: f64,
+    /// `lo` itself is out of bounds: `(lo, hi]`.
+    pub open_low: bool,
+    /// An integer field.
+    pub integer: bool,
+    /// The unit, or empty.
+    pub unit: &'a str,
+}
+
+impl<'a> Bound<'a> {
+    const fn closed(field: &'a str, lo: f64, hi: f64, unit: &'a str) -> Bound<'a> {
+        Bound {
+            field,
+            lo,
+            hi,
+            open_low: false,
+            integer: false,
+            unit,
+        }
+    }
+
+    const fn open(field: &'a str, lo: f64, hi: f64, unit: &'a str) -> Bound<'a> {
+        Bound {
+            open_low: true,
+            ..Bound::closed(field, lo, hi, unit)
+        }
+    }
+
+    const fn int(field: &'a str, lo: u64, hi: u64) -> Bound<'a> {
+        Bound {
+            integer: true,
+            ..Bound::closed(field, lo as f64, hi as f64, "")
+        }
+    }
+
+    /// The range as the errors write it: `[lo, hi] unit`, `(lo, hi] unit`.
+    pub fn range(&self) -> String {
+        let open = if self.open_low { '(' } else { '[' };
+        let text = format!("{open}{}, {}]", self.lo, self.hi);
+        if self.unit.is_empty() {
+            text
+        } else {
+            format!("{text} {}", self.unit)
+        }
+    }
+
+    /// Check a real value.
+    fn check(&self, value: f64) -> Result<(), ParamError> {
+        let low_ok = if self.open_low {
+            value > self.lo
+        } else {
+            value >= self.lo
+        };
+        if value.is_finite() && low_ok && value <= self.hi {
+            return Ok(());
+        }
         Err(ParamError::Bound {
-            field: field.to_string(),
+            field: self.field.to_string(),
             value: format!("{value}"),
-            bound: format!("must be a finite number in ({lo}, {hi}] {unit}"),
+            bound: format!("must be a finite number in {}", self.range()),
+        })
+    }
+
+    /// Check an integer value.
+    fn check_int(&self, value: u64) -> Result<(), ParamError> {
+        if (self.lo..=self.hi).contains(&(value as f64)) {
+            return Ok(());
+        }
+        Err(ParamError::Bound {
+            field: self.field.to_string(),
+            value: format!("{value}"),
+            bound: format!("must be an integer in {}", self.range()),
         })
     }
 }
 
-fn check_int(field: &str, value: u64, lo: u64, hi: u64) -> Result<(), ParamError> {
-    if (lo..=hi).contains(&value) {
-        Ok(())
-    } else {
-        Err(ParamError::Bound {
-            field: field.to_string(),
-            value: format!("{value}"),
-            bound: format!("must be an integer in [{lo}, {hi}]"),
-        })
+/// One field's value checked against its [`Bound`].
+#[derive(Clone, Copy, Debug)]
+enum Rule {
+    Real(Bound<'static>, f64),
+    Int(Bound<'static>, u64),
+}
+
+impl Rule {
+    fn check(&self) -> Result<(), ParamError> {
+        match self {
+            Rule::Real(b, v) => b.check(*v),
+            Rule::Int(b, v) => b.check_int(*v),
+        }
     }
+
+    fn bound(&self) -> Bound<'static> {
+        match self {
+            Rule::Real(b, _) | Rule::Int(b, _) => *b,
+        }
+    }
+}
+
+fn check_all(rules: &[Rule]) -> Result<(), ParamError> {
+    rules.iter().try_for_each(Rule::check)
 }
 
 /// The standing pose.
@@ -106,76 +205,78 @@ impl Default for StandParams {
     }
 }
 
-/// The bounds of the `gait` section: field, value, closed range, unit.
-fn validate_gait(g: &GaitSpec) -> Result<(), ParamError> {
-    let rules = [
-        ("gait.step_length_m", g.step_length_m, 0.0, 0.12, "m"),
-        ("gait.step_height_m", g.step_height_m, 0.005, 0.08, "m"),
-        ("gait.step_period_s", g.step_period_s, 0.2, 5.0, "s"),
-        (
-            "gait.double_support_ratio",
+/// The bounds of the `gait` section.
+fn gait_rules(g: &GaitSpec) -> Vec<Rule> {
+    use Rule::Real;
+    vec![
+        Real(
+            Bound::closed("gait.step_length_m", 0.0, 0.12, "m"),
+            g.step_length_m,
+        ),
+        Real(
+            Bound::closed("gait.step_height_m", 0.005, 0.08, "m"),
+            g.step_height_m,
+        ),
+        Real(
+            Bound::closed("gait.step_period_s", 0.2, 5.0, "s"),
+            g.step_period_s,
+        ),
+        Real(
+            Bound::closed("gait.double_support_ratio", 0.05, 0.6, ""),
             g.double_support_ratio,
-            0.05,
-            0.6,
-            "",
         ),
-        ("gait.apex_ratio", g.apex_ratio, 0.2, 0.8, ""),
-        ("gait.blend_ratio", g.blend_ratio, 0.05, 0.45, ""),
-        ("gait.arm_swing_rad", g.arm_swing_rad, 0.0, 0.6, "rad"),
-        (
-            "gait.landing_clearance_m",
+        Real(Bound::closed("gait.apex_ratio", 0.2, 0.8, ""), g.apex_ratio),
+        Real(
+            Bound::closed("gait.blend_ratio", 0.05, 0.45, ""),
+            g.blend_ratio,
+        ),
+        Real(
+            Bound::closed("gait.arm_swing_rad", 0.0, 0.6, "rad"),
+            g.arm_swing_rad,
+        ),
+        Real(
+            Bound::closed("gait.landing_clearance_m", 0.0, 0.01, "m"),
             g.landing_clearance_m,
-            0.0,
-            0.01,
-            "m",
         ),
-    ];
-    for (field, value, lo, hi, unit) in rules {
-        check(field, value, lo, hi, unit)?;
-    }
-    Ok(())
+    ]
 }
 
 /// The bounds of the `cost` section (in the order the fields were checked before: the first
 /// broken one is named).
-fn validate_cost(c: &CostSettings) -> Result<(), ParamError> {
-    check("cost.zmp_weight", c.zmp_weight, 0.0, 1.0, "")?;
-    check_open("cost.zmp_scale_m", c.zmp_scale_m, 0.0, 1.0, "m")?;
+fn cost_rules(c: &CostSettings) -> Vec<Rule> {
+    use Rule::{Int, Real};
     let pi = std::f64::consts::PI;
-    let closed = [
-        (
-            "cost.servo_stall_error_rad",
+    vec![
+        Real(Bound::closed("cost.zmp_weight", 0.0, 1.0, ""), c.zmp_weight),
+        Real(
+            Bound::open("cost.zmp_scale_m", 0.0, 1.0, "m"),
+            c.zmp_scale_m,
+        ),
+        Real(
+            Bound::closed("cost.servo_stall_error_rad", 0.0, 0.35, "rad"),
             c.servo_stall_error_rad,
-            0.0,
-            0.35,
-            "rad",
         ),
-        (
-            "cost.max_pelvis_tilt_rad",
+        Real(
+            Bound::closed("cost.max_pelvis_tilt_rad", 0.01, pi, "rad"),
             c.max_pelvis_tilt_rad,
-            0.01,
-            pi,
-            "rad",
         ),
-        (
-            "cost.rotor_inertia_kg_m2",
+        Real(
+            Bound::closed("cost.rotor_inertia_kg_m2", 0.0, 1.0, "kg m^2"),
             c.rotor_inertia_kg_m2,
-            0.0,
-            1.0,
-            "kg m^2",
         ),
-    ];
-    for (field, value, lo, hi, unit) in closed {
-        check(field, value, lo, hi, unit)?;
-    }
-    check_open("cost.torque_scale_nm", c.torque_scale_nm, 0.0, 100.0, "N m")?;
-    check_int(
-        "cost.samples_per_step",
-        c.samples_per_step.into(),
-        5,
-        10_000,
-    )?;
-    check("cost.min_zmp_margin_m", c.min_zmp_margin_m, 0.0, 0.05, "m")
+        Real(
+            Bound::open("cost.torque_scale_nm", 0.0, 100.0, "N m"),
+            c.torque_scale_nm,
+        ),
+        Int(
+            Bound::int("cost.samples_per_step", 5, 10_000),
+            c.samples_per_step.into(),
+        ),
+        Real(
+            Bound::closed("cost.min_zmp_margin_m", 0.0, 0.05, "m"),
+            c.min_zmp_margin_m,
+        ),
+    ]
 }
 
 /// Which optimiser runs.
@@ -272,7 +373,9 @@ impl Default for OptimizerParams {
 impl OptimizerParams {
     /// Check every bound.
     pub fn validate(&self) -> Result<(), ParamError> {
-        check_int("optimizer.population", self.population.into(), 3, 10_000)?;
+        // The simple bounds, checked in their old order among the cross-field rules.
+        let rules = self.rules();
+        rules[0].check()?;
         if self.selected < 2 || self.selected >= self.population {
             return Err(ParamError::Bound {
                 field: "optimizer.selected".into(),
@@ -283,32 +386,11 @@ impl OptimizerParams {
                 ),
             });
         }
-        check_open("optimizer.learning_rate", self.learning_rate, 0.0, 1.0, "")?;
+        rules[1].check()?;
         if self.algorithm == Algorithm::Eda {
             self.validate_eda()?;
         }
-        check_int("optimizer.iterations", self.iterations.into(), 1, 100_000)?;
-        check_open(
-            "optimizer.search_radius_rad",
-            self.search_radius_rad,
-            0.0,
-            1.5,
-            "rad",
-        )?;
-        check_open(
-            "optimizer.initial_sigma_rad",
-            self.initial_sigma_rad,
-            0.0,
-            1.0,
-            "rad",
-        )?;
-        check_int("optimizer.threads", self.threads.into(), 1, 64)?;
-        check_int(
-            "optimizer.max_evaluations",
-            self.max_evaluations,
-            1,
-            100_000_000,
-        )?;
+        check_all(&rules[2..])?;
         let evaluations = 1 + u64::from(self.population) * u64::from(self.iterations);
         if evaluations > self.max_evaluations {
             return Err(ParamError::Bound {
@@ -322,6 +404,38 @@ impl OptimizerParams {
             });
         }
         Ok(())
+    }
+
+    /// The simple bounds: population, learning rate, then the rest.
+    fn rules(&self) -> Vec<Rule> {
+        use Rule::{Int, Real};
+        vec![
+            Int(
+                Bound::int("optimizer.population", 3, 10_000),
+                self.population.into(),
+            ),
+            Real(
+                Bound::open("optimizer.learning_rate", 0.0, 1.0, ""),
+                self.learning_rate,
+            ),
+            Int(
+                Bound::int("optimizer.iterations", 1, 100_000),
+                self.iterations.into(),
+            ),
+            Real(
+                Bound::open("optimizer.search_radius_rad", 0.0, 1.5, "rad"),
+                self.search_radius_rad,
+            ),
+            Real(
+                Bound::open("optimizer.initial_sigma_rad", 0.0, 1.0, "rad"),
+                self.initial_sigma_rad,
+            ),
+            Int(Bound::int("optimizer.threads", 1, 64), self.threads.into()),
+            Int(
+                Bound::int("optimizer.max_evaluations", 1, 100_000_000),
+                self.max_evaluations,
+            ),
+        ]
     }
 
     /// The eda's extra rules: mirrored pairs need an even P, and Q counts pairs.
@@ -549,41 +663,42 @@ impl Default for NodeParams {
 impl NodeParams {
     /// Check every bound.
     fn validate(&self) -> Result<(), ParamError> {
-        check("node.servo_rate_hz", self.servo_rate_hz, 1.0, 1000.0, "Hz")?;
-        check_int(
-            "node.lookahead_points",
-            self.lookahead_points.into(),
-            1,
-            100,
-        )?;
-        check_int("node.servo_priority", self.servo_priority.into(), 0, 99)?;
-        check_int(
-            "node.record_chunk_kib",
-            self.record_chunk_kib.into(),
-            16,
-            65_536,
-        )?;
-        check(
-            "node.diagnostics_period_s",
-            self.diagnostics_period_s,
-            0.1,
-            60.0,
-            "s",
-        )?;
-        check(
-            "node.optimize_timeout_s",
-            self.optimize_timeout_s,
-            0.1,
-            3600.0,
-            "s",
-        )?;
-        check(
-            "node.shutdown_timeout_s",
-            self.shutdown_timeout_s,
-            0.1,
-            30.0,
-            "s",
-        )
+        check_all(&self.rules())
+    }
+
+    /// The bounds of the `node` section.
+    fn rules(&self) -> Vec<Rule> {
+        use Rule::{Int, Real};
+        vec![
+            Real(
+                Bound::closed("node.servo_rate_hz", 1.0, 1000.0, "Hz"),
+                self.servo_rate_hz,
+            ),
+            Int(
+                Bound::int("node.lookahead_points", 1, 100),
+                self.lookahead_points.into(),
+            ),
+            Int(
+                Bound::int("node.servo_priority", 0, 99),
+                self.servo_priority.into(),
+            ),
+            Int(
+                Bound::int("node.record_chunk_kib", 16, 65_536),
+                self.record_chunk_kib.into(),
+            ),
+            Real(
+                Bound::closed("node.diagnostics_period_s", 0.1, 60.0, "s"),
+                self.diagnostics_period_s,
+            ),
+            Real(
+                Bound::closed("node.optimize_timeout_s", 0.1, 3600.0, "s"),
+                self.optimize_timeout_s,
+            ),
+            Real(
+                Bound::closed("node.shutdown_timeout_s", 0.1, 30.0, "s"),
+                self.shutdown_timeout_s,
+            ),
+        ]
     }
 }
 
@@ -698,19 +813,76 @@ struct File {
 impl Params {
     /// Check every bound.
     pub fn validate(&self) -> Result<(), ParamError> {
-        check(
-            "stand.pelvis_drop_m",
-            self.stand.pelvis_drop_m,
-            0.0,
-            0.15,
-            "m",
-        )?;
+        check_all(&self.stand_rules())?;
         super::pipeline::check_urdf_value(&self.urdf)?;
-        validate_gait(&self.gait)?;
-        validate_cost(&self.cost)?;
+        check_all(&gait_rules(&self.gait))?;
+        check_all(&cost_rules(&self.cost))?;
         self.optimizer.validate()?;
         self.node.validate()?;
         self.robot.as_ref().map_or(Ok(()), validate_robot)
+    }
+
+    fn stand_rules(&self) -> Vec<Rule> {
+        vec![Rule::Real(
+            Bound::closed("stand.pelvis_drop_m", 0.0, 0.15, "m"),
+            self.stand.pelvis_drop_m,
+        )]
+    }
+
+    /// Every simple bound the validation checks (the cross-field rules, such as Q < P, are not
+    /// among them), by field.
+    pub fn bounds() -> Vec<Bound<'static>> {
+        let p = Params::default();
+        [
+            p.stand_rules(),
+            gait_rules(&p.gait),
+            cost_rules(&p.cost),
+            p.optimizer.rules(),
+            p.node.rules(),
+        ]
+        .iter()
+        .flatten()
+        .map(Rule::bound)
+        .collect()
+    }
+
+    /// The tree's leaves by dotted name (`gait.step_length_m`), in the file's order: every
+    /// scalar, and every sequence of scalars as one leaf (`robot.left_leg`); a sequence of
+    /// sequences or mappings is named item by item (`robot.mirror.0`).
+    pub fn leaves(&self) -> Result<Vec<(String, serde_yaml::Value)>, ParamError> {
+        let tree = serde_yaml::to_value(self).map_err(|e| ParamError::File {
+            path: "(params being listed)".into(),
+            message: e.to_string(),
+        })?;
+        let mut out = Vec::new();
+        collect_leaves(String::new(), tree, &mut out);
+        Ok(out)
+    }
+
+    /// These parameters with the leaves `changes` names set (by dotted name, as
+    /// [`Self::leaves`] gives them), validated as a params file is; `origin` names the source
+    /// in errors. A name the tree does not have, a value of the wrong type or out of bounds is
+    /// refused, naming it, and nothing is changed.
+    pub fn with_changes(
+        &self,
+        changes: &[(String, serde_yaml::Value)],
+        origin: &str,
+    ) -> Result<Params, ParamError> {
+        let mut tree = serde_yaml::to_value(self).map_err(|e| ParamError::File {
+            path: origin.to_string(),
+            message: e.to_string(),
+        })?;
+        for (name, value) in changes {
+            let slot = leaf_mut(&mut tree, name)
+                .ok_or_else(|| ParamError::Unknown { name: name.clone() })?;
+            *slot = value.clone();
+        }
+        let p: Params = serde_yaml::from_value(tree).map_err(|e| ParamError::File {
+            path: origin.to_string(),
+            message: e.to_string(),
+        })?;
+        p.validate()?;
+        Ok(p)
     }
 
     /// The robot's roles for `robot`: the `robot` section, or without one the names of the
@@ -791,6 +963,108 @@ impl Params {
         p.cost.max_pelvis_tilt_rad = std::f64::consts::PI;
         p.gait.landing_clearance_m = 0.0;
         p
+    }
+}
+
+fn is_scalar(v: &serde_yaml::Value) -> bool {
+    !matches!(
+        v,
+        serde_yaml::Value::Sequence(_) | serde_yaml::Value::Mapping(_)
+    )
+}
+
+fn collect_leaves(name: String, v: serde_yaml::Value, out: &mut Vec<(String, serde_yaml::Value)>) {
+    let join = |key: String| {
+        if name.is_empty() {
+            key
+        } else {
+            format!("{name}.{key}")
+        }
+    };
+    match v {
+        serde_yaml::Value::Mapping(m) => {
+            for (k, v) in m {
+                let key = match k {
+                    serde_yaml::Value::String(s) => s,
+                    other => serde_yaml::to_string(&other)
+                        .unwrap_or_default()
+                        .trim()
+                        .into(),
+                };
+                collect_leaves(join(key), v, out);
+            }
+        }
+        serde_yaml::Value::Sequence(items) if !items.iter().all(is_scalar) => {
+            for (i, v) in items.into_iter().enumerate() {
+                collect_leaves(join(i.to_string()), v, out);
+            }
+        }
+        leaf => out.push((name, leaf)),
+    }
+}
+
+/// The leaf at the dotted `name` (an index for a sequence's item).
+fn leaf_mut<'a>(tree: &'a mut serde_yaml::Value, name: &str) -> Option<&'a mut serde_yaml::Value> {
+    let mut at = tree;
+    for key in name.split('.') {
+        at = match at {
+            serde_yaml::Value::Sequence(items) => items.get_mut(key.parse::<usize>().ok()?)?,
+            serde_yaml::Value::Mapping(m) => m.get_mut(key)?,
+            _ => return None,
+        };
+    }
+    Some(at)
+}
+
+/// The sections of the tree a running node lets `ros2 param set` change: they are read afresh
+/// at the start of each optimisation.
+pub const RUN_TIME_SECTIONS: [&str; 3] = ["gait", "cost", "optimizer"];
+
+/// Why the leaf `name` cannot change while the node runs, or `None` if it can (see
+/// [`RUN_TIME_SECTIONS`]).
+pub fn fixed_at_start(name: &str) -> Option<String> {
+    let section = name.split('.').next().unwrap_or_default();
+    match name {
+        "cost.servo_stall_error_rad" | "cost.rotor_inertia_kg_m2" => Some(format!(
+            "{name} is fixed at start: the servo model also turns the streamed gait into \
+             commands, so the stream and the optimiser must share it"
+        )),
+        _ if RUN_TIME_SECTIONS.contains(&section) => None,
+        _ => Some(format!(
+            "{name} is fixed at start (only the gait, cost and optimizer settings change while \
+             the node runs); restart the node with the new value"
+        )),
+    }
+}
+
+/// The parameters as they stand, shared between whoever changes them while the node runs (its
+/// parameter services) and whoever reads them (the optimiser, at the start of each run).
+#[derive(Clone, Debug, Default)]
+pub struct SharedParams(std::sync::Arc<std::sync::RwLock<Params>>);
+
+impl SharedParams {
+    /// A handle on `p`.
+    pub fn new(p: Params) -> SharedParams {
+        SharedParams(std::sync::Arc::new(std::sync::RwLock::new(p)))
+    }
+
+    /// A copy of the parameters now.
+    pub fn get(&self) -> Params {
+        self.0
+            .read()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+            .clone()
+    }
+
+    /// Apply `changes` as [`Params::with_changes`] does, all or none; the parameters after.
+    pub fn change(&self, changes: &[(String, serde_yaml::Value)]) -> Result<Params, ParamError> {
+        let mut p = self
+            .0
+            .write()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        let next = p.with_changes(changes, "the parameters set")?;
+        *p = next.clone();
+        Ok(next)
     }
 }
 

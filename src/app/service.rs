@@ -5,7 +5,7 @@
 //! lowest priority (nice 19 by default, see [`GaitService::with_priority`]), with the
 //! evaluation workers it starts, so that it only takes the CPU the stream leaves.
 
-use super::params::{ParamError, Params};
+use super::params::{ParamError, Params, SharedParams};
 use super::pipeline::optimize_within;
 use super::problem::GaitProblem;
 use crate::exec::{self, Priority};
@@ -99,11 +99,12 @@ pub const OPTIMISE_THREAD: &str = "re_gait search";
 /// process wait for; nice 19 still gets a small share and lets go sooner).
 pub const DEFAULT_PRIORITY: Priority = Priority::Nice19;
 
-/// The service's optimiser for one robot context: the configured parameters, the last feasible
-/// optimum, which a request with the same step parameters starts from, and the priority its work
-/// runs at.
+/// The service's optimiser for one robot context: the configured parameters (shared, so that the
+/// node's parameter services can change them between runs: each run reads them at its start),
+/// the last feasible optimum, which a request with the same step parameters starts from, and the
+/// priority its work runs at.
 pub struct GaitService {
-    params: Params,
+    params: SharedParams,
     ctx: Arc<GaitContext>,
     current: Option<(GaitSpec, KeyPoses)>,
     priority: Priority,
@@ -113,7 +114,7 @@ impl GaitService {
     /// The service for the walker's robot context `ctx`, configured by `params`.
     pub fn new(params: Params, ctx: Arc<GaitContext>) -> GaitService {
         GaitService {
-            params,
+            params: SharedParams::new(params),
             ctx,
             current: None,
             priority: DEFAULT_PRIORITY,
@@ -130,9 +131,15 @@ impl GaitService {
         self.priority
     }
 
-    /// The configured parameters (a request's zero fields keep these).
-    pub fn params(&self) -> &Params {
-        &self.params
+    /// The configured parameters now (a request's zero fields keep these).
+    pub fn params(&self) -> Params {
+        self.params.get()
+    }
+
+    /// A handle on the configured parameters: a change made through it applies from the next
+    /// request on.
+    pub fn shared_params(&self) -> SharedParams {
+        self.params.clone()
     }
 
     /// Answer `r`, working on a thread [`OPTIMISE_THREAD`] at the service's priority (the caller
@@ -147,7 +154,7 @@ impl GaitService {
     }
 
     fn optimise_here(&mut self, r: &OptimizeGaitRequest) -> ServiceOutcome {
-        let p = match request_params(&self.params, r) {
+        let p = match request_params(&self.params.get(), r) {
             Ok(p) => p,
             Err(m) => return ServiceOutcome::answer(OptimizeGaitResponse::refused(m)),
         };

@@ -6,13 +6,13 @@
 
 use super::model::load_robot;
 use anyhow::{Context, Result, bail};
-use re_gait::app::params::Params;
+use re_gait::app::params::{ParamError, Params};
 use re_gait::app::problem::GaitProblem;
 use re_gait::app::service::{DEFAULT_PRIORITY, GaitService};
 use re_gait::exec::Priority;
 use re_gait::gait::mirror::Mirror;
 use re_gait::gait::{StandPose, Walker};
-use re_gait::node::{self, GaitOptimiser, NodeSetup, Shutdown, config};
+use re_gait::node::{self, GaitOptimiser, LogLevel, NodeSetup, Shutdown, config};
 use re_gait::optim::Problem;
 use signal_hook::consts::{SIGINT, SIGTERM};
 use std::ffi::OsString;
@@ -62,20 +62,16 @@ pub struct RosArgs {
     /// `-p NAME:=VALUE`: a parameter of the params file's tree by its dotted name
     /// (`node.servo_rate_hz:=50`), the value read as YAML.
     pub params: Vec<(String, String)>,
-    /// Understood but not acted on (log settings), reported as warnings.
+    /// `--log-level LEVEL` or `--log-level LOGGER:=LEVEL`, in order.
+    pub log_levels: Vec<String>,
+    /// Understood but not acted on (other log settings), reported as warnings.
     pub ignored: Vec<String>,
     /// Not understood; the node refuses to start with them.
     pub problems: Vec<String>,
 }
 
 /// ROS arguments that take a value and that this node does not act on.
-const IGNORED_WITH_VALUE: &[&str] = &[
-    "--log-level",
-    "-e",
-    "--enclave",
-    "--log-config-file",
-    "--log-file-name",
-];
+const IGNORED_WITH_VALUE: &[&str] = &["-e", "--enclave", "--log-config-file", "--log-file-name"];
 
 /// Split the command line into what clap parses and the `--ros-args` sections (as ROS launch
 /// passes them: `re-gait --ros-args --params-file FILE -r __node:=re_gait`).
@@ -93,6 +89,10 @@ pub fn split_ros_args(args: impl IntoIterator<Item = OsString>) -> (Vec<OsString
             match r.as_str() {
                 "--" => break,
                 "--ros-args" => {}
+                "--log-level" => match it.next() {
+                    Some(v) => ros.log_levels.push(v.to_string_lossy().into_owned()),
+                    None => ros.problems.push("--log-level needs a level".into()),
+                },
                 "--params-file" => match it.next() {
                     Some(f) => ros.params_files.push(PathBuf::from(f)),
                     None => ros.problems.push("--params-file needs a file".into()),
@@ -173,24 +173,64 @@ fn with_overrides(params: Params, overrides: &[(String, String)]) -> Result<Para
     if overrides.is_empty() {
         return Ok(params);
     }
-    let mut doc: serde_yaml::Value = serde_yaml::from_str(&params.to_yaml()?)?;
-    let tree = doc
-        .get_mut("re_gait")
-        .and_then(|n| n.get_mut("ros__parameters"))
-        .context("the params tree")?;
+    let mut changes = Vec::new();
     for (name, value) in overrides {
-        let mut at = &mut *tree;
-        for key in name.split('.') {
-            at = match at.get_mut(key) {
-                Some(v) => v,
-                None => bail!("-p {name}:={value}: the params have no `{name}`"),
-            };
-        }
-        *at = serde_yaml::from_str(value)
+        let v = serde_yaml::from_str(value)
             .with_context(|| format!("-p {name}:={value}: not a YAML value"))?;
+        changes.push((name.clone(), v));
     }
-    let text = serde_yaml::to_string(&doc)?;
-    Ok(Params::from_yaml(&text, "the -p overrides")?)
+    params
+        .with_changes(&changes, "the -p overrides")
+        .map_err(|e| match &e {
+            ParamError::Unknown { name } => {
+                let value = overrides.iter().find(|(n, _)| n == name).map(|(_, v)| v);
+                anyhow::anyhow!("-p {name}:={}: {e}", value.map_or("", String::as_str))
+            }
+            _ => anyhow::anyhow!("-p: {e}"),
+        })
+}
+
+/// The node's lowest log level from the `--log-level` arguments: the last `LOGGER:=LEVEL` that
+/// names the node's logger (its name, or its namespace and name joined with dots, as ROS 2 names
+/// it), else the last bare `LEVEL`, else info. A logger of another name is not this node's: it
+/// is reported in `notes`. A level that is not one of ROS 2's five is an error naming it.
+fn log_level(ros: &RosArgs, names: &node::RosNames, notes: &mut Vec<String>) -> Result<LogLevel> {
+    let dotted = names.node_fqn().trim_start_matches('/').replace('/', ".");
+    let mut default = None;
+    let mut own = None;
+    for arg in &ros.log_levels {
+        let (logger, level) = match arg.split_once(":=") {
+            Some((logger, level)) => (Some(logger), level),
+            None => (None, arg.as_str()),
+        };
+        let parsed = parse_level(level).with_context(|| {
+            format!(
+                "--ros-args --log-level {arg}: `{level}` is not a log level (debug, info, warn, \
+                 error or fatal)"
+            )
+        })?;
+        match logger {
+            None => default = Some(parsed),
+            Some(l) if l == names.node || l == dotted => own = Some(parsed),
+            Some(l) => notes.push(format!(
+                "--log-level {arg}: this node has no logger `{l}` (its logger is `{}`); ignored",
+                names.node
+            )),
+        }
+    }
+    Ok(own.or(default).unwrap_or(LogLevel::Info))
+}
+
+/// One of ROS 2's log levels, in any case.
+fn parse_level(text: &str) -> Option<LogLevel> {
+    Some(match text.to_ascii_lowercase().as_str() {
+        "debug" => LogLevel::Debug,
+        "info" => LogLevel::Info,
+        "warn" => LogLevel::Warn,
+        "error" => LogLevel::Error,
+        "fatal" => LogLevel::Fatal,
+        _ => return None,
+    })
 }
 
 /// Stop the node on SIGINT or SIGTERM; exit at once on a second one, and regardless if shutting
@@ -230,6 +270,13 @@ pub fn run(args: NodeArgs, ros: RosArgs) -> Result<()> {
         all.node.record_dir = dir.to_string_lossy().into_owned();
     }
     let params = all.node.clone();
+    let names = ros_names(&ros);
+    let mut notes: Vec<String> = ros
+        .ignored
+        .iter()
+        .map(|a| format!("ignored ROS argument `{a}` (not supported by this node)"))
+        .collect();
+    let log_level = log_level(&ros, &names, &mut notes)?;
     let shutdown = Shutdown::new();
     handle_signals(
         Arc::clone(&shutdown),
@@ -261,13 +308,9 @@ pub fn run(args: NodeArgs, ros: RosArgs) -> Result<()> {
         .ok()
         .and_then(|p| p.plan(p.initial()))
         .map(Arc::new);
-    let optimiser: Box<dyn GaitOptimiser> =
-        Box::new(GaitService::new(all, ctx).with_priority(priority));
-    let notes = ros
-        .ignored
-        .iter()
-        .map(|a| format!("ignored ROS argument `{a}` (not supported by this node)"))
-        .collect();
+    let service = GaitService::new(all, ctx).with_priority(priority);
+    let parameters = Some(service.shared_params());
+    let optimiser: Box<dyn GaitOptimiser> = Box::new(service);
     node::run(NodeSetup {
         params,
         domain_id,
@@ -276,8 +319,10 @@ pub fn run(args: NodeArgs, ros: RosArgs) -> Result<()> {
         optimiser,
         shutdown,
         notes,
-        names: ros_names(&ros),
+        names,
         timing_gait,
+        parameters,
+        log_level,
     })?;
     Ok(())
 }
@@ -352,7 +397,57 @@ mod tests {
             "x",
         ]);
         assert_eq!(ours.len(), 4);
-        assert_eq!(ros.ignored.len(), 1);
+        assert_eq!(ros.log_levels, ["info"]);
+        assert!(ros.ignored.is_empty() && ros.problems.is_empty());
+    }
+
+    #[test]
+    fn log_level_sets_the_node_level_bare_or_for_its_logger() {
+        let level = |args: &[&str]| {
+            let mut v = vec!["re-gait", "--ros-args"];
+            v.extend(args);
+            let (_, ros) = split(&v);
+            let names = ros_names(&ros);
+            let mut notes = Vec::new();
+            log_level(&ros, &names, &mut notes).map(|l| (l, notes))
+        };
+        assert_eq!(level(&[]).expect("none").0, LogLevel::Info);
+        assert_eq!(
+            level(&["--log-level", "WARN"]).expect("warn").0,
+            LogLevel::Warn
+        );
+        let (l, notes) = level(&[
+            "--log-level",
+            "re_gait:=error",
+            "--log-level",
+            "debug",
+            "--log-level",
+            "rcl:=debug",
+        ])
+        .expect("per logger");
+        assert_eq!(l, LogLevel::Error, "the node's own logger wins");
+        assert!(
+            notes.len() == 1 && notes[0].contains("no logger `rcl`"),
+            "{notes:?}"
+        );
+        let (l, _) = level(&[
+            "-r",
+            "__ns:=/robot1",
+            "-r",
+            "__node:=legs",
+            "--log-level",
+            "robot1.legs:=fatal",
+        ])
+        .expect("dotted");
+        assert_eq!(l, LogLevel::Fatal);
+        let e = level(&["--log-level", "loud"]).expect_err("bad level");
+        let e = format!("{e:#}");
+        assert!(
+            e.contains("--log-level loud") && e.contains("debug, info"),
+            "{e}"
+        );
+        let (_, ros) = split(&["re-gait", "--ros-args", "--log-level"]);
+        assert_eq!(ros.problems, ["--log-level needs a level"]);
     }
 
     #[test]

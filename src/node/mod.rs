@@ -13,15 +13,17 @@
 pub mod config;
 pub(crate) mod diagnostics;
 mod guard;
+mod parameters;
 mod recording;
 pub(crate) mod services;
 pub(crate) mod servo;
 
 pub use config::{Mapping, NodeParams, ServiceMappingParam};
+pub use ros2_client::log::LogLevel;
 pub use services::{GaitOptimiser, Optimised};
 pub use servo::WalkerChange;
 
-use crate::app::params::StreamReliability;
+use crate::app::params::{SharedParams, StreamReliability};
 use crate::exec;
 use crate::gait::{GaitPlan, WalkState, Walker};
 use crate::msgs::{
@@ -29,7 +31,6 @@ use crate::msgs::{
     RosMessage, RosService, SetBool, SetBoolRequest, SetBoolResponse, Time, ZmpState,
 };
 use ros2_client::dds::rustdds::mio1::{Events, Interest, Poll, Token, Waker};
-use ros2_client::log::LogLevel;
 use ros2_client::qos::{Durability, History, WhenFull};
 use ros2_client::{
     Context, ContextOptions, MessageTypeName, Name, Node, NodeLoggingHandle, NodeName, NodeOptions,
@@ -130,10 +131,23 @@ pub(crate) struct Log {
     handle: Option<NodeLoggingHandle>,
     /// The node's name (its logger's name on `/rosout`).
     name: String,
+    /// Lines below this level are dropped, on both sides (`--ros-args --log-level`).
+    level: LogLevel,
 }
 
 impl Log {
+    fn new(node: &Node, name: &str, level: LogLevel) -> Log {
+        Log {
+            handle: Some(node.logging_handle()),
+            name: name.to_string(),
+            level,
+        }
+    }
+
     fn write(&self, level: LogLevel, tag: &str, msg: &str) {
+        if (level as u8) < (self.level as u8) {
+            return;
+        }
         let now = Time::now();
         let ns = now.to_nanos();
         eprintln!(
@@ -145,6 +159,11 @@ impl Log {
         if let Some(h) = &self.handle {
             h.rosout_raw(now, level, &self.name, msg, file!(), "", line!());
         }
+    }
+
+    /// Detail for whoever asked for `--log-level debug`.
+    pub(crate) fn debug(&self, msg: &str) {
+        self.write(LogLevel::Debug, "DEBUG", msg);
     }
 
     /// Informational.
@@ -247,6 +266,11 @@ pub struct NodeSetup {
     /// A gait like the ones the node will stream (e.g. the optimiser's starting one), to time a
     /// walking tick before the stream starts; `None`: no check.
     pub timing_gait: Option<Arc<GaitPlan>>,
+    /// The parameters to serve as ROS 2 parameters (the params tree, its run-time sections
+    /// settable); `None`: ros2-client's own parameter services (`use_sim_time` only).
+    pub parameters: Option<SharedParams>,
+    /// The lowest level logged, to the terminal and to `/rosout` (default [`LogLevel::Info`]).
+    pub log_level: LogLevel,
 }
 
 /// Refuse a servo rate and look-ahead whose walking tick takes more than
@@ -414,13 +438,17 @@ pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
             names.namespace, names.node
         ),
     })?;
-    let mut node = ctx
-        .new_node(node_name, NodeOptions::new().enable_rosout(true))
-        .map_err(dds("the node"))?;
-    let log = Log {
-        handle: Some(node.logging_handle()),
-        name: names.node.clone(),
-    };
+    let options = NodeOptions::new()
+        .enable_rosout(true)
+        .start_parameter_services(setup.parameters.is_none());
+    let mut node = ctx.new_node(node_name, options).map_err(dds("the node"))?;
+    let log = Log::new(&node, &names.node, setup.log_level);
+    let param_log = Log::new(&node, &names.node, setup.log_level);
+    let param_srv = setup
+        .parameters
+        .clone()
+        .map(|p| parameters::Services::new(&mut node, &ctx, names, setup.mapping, p, param_log))
+        .transpose()?;
     let rate = setup.params.servo_rate_hz;
     let reliable = setup.params.stream_reliability.reliable_at(rate);
     let traj = publisher::<JointTrajectory, Shared<JointTrajectory>>(
@@ -443,6 +471,7 @@ pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
             let _ = exec::block_on(spinner.spin());
         })
         .map_err(dds("the spinner thread"))?;
+    let param_thread = param_srv.map(parameters::Services::spawn).transpose()?;
 
     let mut poll = Poll::new().map_err(dds("the poll"))?;
     let waker = Arc::new(Waker::new(poll.registry(), WAKE).map_err(dds("the waker"))?);
@@ -589,6 +618,9 @@ pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
     } = shell;
     drop(commands);
     drop(record);
+    if let Some(t) = param_thread {
+        t.stop();
+    }
     // The loop sees the closed channel at once; it ends within one tick.
     let _ = servo.join();
     // Every tap is gone now (the servo's with its thread, the shell's with the shell): the

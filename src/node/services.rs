@@ -88,9 +88,9 @@ impl GaitOptimiser for crate::app::service::GaitService {
     }
 
     fn validator(&self) -> Option<Validator> {
-        let params = self.params().clone();
+        let params = self.shared_params();
         Some(Box::new(move |r| {
-            crate::app::service::request_params(&params, r).map(|_| ())
+            crate::app::service::request_params(&params.get(), r).map(|_| ())
         }))
     }
 }
