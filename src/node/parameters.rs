@@ -263,7 +263,7 @@ fn from_ros(name: &str, value: &ParameterValue, current: &ParameterValue) -> Res
                 "the node's parameters cannot be unset".to_string()
             } else {
                 format!(
-                    "must be a {}, not a {}",
+                    "must be of type {}, not {}",
                     type_name(current.to_parameter_type()),
                     type_name(given)
                 )
@@ -833,7 +833,7 @@ mod tests {
         );
         assert!(r[2].as_ref().expect_err("fixed").contains("fixed at start"));
         let e = r[3].as_ref().expect_err("a string");
-        assert!(e.contains("must be a double, not a string"), "{e}");
+        assert!(e.contains("must be of type double, not string"), "{e}");
         assert_eq!(r[4], Ok(()), "an integer for a double");
         assert!(r[5].as_ref().expect_err("sim time").contains("read-only"));
         assert!(
