@@ -154,7 +154,10 @@ fn parameters_list_get_describe_and_set_through_rclpy() {
             .collect();
         let leaves = file_leaves();
         for leaf in leaves.keys() {
-            assert!(names.contains(&leaf.as_str()), "{leaf} not listed: {names:?}");
+            assert!(
+                names.contains(&leaf.as_str()),
+                "{leaf} not listed: {names:?}"
+            );
         }
         assert!(names.contains(&"use_sim_time"), "{names:?}");
 
@@ -333,7 +336,12 @@ fn log_level_sets_what_reaches_rosout_and_the_terminal() {
         );
 
         let domain = free_domain(RCLPY_DOMAINS);
-        let mut node = ros_node(domain, &["--log-level", "re_gait:=debug"], &dir, "node_debug");
+        let mut node = ros_node(
+            domain,
+            &["--log-level", "re_gait:=debug"],
+            &dir,
+            "node_debug",
+        );
         let r = run_script(domain, &logging_script(), &node, &dir, "debug");
         node.signal(libc::SIGINT);
         node.wait_exit(Duration::from_secs(10));
