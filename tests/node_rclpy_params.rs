@@ -3,12 +3,18 @@
 //! test on a random free ROS_DOMAIN_ID, against the node started as ROS launch starts it with the
 //! checked-in `params/robo_erectus.yaml`.
 //!
-//! Needs the ROS venv: `RE_GAIT_ROS_PYTHON=$(bash tests/peers/setup_ros.sh | tail -n1) cargo test
-//! --test node_rclpy_params -- --include-ignored`.
+//! One test calls the parameter services in the Cyclone mapping instead, from the Cyclone DDS peer
+//! (`tests/peers/dds_params.py`), as `ros2 param` does under rmw_cyclonedds.
+//!
+//! Needs the ROS venv and the peers' venv: `RE_GAIT_ROS_PYTHON=$(bash tests/peers/setup_ros.sh |
+//! tail -n1) RE_GAIT_PYTHON=$(bash tests/peers/setup_venv.sh | tail -n1) cargo test --test
+//! node_rclpy_params -- --include-ignored`.
 
 mod common;
 
-use common::{BIN, Proc, RCLPY_DOMAINS, TempDir, free_domain, rclpy_peer, serial, with_timeout};
+use common::{
+    BIN, Proc, RCLPY_DOMAINS, TempDir, free_domain, peer, rclpy_peer, serial, with_timeout,
+};
 use serde_json::{Value, json};
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -277,6 +283,44 @@ fn parameters_list_get_describe_and_set_through_rclpy() {
             "{rosout:?}"
         );
         assert_eq!(at("DEBUG").count(), 0, "{rosout:?}");
+    });
+}
+
+/// With `node.service_mapping: cyclone` the parameter services speak rmw_cyclonedds' mapping, as
+/// the node's other services do (ros2-client's own parameter services are always Enhanced): a
+/// Cyclone DDS client lists the parameters, sets one, is refused one fixed at start, and gets the
+/// new value.
+#[test]
+#[ignore = "needs the peers: bash tests/run_all.sh"]
+fn parameters_follow_the_cyclone_mapping() {
+    let _one = serial();
+    with_timeout(Duration::from_secs(120), || {
+        let dir = TempDir::new("cyclone_params");
+        let domain = free_domain(RCLPY_DOMAINS);
+        let node = ros_node(
+            domain,
+            &["-p", "node.service_mapping:=cyclone"],
+            &dir,
+            "node",
+        );
+        let mut cmd = peer("dds_params.py");
+        cmd.arg("--domain").arg(domain.to_string()).args([
+            "--set",
+            "optimizer.iterations=4",
+            "--set-double",
+            "node.servo_rate_hz=50",
+        ]);
+        let r = Proc::spawn(cmd, &dir, "dds_params").json(Duration::from_secs(60), Some(&node));
+        assert!(r.get("error").is_none(), "{r}");
+        let names = r["names"].as_array().expect("names");
+        for n in file_leaves().keys() {
+            assert!(names.contains(&json!(n)), "{n} not listed: {names:?}");
+        }
+        assert_eq!(r["set"][0]["successful"], true, "{r}");
+        assert_eq!(r["set"][1]["successful"], false, "{r}");
+        let why = r["set"][1]["reason"].as_str().expect("reason");
+        assert!(why.contains("fixed at start"), "{why}");
+        assert_eq!(r["iterations"], json!({"type": INTEGER, "value": 4}), "{r}");
     });
 }
 
