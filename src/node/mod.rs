@@ -3,7 +3,8 @@
 //!
 //! - **servo** ([`servo`]): the fixed-rate stream of `/joint_trajectory` and `/zmp`;
 //! - **optimiser** ([`services::Worker`]): runs `/optimize_gait` requests, one at a time;
-//! - **spinner**: ros2-client's background work (graph discovery, parameter services, `/clock`);
+//! - **spinner**: ros2-client's background work (graph discovery, `/clock`);
+//! - **parameters** ([`parameters`]): the ROS 2 parameter services, the params tree as parameters;
 //! - **the caller's thread**: answers `/walk` and `/optimize_gait` and publishes `/diagnostics`
 //!   ([`diagnostics`]), waiting on a mio poll, until [`Shutdown::request`].
 //!
