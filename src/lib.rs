@@ -18,7 +18,7 @@
 //! | 2 | [`msgs`] | the wire types of the ROS 2 messages and services |
 //! | 3 | [`app`] | the params schema, the gait file, the gait as a problem, the pipeline, the service |
 //! | 4 | `bag` | rosbag2 recording, reading and replay (feature `bags`) |
-//! | 5 | `node` | the ROS 2 shell: servo loop, services, diagnostics (feature `ros`) |
+//! | 5 | `node` | the ROS 2 shell: servo loop, services, parameters, diagnostics (feature `ros`) |
 //!
 //! So: model <- gait <- app <- node, with optim beside model (it knows nothing of gaits: a
 //! problem's evaluation is its own type, the optimisers see only its score). The binary's
