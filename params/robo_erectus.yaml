@@ -75,4 +75,5 @@ re_gait:
       record_chunk_kib: 1024     # [16, 65536] uncompressed size of a recording's chunks
       record_fsync: true         # sync each finished chunk to the device (false: leave it to the kernel)
       optimize_timeout_s: 60.0   # [0.1, 3600] /optimize_gait answers the best so far after this
+      gait_cache_dir: ""         # gaits found are kept here; "" = ~/.cache/re-gait/gaits, off = none
       shutdown_timeout_s: 3.0    # [0.1, 30] SIGINT/SIGTERM while walking: controlled stop within this

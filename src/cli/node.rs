@@ -6,6 +6,7 @@
 
 use super::model::load_robot;
 use anyhow::{Context, Result, bail};
+use re_gait::app::gait_cache::GaitCache;
 use re_gait::app::params::{ParamError, Params};
 use re_gait::app::problem::GaitProblem;
 use re_gait::app::service::{DEFAULT_PRIORITY, GaitService};
@@ -308,7 +309,10 @@ pub fn run(args: NodeArgs, ros: RosArgs) -> Result<()> {
         .ok()
         .and_then(|p| p.plan(p.initial()))
         .map(Arc::new);
-    let service = GaitService::new(all, ctx).with_priority(priority);
+    let cache = GaitCache::configured(&all.node.gait_cache_dir);
+    let service = GaitService::new(all, ctx)
+        .with_priority(priority)
+        .with_cache(cache);
     let parameters = Some(service.shared_params());
     let optimiser: Box<dyn GaitOptimiser> = Box::new(service);
     node::run(NodeSetup {
