@@ -6,7 +6,7 @@
 //! evaluation workers it starts, so that it only takes the CPU the stream leaves.
 
 use super::gait_cache::{Cached, GaitCache, WARM_REACH};
-use super::params::{ParamError, Params};
+use super::params::{ParamError, Params, SharedParams};
 use super::pipeline::optimize_within;
 use super::problem::GaitProblem;
 use crate::exec::{self, Priority};
@@ -130,11 +130,12 @@ pub const FROM_INITIAL_GUESS: &str = "initial guess";
 /// What a response's `started_from` says of an answer from the cache.
 pub const FROM_CACHE: &str = "cache";
 
-/// The service's optimiser for one robot context: the configured parameters, the gait cache
-/// (when there is one), and the priority its work runs at. A request starts where its `start`
+/// The service's optimiser for one robot context: the configured parameters (shared, so that the
+/// node's parameter services can change them between runs: each run reads them at its start),
+/// the gait cache (when there is one), and the priority its work runs at. A request starts where its `start`
 /// says ([`Start`]), never silently from an earlier answer.
 pub struct GaitService {
-    params: Params,
+    params: SharedParams,
     ctx: Arc<GaitContext>,
     cache: Option<GaitCache>,
     priority: Priority,
@@ -144,7 +145,7 @@ impl GaitService {
     /// The service for the walker's robot context `ctx`, configured by `params`, without a cache.
     pub fn new(params: Params, ctx: Arc<GaitContext>) -> GaitService {
         GaitService {
-            params,
+            params: SharedParams::new(params),
             ctx,
             cache: None,
             priority: DEFAULT_PRIORITY,
@@ -171,9 +172,15 @@ impl GaitService {
         self.priority
     }
 
-    /// The configured parameters (a request's zero fields keep these).
-    pub fn params(&self) -> &Params {
-        &self.params
+    /// The configured parameters now (a request's zero fields keep these).
+    pub fn params(&self) -> Params {
+        self.params.get()
+    }
+
+    /// A handle on the configured parameters: a change made through it applies from the next
+    /// request on.
+    pub fn shared_params(&self) -> SharedParams {
+        self.params.clone()
     }
 
     /// Answer `r`, working on a thread [`OPTIMISE_THREAD`] at the service's priority (the caller
@@ -189,7 +196,7 @@ impl GaitService {
 
     fn optimise_here(&mut self, r: &OptimizeGaitRequest) -> ServiceOutcome {
         let began = Instant::now();
-        let p = match request_params(&self.params, r) {
+        let p = match request_params(&self.params.get(), r) {
             Ok(p) => p,
             Err(m) => return ServiceOutcome::answer(OptimizeGaitResponse::refused(m)),
         };
