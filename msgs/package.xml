@@ -3,7 +3,7 @@
 <package format="3">
   <name>re_gait_msgs</name>
   <version>0.1.0</version>
-  <description>Interfaces of the re-gait node: the OptimizeGait service and the ZmpState message.</description>
+  <description>Interfaces of the re-gait node: the OptimizeGait service and action and the ZmpState message.</description>
   <maintainer email="re-gait@example.com">re-gait developers</maintainer>
   <license>Apache-2.0</license>
 
@@ -11,6 +11,7 @@
   <buildtool_depend>rosidl_default_generators</buildtool_depend>
 
   <depend>std_msgs</depend>
+  <depend>action_msgs</depend>
 
   <exec_depend>rosidl_default_runtime</exec_depend>
 

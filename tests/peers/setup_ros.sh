@@ -112,7 +112,7 @@ msgs="$repo_root/msgs"
 build="$venv/re_gait_msgs/build"
 install="$venv/re_gait_msgs/install"
 msgs_stamp="$venv/.re_gait_msgs.sha256"
-msgs_want="$(cd "$msgs" && find CMakeLists.txt package.xml msg srv -type f | sort | xargs sha256sum | sha256sum | cut -d' ' -f1)"
+msgs_want="$(cd "$msgs" && find CMakeLists.txt package.xml msg srv action -type f | sort | xargs sha256sum | sha256sum | cut -d' ' -f1)"
 if [[ -f "$msgs_stamp" && "$(cat "$msgs_stamp")" == "$msgs_want" && -d "$install" ]]; then
     log "re_gait_msgs up to date: $install"
 else
@@ -157,6 +157,7 @@ os.environ["RMW_IMPLEMENTATION"] = "rmw_fastrtps_cpp"
 import rclpy
 from re_gait_msgs.msg import ZmpState
 from re_gait_msgs.srv import OptimizeGait
+from re_gait_msgs.action import OptimizeGait as OptimizeGaitAction
 from std_srvs.srv import SetBool
 from trajectory_msgs.msg import JointTrajectory
 from diagnostic_msgs.msg import DiagnosticArray
