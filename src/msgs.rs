@@ -1,6 +1,6 @@
-//! Wire types: the ROS 2 messages and services the node speaks, as serde structs whose field
-//! order is the CDR order. Each is tied to its definition ([`RosMessage`], [`RosService`]), the
-//! `.msg`/`.srv` text kept once in `msgs/` (this package's `re_gait_msgs` and, under `msgs/std/`,
+//! Wire types: the ROS 2 messages, services and the action the node speaks, as serde structs
+//! whose field order is the CDR order. Each is tied to its definition ([`RosMessage`],
+//! [`RosService`], [`RosAction`]), the `.msg`/`.srv`/`.action` text kept once in `msgs/` (this package's `re_gait_msgs` and, under `msgs/std/`,
 //! the standard `std_msgs`, `builtin_interfaces`, `trajectory_msgs`, `std_srvs` and
 //! `diagnostic_msgs` the node uses); the test below checks every struct against its definition
 //! field for field. The DDS type name and the schema a bag stores come from the definition.
@@ -11,7 +11,7 @@
 mod interface;
 
 pub(crate) use interface::RosMessage;
-pub use interface::{Definition, Kind, RosService};
+pub use interface::{Definition, Kind, RosAction, RosService};
 
 use ros2_client::Message;
 use serde::{Deserialize, Serialize};
@@ -166,6 +166,207 @@ impl OptimizeGaitResponse {
     }
 }
 
+/// `re_gait_msgs/action/OptimizeGait` goal (`msgs/action/OptimizeGait.action`): the fields of
+/// [`OptimizeGaitRequest`], in its order; convert with `From` both ways.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct OptimizeGaitGoal {
+    /// m, forward displacement of one step.
+    pub step_length: f64,
+    /// m, swing-foot clearance at the apex.
+    pub step_height: f64,
+    /// s, one step (half a gait cycle).
+    pub step_period: f64,
+    /// beta_f in [0, 1]; beta_g = 1 - beta_f.
+    pub zmp_weight: f64,
+    /// P.
+    pub population: u32,
+    /// Q, 2 <= Q < P.
+    pub selected: u32,
+    /// alpha in (0, 1].
+    pub learning_rate: f64,
+    /// Generations.
+    pub iterations: u32,
+    /// 0: a fresh seed, reported back.
+    pub seed: u64,
+    /// Stream the result (start or keep walking with it).
+    pub apply: bool,
+}
+
+/// `re_gait_msgs/action/OptimizeGait` result: the fields of [`OptimizeGaitResponse`], in its
+/// order; convert with `From` both ways.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct OptimizeGaitResult {
+    /// The optimisation ran to its end (and, with `apply`, the gait is streaming).
+    pub success: bool,
+    /// Why not, when `success` is false.
+    pub message: String,
+    /// Every constraint met.
+    pub feasible: bool,
+    /// Total cost.
+    pub cost: f64,
+    /// The ZMP part of the cost.
+    pub zmp_cost: f64,
+    /// The torque part of the cost.
+    pub torque_cost: f64,
+    /// Generations run.
+    pub iterations: u32,
+    /// Cost evaluations.
+    pub evaluations: u32,
+    /// s, wall time of the optimisation.
+    pub elapsed: f64,
+    /// The seed used.
+    pub seed: u64,
+    /// The optimised joints, in order.
+    pub joint_names: Vec<String>,
+    /// Row-major: key pose k, joint j at `k * joint_names.len() + j`, rad.
+    pub key_poses: Vec<f64>,
+}
+
+/// `re_gait_msgs/action/OptimizeGait` feedback, sent after every iteration.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct OptimizeGaitFeedback {
+    /// Iteration number, from 1.
+    pub iteration: u32,
+    /// The goal's iterations, or the configured number when it is 0.
+    pub planned_iterations: u32,
+    /// Cost evaluations so far.
+    pub evaluations: u32,
+    /// The lowest cost so far.
+    pub best_cost: f64,
+    /// Whether that best is feasible.
+    pub feasible: bool,
+    /// s since the optimisation started.
+    pub elapsed: f64,
+}
+
+// The conversions between the action's goal and result and the service's request and response,
+// the one place they are written. Each destructures its input without `..`, so a field added to
+// one side and not the other does not compile (and `msgs/` is held to the same by a test).
+
+impl From<OptimizeGaitGoal> for OptimizeGaitRequest {
+    fn from(g: OptimizeGaitGoal) -> Self {
+        let OptimizeGaitGoal {
+            step_length,
+            step_height,
+            step_period,
+            zmp_weight,
+            population,
+            selected,
+            learning_rate,
+            iterations,
+            seed,
+            apply,
+        } = g;
+        OptimizeGaitRequest {
+            step_length,
+            step_height,
+            step_period,
+            zmp_weight,
+            population,
+            selected,
+            learning_rate,
+            iterations,
+            seed,
+            apply,
+        }
+    }
+}
+
+impl From<OptimizeGaitRequest> for OptimizeGaitGoal {
+    fn from(r: OptimizeGaitRequest) -> Self {
+        let OptimizeGaitRequest {
+            step_length,
+            step_height,
+            step_period,
+            zmp_weight,
+            population,
+            selected,
+            learning_rate,
+            iterations,
+            seed,
+            apply,
+        } = r;
+        OptimizeGaitGoal {
+            step_length,
+            step_height,
+            step_period,
+            zmp_weight,
+            population,
+            selected,
+            learning_rate,
+            iterations,
+            seed,
+            apply,
+        }
+    }
+}
+
+impl From<OptimizeGaitResponse> for OptimizeGaitResult {
+    fn from(r: OptimizeGaitResponse) -> Self {
+        let OptimizeGaitResponse {
+            success,
+            message,
+            feasible,
+            cost,
+            zmp_cost,
+            torque_cost,
+            iterations,
+            evaluations,
+            elapsed,
+            seed,
+            joint_names,
+            key_poses,
+        } = r;
+        OptimizeGaitResult {
+            success,
+            message,
+            feasible,
+            cost,
+            zmp_cost,
+            torque_cost,
+            iterations,
+            evaluations,
+            elapsed,
+            seed,
+            joint_names,
+            key_poses,
+        }
+    }
+}
+
+impl From<OptimizeGaitResult> for OptimizeGaitResponse {
+    fn from(r: OptimizeGaitResult) -> Self {
+        let OptimizeGaitResult {
+            success,
+            message,
+            feasible,
+            cost,
+            zmp_cost,
+            torque_cost,
+            iterations,
+            evaluations,
+            elapsed,
+            seed,
+            joint_names,
+            key_poses,
+        } = r;
+        OptimizeGaitResponse {
+            success,
+            message,
+            feasible,
+            cost,
+            zmp_cost,
+            torque_cost,
+            iterations,
+            evaluations,
+            elapsed,
+            seed,
+            joint_names,
+            key_poses,
+        }
+    }
+}
+
 /// `std_srvs/srv/SetBool` request.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct SetBoolRequest {
@@ -258,6 +459,9 @@ impl Message for OptimizeGaitRequest {}
 impl Message for OptimizeGaitResponse {}
 impl Message for SetBoolRequest {}
 impl Message for SetBoolResponse {}
+impl Message for OptimizeGaitGoal {}
+impl Message for OptimizeGaitResult {}
+impl Message for OptimizeGaitFeedback {}
 
 /// `re_gait_msgs/srv/OptimizeGait`.
 #[derive(Clone, Copy, Debug)]
@@ -267,6 +471,17 @@ impl RosService for OptimizeGait {
     type Request = OptimizeGaitRequest;
     type Response = OptimizeGaitResponse;
     const DEFINITION: &'static Definition = &interface::OPTIMIZE_GAIT;
+}
+
+/// `re_gait_msgs/action/OptimizeGait`.
+#[derive(Clone, Copy, Debug)]
+pub struct OptimizeGaitAction;
+
+impl RosAction for OptimizeGaitAction {
+    type Goal = OptimizeGaitGoal;
+    type Result = OptimizeGaitResult;
+    type Feedback = OptimizeGaitFeedback;
+    const DEFINITION: &'static Definition = &interface::OPTIMIZE_GAIT_ACTION;
 }
 
 /// `std_srvs/srv/SetBool`.
@@ -566,6 +781,20 @@ mod schema_test {
         check(&format!("{}_Response", d.name), d.package, a, response);
     }
 
+    fn check_action<A: RosAction>(goal: &A::Goal, result: &A::Result, feedback: &A::Feedback)
+    where
+        A::Goal: Serialize,
+        A::Result: Serialize,
+        A::Feedback: Serialize,
+    {
+        let d = A::DEFINITION;
+        let s = d.sections();
+        assert_eq!(s.len(), 3, "{}: goal, result, feedback", d.name);
+        check(&format!("{}_Goal", d.name), d.package, s[0], goal);
+        check(&format!("{}_Result", d.name), d.package, s[1], result);
+        check(&format!("{}_Feedback", d.name), d.package, s[2], feedback);
+    }
+
     #[test]
     fn wire_structs_match_their_definitions() {
         let point = JointTrajectoryPoint {
@@ -596,6 +825,11 @@ mod schema_test {
             ..Default::default()
         };
         check_service::<OptimizeGait>(&OptimizeGaitRequest::default(), &resp);
+        check_action::<OptimizeGaitAction>(
+            &OptimizeGaitGoal::default(),
+            &OptimizeGaitResult::from(resp.clone()),
+            &OptimizeGaitFeedback::default(),
+        );
         check_service::<SetBool>(&SetBoolRequest::default(), &SetBoolResponse::default());
         let status = DiagnosticStatus {
             values: vec![KeyValue::default()],
@@ -616,7 +850,7 @@ mod schema_test {
         // struct checked above; a new file must be added to both.
         let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("msgs");
         let mut files = Vec::new();
-        for dir in ["msg", "srv"] {
+        for dir in ["msg", "srv", "action"] {
             for e in std::fs::read_dir(root.join(dir)).expect("msgs/ directory") {
                 files.push(("re_gait_msgs".to_string(), e.expect("entry").path()));
             }
@@ -631,6 +865,7 @@ mod schema_test {
         let known: Vec<&Definition> = interface::MESSAGES
             .iter()
             .chain(interface::SERVICES)
+            .chain(interface::ACTIONS)
             .copied()
             .collect();
         assert_eq!(files.len(), known.len(), "{files:?}");
@@ -640,12 +875,16 @@ mod schema_test {
                 .extension()
                 .and_then(|s| s.to_str())
                 .expect("extension");
+            let kind = match ext {
+                "srv" => Kind::Srv,
+                "action" => Kind::Action,
+                _ => Kind::Msg,
+            };
+            // A service and an action may share a name (OptimizeGait): the kind tells them apart.
             let d = known
                 .iter()
-                .find(|d| d.package == pkg && d.name == stem)
+                .find(|d| d.package == pkg && d.name == stem && d.kind == kind)
                 .unwrap_or_else(|| panic!("{} has no definition", path.display()));
-            let kind = if ext == "srv" { Kind::Srv } else { Kind::Msg };
-            assert_eq!(d.kind, kind, "{}", path.display());
             let text = std::fs::read_to_string(&path).expect("readable");
             assert_eq!(d.text, text, "{}", path.display());
         }

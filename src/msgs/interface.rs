@@ -1,19 +1,21 @@
 //! Each interface the node speaks, defined once: its package, its name and the text of its
-//! `.msg`/`.srv` file (this package's under `msgs/msg` and `msgs/srv`, the standard ones under
-//! `msgs/std/<package>/`). The DDS type name, rosbag2's type name and the `ros2msg` schema a bag
+//! `.msg`/`.srv`/`.action` file (this package's under `msgs/msg`, `msgs/srv` and `msgs/action`,
+//! the standard ones under `msgs/std/<package>/`). The DDS type name, rosbag2's type name and the `ros2msg` schema a bag
 //! stores are derived from these.
 
 /// The line between two definitions in a `ros2msg` schema: 80 `=`.
 pub(crate) const SEPARATOR: &str =
     "================================================================================";
 
-/// Whether a definition is a message or a service.
+/// Whether a definition is a message, a service or an action.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Kind {
     /// A `.msg`.
     Msg,
     /// A `.srv`: request, `---`, response.
     Srv,
+    /// An `.action`: goal, `---`, result, `---`, feedback.
+    Action,
 }
 
 impl Kind {
@@ -21,6 +23,7 @@ impl Kind {
         match self {
             Kind::Msg => "msg",
             Kind::Srv => "srv",
+            Kind::Action => "action",
         }
     }
 }
@@ -50,6 +53,20 @@ pub trait RosService {
     type Request;
     /// The response struct.
     type Response;
+    /// Its definition.
+    const DEFINITION: &'static Definition;
+}
+
+/// An action: its goal, result and feedback structs and its definition. On the wire ros2-client
+/// wraps them (`SendGoalRequest<Goal>`, `GetResultResponse<Result>`, `FeedbackMessage<Feedback>`)
+/// under the type names rosidl gives the action's parts (`package::action::dds_::Name_...`).
+pub trait RosAction {
+    /// The goal struct.
+    type Goal;
+    /// The result struct.
+    type Result;
+    /// The feedback struct.
+    type Feedback;
     /// Its definition.
     const DEFINITION: &'static Definition;
 }
@@ -109,6 +126,7 @@ pub(crate) const KEY_VALUE: Definition = standard!(Msg, "diagnostic_msgs", "KeyV
 pub(crate) const SET_BOOL: Definition = standard!(Srv, "std_srvs", "SetBool", "srv");
 pub(crate) const ZMP_STATE: Definition = own!(Msg, "ZmpState", "msg");
 pub(crate) const OPTIMIZE_GAIT: Definition = own!(Srv, "OptimizeGait", "srv");
+pub(crate) const OPTIMIZE_GAIT_ACTION: Definition = own!(Action, "OptimizeGait", "action");
 
 /// Every message definition, where nested field types are looked up.
 pub(crate) const MESSAGES: &[&Definition] = &[
@@ -126,6 +144,10 @@ pub(crate) const MESSAGES: &[&Definition] = &[
 /// Every service definition.
 #[cfg(test)]
 pub(crate) const SERVICES: &[&Definition] = &[&SET_BOOL, &OPTIMIZE_GAIT];
+
+/// Every action definition.
+#[cfg(test)]
+pub(crate) const ACTIONS: &[&Definition] = &[&OPTIMIZE_GAIT_ACTION];
 
 /// The primitive field types of the ROS 2 interface language.
 const PRIMITIVES: [&str; 15] = [
@@ -193,23 +215,32 @@ pub(crate) fn lookup(package: &str, name: &str) -> Option<&'static Definition> {
 }
 
 impl Definition {
-    /// `package/msg/Type` (or `package/srv/Type`): the type name in rosbag2's metadata and
-    /// MCAP channels.
+    /// `package/msg/Type` (or `package/srv/Type`, `package/action/Type`): the type name in
+    /// rosbag2's metadata and MCAP channels, and the one `ros2 action` is given.
     pub(crate) fn full_name(&self) -> String {
         format!("{}/{}/{}", self.package, self.kind.dir(), self.name)
     }
 
-    /// The request and response texts of a service; a message's whole text and `""`.
+    /// The request and response texts of a service (an action's goal and result); a message's
+    /// whole text and `""`.
     #[cfg(test)]
     pub(crate) fn parts(&self) -> (&'static str, &'static str) {
-        match self.kind {
-            Kind::Msg => (self.text, ""),
-            Kind::Srv => self
-                .text
-                .split_once("\n---")
-                .map(|(q, a)| (q, a.strip_prefix('\n').unwrap_or(a)))
-                .unwrap_or((self.text, "")),
+        let s = self.sections();
+        (s[0], s.get(1).copied().unwrap_or(""))
+    }
+
+    /// The texts between the `---` lines: one for a message, request and response for a
+    /// service, goal, result and feedback for an action.
+    #[cfg(test)]
+    pub(crate) fn sections(&self) -> Vec<&'static str> {
+        let mut out = Vec::new();
+        let mut rest = self.text;
+        while let Some((part, tail)) = rest.split_once("\n---") {
+            out.push(part);
+            rest = tail.strip_prefix('\n').unwrap_or(tail);
         }
+        out.push(rest);
+        out
     }
 
     /// The message types its fields use, directly or through other nested types, each once, in
@@ -279,6 +310,10 @@ mod tests {
         assert_eq!(ZMP_STATE.schema(), want);
         assert_eq!(ZMP_STATE.full_name(), "re_gait_msgs/msg/ZmpState");
         assert_eq!(SET_BOOL.full_name(), "std_srvs/srv/SetBool");
+        assert_eq!(
+            OPTIMIZE_GAIT_ACTION.full_name(),
+            "re_gait_msgs/action/OptimizeGait"
+        );
     }
 
     #[test]
@@ -315,9 +350,8 @@ mod tests {
 
     #[test]
     fn every_nested_type_has_a_definition() {
-        for d in MESSAGES.iter().chain(SERVICES) {
-            let (q, a) = d.parts();
-            for f in fields(q).into_iter().chain(fields(a)) {
+        for d in MESSAGES.iter().chain(SERVICES).chain(ACTIONS) {
+            for f in d.sections().into_iter().flat_map(fields) {
                 assert!(!f.name.is_empty(), "{}: `{}` has no name", d.name, f.ty);
                 if let Some((pkg, name)) = f.nested(d.package) {
                     assert!(lookup(pkg, name).is_some(), "{}: no {pkg}/{name}", d.name);
@@ -358,5 +392,18 @@ mod tests {
             }]
         );
         assert_eq!(fields(a).len(), 2);
+        let s = OPTIMIZE_GAIT_ACTION.sections();
+        assert_eq!(s.len(), 3, "goal, result, feedback");
+        assert_eq!(fields(s[2])[0].name, "iteration");
+    }
+
+    /// The action's goal is the service's request and its result the service's response, field
+    /// for field: the conversions between them (`msgs.rs`) rely on it.
+    #[test]
+    fn the_action_speaks_the_services_fields() {
+        let (q, a) = OPTIMIZE_GAIT.parts();
+        let (g, r) = OPTIMIZE_GAIT_ACTION.parts();
+        assert_eq!(fields(g), fields(q));
+        assert_eq!(fields(r), fields(a));
     }
 }
