@@ -253,16 +253,24 @@ pub struct Optimized {
     pub plan: GaitPlan,
     /// Whether the time budget ended the run before its iterations were done.
     pub timed_out: bool,
+    /// Whether the observer asked to end the run (a cancel), after the iteration it saw last.
+    pub stopped: bool,
 }
 
-/// An observer that also ends the run at a deadline.
+/// An observer that also ends the run at a deadline, and notes whether it or the inner observer
+/// ended it.
 struct Budget<'a> {
     inner: &'a mut dyn Observer,
     deadline: Option<Instant>,
     hit: bool,
+    stopped: bool,
 }
 
 impl Observer for Budget<'_> {
+    fn on_start(&mut self, planned_iterations: u32) {
+        self.inner.on_start(planned_iterations);
+    }
+
     fn on_iteration(&mut self, report: &IterationReport) {
         self.inner.on_iteration(report);
     }
@@ -271,7 +279,10 @@ impl Observer for Budget<'_> {
         if self.deadline.is_some_and(|d| Instant::now() >= d) {
             self.hit = true;
         }
-        self.hit || self.inner.should_stop()
+        if !self.hit && self.inner.should_stop() {
+            self.stopped = true;
+        }
+        self.hit || self.stopped
     }
 }
 
@@ -299,9 +310,10 @@ pub fn optimize_within(
         inner: observer,
         deadline: budget.map(|b| started + b),
         hit: false,
+        stopped: false,
     };
     let result = run_configured(o, problem, seed, &mut budgeted)?;
-    let timed_out = budgeted.hit;
+    let (timed_out, stopped) = (budgeted.hit, budgeted.stopped);
     let elapsed = started.elapsed().as_secs_f64();
     let plan = problem.plan(&result.best.x).ok_or(AppError::Unrepairable)?;
     let ctx = problem.context();
@@ -332,6 +344,7 @@ pub fn optimize_within(
         file,
         plan,
         timed_out,
+        stopped,
     })
 }
 

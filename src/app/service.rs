@@ -1,7 +1,10 @@
 //! What the node's `/optimize_gait` does, without the node: it maps a request onto the parameters
 //! (0 or false: keep the configured value), validates it, optimises, checks the result over a
 //! whole walk (standing, start, steps, stop), and, with `apply`, hands back the plan to stream. An
-//! infeasible gait is reported, never handed back. The work runs on a thread of its own at the
+//! infeasible gait is reported, never handed back. An observer given to
+//! [`GaitService::optimise_observed`] sees every iteration and may end the run (the node's action
+//! cancels this way): the answer is then the best so far, never handed back to apply, and the
+//! service's warm start is left as it was. The work runs on a thread of its own at the
 //! lowest priority (nice 19 by default, see [`GaitService::with_priority`]), with the
 //! evaluation workers it starts, so that it only takes the CPU the stream leaves.
 
@@ -12,7 +15,7 @@ use crate::exec::{self, Priority};
 use crate::gait::walker::check_walk_stops;
 use crate::gait::{GaitContext, GaitPlan, GaitSpec, KeyPoses};
 use crate::msgs::{OptimizeGaitRequest, OptimizeGaitResponse};
-use crate::optim::Silent;
+use crate::optim::{Observer, Silent};
 use std::sync::Arc;
 use std::time::Duration;
 
@@ -76,6 +79,9 @@ pub struct ServiceOutcome {
     pub response: OptimizeGaitResponse,
     /// The gait to put on the stream; `None` without `apply` or when nothing fit to stream.
     pub apply: Option<Arc<GaitPlan>>,
+    /// The observer ended the run (after the iteration it saw last): `response` holds the best so
+    /// far, with `success` false, and there is nothing to apply.
+    pub stopped: bool,
 }
 
 impl ServiceOutcome {
@@ -83,6 +89,7 @@ impl ServiceOutcome {
         ServiceOutcome {
             response,
             apply: None,
+            stopped: false,
         }
     }
 }
@@ -138,15 +145,30 @@ impl GaitService {
     /// Answer `r`, working on a thread [`OPTIMISE_THREAD`] at the service's priority (the caller
     /// waits, at its own).
     pub fn optimise(&mut self, r: &OptimizeGaitRequest) -> ServiceOutcome {
+        self.optimise_observed(r, &mut Silent)
+    }
+
+    /// [`Self::optimise`], with every iteration reported to `observer`, which may end the run
+    /// (see [`ServiceOutcome::stopped`]). It is called on the optimisation's thread.
+    pub fn optimise_observed(
+        &mut self,
+        r: &OptimizeGaitRequest,
+        observer: &mut (dyn Observer + Send),
+    ) -> ServiceOutcome {
         let priority = self.priority;
-        exec::run_at(priority, OPTIMISE_THREAD, || self.optimise_here(r)).unwrap_or_else(|e| {
+        let run = || self.optimise_here(r, observer);
+        exec::run_at(priority, OPTIMISE_THREAD, run).unwrap_or_else(|e| {
             ServiceOutcome::answer(OptimizeGaitResponse::refused(format!(
                 "cannot start the optimiser's thread at {priority:?} priority: {e}"
             )))
         })
     }
 
-    fn optimise_here(&mut self, r: &OptimizeGaitRequest) -> ServiceOutcome {
+    fn optimise_here(
+        &mut self,
+        r: &OptimizeGaitRequest,
+        observer: &mut (dyn Observer + Send),
+    ) -> ServiceOutcome {
         let p = match request_params(&self.params, r) {
             Ok(p) => p,
             Err(m) => return ServiceOutcome::answer(OptimizeGaitResponse::refused(m)),
@@ -171,7 +193,7 @@ impl GaitService {
             p.optimizer.search_radius_rad,
         );
         let budget = Duration::from_secs_f64(p.node.optimize_timeout_s);
-        let out = match optimize_within(&p, &problem, &mut Silent, Some(budget)) {
+        let out = match optimize_within(&p, &problem, observer, Some(budget)) {
             Ok(o) => o,
             Err(e) => return ServiceOutcome::answer(OptimizeGaitResponse::refused(e.to_string())),
         };
@@ -202,6 +224,18 @@ impl GaitService {
             joint_names: self.ctx.robot.joint_names(),
             key_poses: plan.key_poses().poses.iter().flatten().copied().collect(),
         };
+        if out.stopped {
+            response.success = false;
+            response.message = format!(
+                "stopped at the caller's request after {} of {} iterations: the best so far, \
+                 not applied",
+                out.file.optimizer.iterations, p.optimizer.iterations
+            );
+            return ServiceOutcome {
+                stopped: true,
+                ..ServiceOutcome::answer(response)
+            };
+        }
         if !feasible {
             let why = if e.feasible {
                 format!(
@@ -223,6 +257,7 @@ impl GaitService {
         ServiceOutcome {
             response,
             apply: r.apply.then_some(plan),
+            stopped: false,
         }
     }
 }
@@ -314,6 +349,93 @@ mod tests {
             let want = (i64::from(libc::SCHED_OTHER), 19);
             assert_eq!((policy, nice), want, "thread {tid}: {seen:?}");
         }
+    }
+
+    /// Records what it is told and asks to stop after iteration `stop_after` (0: never).
+    #[derive(Default)]
+    struct Watch {
+        planned: Option<u32>,
+        seen: Vec<u32>,
+        stop_after: u32,
+    }
+
+    impl Observer for Watch {
+        fn on_start(&mut self, planned_iterations: u32) {
+            self.planned = Some(planned_iterations);
+        }
+        fn on_iteration(&mut self, report: &crate::optim::IterationReport) {
+            self.seen.push(report.iteration);
+        }
+        fn should_stop(&mut self) -> bool {
+            self.stop_after != 0 && self.seen.last() == Some(&self.stop_after)
+        }
+    }
+
+    fn quick_service() -> GaitService {
+        let mut params = Params::default();
+        params.optimizer.threads = 1;
+        let ctx = context_for(&params).expect("the embedded robot");
+        GaitService::new(params, ctx)
+    }
+
+    /// An observer that only watches changes nothing (the same answer bit for bit as the
+    /// service's own), and sees the planned count and every iteration in order.
+    #[test]
+    fn watching_changes_nothing() {
+        let r = OptimizeGaitRequest {
+            iterations: 4,
+            seed: 11,
+            ..Default::default()
+        };
+        let plain = quick_service().optimise(&r).response;
+        let mut watch = Watch::default();
+        let watched = quick_service().optimise_observed(&r, &mut watch);
+        assert!(!watched.stopped);
+        let mut a = watched.response;
+        let mut b = plain;
+        assert!(a.success, "{}", a.message);
+        // Wall time differs; everything else is the same.
+        (a.elapsed, b.elapsed) = (0.0, 0.0);
+        assert_eq!(a, b);
+        assert_eq!(watch.planned, Some(4));
+        assert_eq!(watch.seen, [1, 2, 3, 4]);
+    }
+
+    /// A stop after iteration 25 of 40, with `apply`: the best so far, success false, nothing to
+    /// apply, and the warm start untouched (the next request answers as a fresh service does).
+    #[test]
+    fn a_stop_returns_the_best_so_far_and_applies_nothing() {
+        let r = OptimizeGaitRequest {
+            iterations: 40,
+            seed: 11,
+            apply: true,
+            ..Default::default()
+        };
+        let mut service = quick_service();
+        let mut watch = Watch {
+            stop_after: 25,
+            ..Default::default()
+        };
+        let out = service.optimise_observed(&r, &mut watch);
+        assert!(out.stopped);
+        assert!(out.apply.is_none());
+        let a = &out.response;
+        assert!(!a.success);
+        assert_eq!(a.iterations, 25);
+        assert_eq!(a.evaluations, 1 + 20 * 25);
+        assert!(
+            a.message.contains("after 25 of 40 iterations") && a.message.contains("not applied"),
+            "{}",
+            a.message
+        );
+        assert!(a.cost.is_finite() && !a.key_poses.is_empty());
+        // Feasible, so that keeping it as the warm start would change the next answer.
+        assert!(a.feasible, "{a:?}");
+        assert_eq!(watch.seen, (1..=25).collect::<Vec<u32>>());
+        let mut next = service.optimise(&r).response;
+        let mut fresh = quick_service().optimise(&r).response;
+        (next.elapsed, fresh.elapsed) = (0.0, 0.0);
+        assert_eq!(next, fresh, "the stopped run changed the warm start");
     }
 
     #[test]

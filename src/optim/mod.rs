@@ -130,6 +130,11 @@ pub struct IterationReport {
 
 /// Receives progress.
 pub trait Observer {
+    /// Called once before the first iteration with the number of iterations planned (a stop
+    /// may end the run sooner).
+    fn on_start(&mut self, planned_iterations: u32) {
+        let _ = planned_iterations;
+    }
     /// Called after every iteration.
     fn on_iteration(&mut self, report: &IterationReport);
     /// Whether the run should end now, after the iteration just reported (a budget, a cancel);
@@ -294,6 +299,7 @@ pub fn run<P: Problem, O: Optimizer + ?Sized>(
         .expect("one candidate in, one out");
     let mut evaluations = 1;
     let mut history = Vec::with_capacity(settings.iterations as usize);
+    observer.on_start(settings.iterations);
     for it in 1..=settings.iterations {
         let xs = optimizer.ask(&mut rng);
         let pop = evaluate_selected(problem, &*optimizer, xs, settings.threads);
