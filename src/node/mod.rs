@@ -2,14 +2,17 @@
 //! threads:
 //!
 //! - **servo** ([`servo`]): the fixed-rate stream of `/joint_trajectory` and `/zmp`;
-//! - **optimiser** ([`services::Worker`]): runs `/optimize_gait` requests, one at a time;
+//! - **optimiser** ([`services::Worker`]): runs `/optimize_gait` requests and the goals of the
+//!   `/optimize_gait` action ([`action`]), one at a time;
 //! - **spinner**: ros2-client's background work (graph discovery, parameter services, `/clock`);
-//! - **the caller's thread**: answers `/walk` and `/optimize_gait` and publishes `/diagnostics`
+//! - **the caller's thread**: answers `/walk`, `/optimize_gait` (the service and the action's
+//!   goals, cancels, results and feedback) and publishes `/diagnostics`
 //!   ([`diagnostics`]), waiting on a mio poll, until [`Shutdown::request`].
 //!
 //! Nothing here is computed: the walker ([`crate::gait::Walker`]) says what to stream and the
 //! supplied [`GaitOptimiser`] what to optimise.
 
+mod action;
 pub mod config;
 pub(crate) mod diagnostics;
 mod guard;
@@ -35,6 +38,7 @@ use ros2_client::{
     Context, ContextOptions, MessageTypeName, Name, Node, NodeLoggingHandle, NodeName, NodeOptions,
     Publisher, QosProfile, RosoutRaw, Server, ServiceMapping, ServiceTypeName,
 };
+use services::Origin;
 use servo::{ServoCommand, ServoStats, Shared};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{self, Sender};
@@ -435,6 +439,9 @@ pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
         publisher::<DiagnosticArray, DiagnosticArray>(&mut node, names, "diagnostics", true)?;
     let mut walk_srv = server::<SetBool>(&mut node, names, "walk", setup.mapping)?;
     let mut opt_srv = server::<OptimizeGait>(&mut node, names, "optimize_gait", setup.mapping)?;
+    let mut poll = Poll::new().map_err(dds("the poll"))?;
+    let waker = Arc::new(Waker::new(poll.registry(), WAKE).map_err(dds("the waker"))?);
+    let mut goals = action::GoalServer::create(&mut node, names, setup.mapping, Arc::clone(&waker))?;
     let spinner = node.spinner().map_err(dds("the spinner"))?;
     std::thread::Builder::new()
         .name("re_gait spinner".into())
@@ -444,14 +451,13 @@ pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
         })
         .map_err(dds("the spinner thread"))?;
 
-    let mut poll = Poll::new().map_err(dds("the poll"))?;
-    let waker = Arc::new(Waker::new(poll.registry(), WAKE).map_err(dds("the waker"))?);
     setup.shutdown.attach(Arc::clone(&waker));
     let reg = poll.registry();
     reg.register(&mut walk_srv, WALK, Interest::READABLE)
         .map_err(dds("polling /walk"))?;
     reg.register(&mut opt_srv, OPTIMIZE, Interest::READABLE)
         .map_err(dds("polling /optimize_gait"))?;
+    goals.register(reg)?;
     let mut worker = services::Worker::spawn(setup.optimiser, Arc::clone(&waker))
         .map_err(dds("the optimiser thread"))?;
 
@@ -518,6 +524,7 @@ pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
     let mut shell = Shell {
         walk_srv,
         opt_srv,
+        goals,
         diag,
         commands,
         log,
@@ -553,9 +560,16 @@ pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
             match ev.token() {
                 WALK => shell.serve_walk(),
                 OPTIMIZE => shell.serve_optimize(&mut worker),
+                action::GOAL => {
+                    let stops = shell.stats.stops.load(Ordering::Relaxed);
+                    shell.goals.serve_goals(&mut worker, stops, &shell.log);
+                }
+                action::CANCEL => shell.goals.serve_cancels(&shell.log),
+                action::RESULT => shell.goals.serve_results(&shell.log),
                 _ => {}
             }
         }
+        shell.goals.pump_feedback();
         shell.finish_optimisations(&mut worker);
         let now = Instant::now();
         if now >= next_diag {
@@ -615,6 +629,7 @@ pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
 struct Shell {
     walk_srv: Server<SetBoolRequest, SetBoolResponse>,
     opt_srv: Server<OptimizeGaitRequest, OptimizeGaitResponse>,
+    goals: action::GoalServer,
     diag: Publisher<DiagnosticArray>,
     commands: Sender<ServoCommand>,
     log: Log,
@@ -732,19 +747,29 @@ impl Shell {
 
     fn finish_optimisations(&mut self, worker: &mut services::Worker) {
         while let Some(done) = worker.poll() {
-            let id = done.id;
-            let resp = services::finish(done, &self.commands);
+            let (origin, resp) = match done.origin {
+                Origin::Service(_) => (done.origin, services::finish(done, &self.commands)),
+                Origin::Goal(g) => (
+                    done.origin,
+                    self.goals.finish(g, done, &self.commands, &self.log),
+                ),
+            };
+            let what = match origin {
+                Origin::Service(_) => "/optimize_gait".to_string(),
+                Origin::Goal(g) => format!("/optimize_gait goal {g:?}"),
+            };
             if resp.success {
                 self.diag_ctx.last_cost = Some(resp.cost);
                 self.log.info(&format!(
-                    "/optimize_gait: cost {:.6} (feasible {}) in {:.2} s",
+                    "{what}: cost {:.6} (feasible {}) in {:.2} s",
                     resp.cost, resp.feasible, resp.elapsed
                 ));
             } else {
-                self.log
-                    .warn(&format!("/optimize_gait failed: {}", resp.message));
+                self.log.warn(&format!("{what} failed: {}", resp.message));
             }
-            self.answer_optimize(id, resp);
+            if let Origin::Service(id) = origin {
+                self.answer_optimize(id, resp);
+            }
         }
     }
 

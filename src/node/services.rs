@@ -9,11 +9,17 @@
 //!   is sent, so success means the gait is streaming. **The operator's stop wins:** if a
 //!   `/walk false` was carried out after the request arrived, the gait is applied but the robot
 //!   stays standing (or stops), and the answer's message says so.
+//!
+//! The action `/optimize_gait` ([`super::action`]) runs its goals on the same worker, so one
+//! optimisation runs at a time for the two: a service request while a goal runs is refused as
+//! busy, and a goal while anything runs is rejected.
 
 use super::servo::{ServoCommand, WalkerChange};
 use crate::gait::WalkState;
 use crate::msgs::{OptimizeGaitRequest, OptimizeGaitResponse, SetBoolResponse};
+use crate::optim::Observer;
 use ros2_client::RmwRequestId;
+use ros2_client::action::GoalId;
 use ros2_client::dds::rustdds::mio1::Waker;
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::sync::Arc;
@@ -34,6 +40,8 @@ pub struct Optimised {
     pub response: OptimizeGaitResponse,
     /// With `apply` and a feasible result: how to put it on the stream. Ignored without `apply`.
     pub apply: Option<WalkerChange>,
+    /// The observer ended the run: `response` is the best so far, and nothing is applied.
+    pub stopped: bool,
 }
 
 impl Optimised {
@@ -42,6 +50,7 @@ impl Optimised {
         Optimised {
             response,
             apply: None,
+            stopped: false,
         }
     }
 }
@@ -52,6 +61,18 @@ impl Optimised {
 pub trait GaitOptimiser: Send + 'static {
     /// Optimise for `request` (0 or false fields: keep the configured value).
     fn optimise(&mut self, request: &OptimizeGaitRequest) -> Optimised;
+
+    /// [`Self::optimise`], reporting every iteration to `observer`, which may end the run (the
+    /// action's cancel): the answer is then the best so far with [`Optimised::stopped`] set. By
+    /// default the observer is not used (no feedback, no early end).
+    fn optimise_observed(
+        &mut self,
+        request: &OptimizeGaitRequest,
+        observer: &mut (dyn Observer + Send),
+    ) -> Optimised {
+        let _ = observer;
+        self.optimise(request)
+    }
 
     /// A check of a request's values that the node runs when the request arrives, before the
     /// busy rule, so that a bad request gets the error that names its field even while an
@@ -77,13 +98,22 @@ where
 /// the walker's gait, made on the servo thread.
 impl GaitOptimiser for crate::app::service::GaitService {
     fn optimise(&mut self, request: &OptimizeGaitRequest) -> Optimised {
-        let outcome = crate::app::service::GaitService::optimise(self, request);
+        GaitOptimiser::optimise_observed(self, request, &mut crate::optim::Silent)
+    }
+
+    fn optimise_observed(
+        &mut self,
+        request: &OptimizeGaitRequest,
+        observer: &mut (dyn Observer + Send),
+    ) -> Optimised {
+        let outcome = crate::app::service::GaitService::optimise_observed(self, request, observer);
         let apply = outcome.apply.map(|plan| -> WalkerChange {
             Box::new(move |w, t, walk| w.apply(plan, walk, t).map_err(|e| e.to_string()))
         });
         Optimised {
             response: outcome.response,
             apply,
+            stopped: outcome.stopped,
         }
     }
 
@@ -111,10 +141,19 @@ pub(crate) fn check_finite(r: &OptimizeGaitRequest) -> Result<(), String> {
     Ok(())
 }
 
+/// Who asked for an optimisation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) enum Origin {
+    /// A `/optimize_gait` service request.
+    Service(RmwRequestId),
+    /// A goal of the `/optimize_gait` action.
+    Goal(GoalId),
+}
+
 /// A finished optimisation, handed back to the node's thread.
 pub(crate) struct Done {
     /// Whom to answer.
-    pub(crate) id: RmwRequestId,
+    pub(crate) origin: Origin,
     /// Whether the caller asked to apply.
     pub(crate) apply: bool,
     /// The servo loop's count of `/walk false` when the request arrived.
@@ -124,9 +163,11 @@ pub(crate) struct Done {
 }
 
 struct Job {
-    id: RmwRequestId,
+    origin: Origin,
     request: OptimizeGaitRequest,
     stops_before: u64,
+    /// Sees every iteration and may end the run (a goal's feedback and cancel).
+    observer: Option<Box<dyn Observer + Send>>,
 }
 
 /// The worker thread and the busy rule.
@@ -151,10 +192,10 @@ impl Worker {
             .spawn(move || {
                 for job in job_rx {
                     let apply = job.request.apply;
-                    let outcome = run_guarded(optimiser.as_mut(), &job.request);
+                    let outcome = run_guarded(optimiser.as_mut(), &job.request, job.observer);
                     if done_tx
                         .send(Done {
-                            id: job.id,
+                            origin: job.origin,
                             apply,
                             stops_before: job.stops_before,
                             outcome,
@@ -188,23 +229,59 @@ impl Worker {
         request: OptimizeGaitRequest,
         stops_before: u64,
     ) -> Result<(), String> {
-        check_finite(&request)?;
-        if let Some(check) = &self.validator {
-            check(&request)?;
+        self.check(&request)?;
+        self.idle()?;
+        self.start(Job {
+            origin: Origin::Service(id),
+            request,
+            stops_before,
+            observer: None,
+        })
+    }
+
+    /// The checks of a request's values, the node's and the optimiser's; the error names the
+    /// field and the bound.
+    pub(crate) fn check(&self, request: &OptimizeGaitRequest) -> Result<(), String> {
+        check_finite(request)?;
+        match &self.validator {
+            Some(check) => check(request),
+            None => Ok(()),
         }
-        if let Some(since) = self.busy_since {
-            return Err(format!(
+    }
+
+    /// Nothing runs; else the busy refusal.
+    pub(crate) fn idle(&self) -> Result<(), String> {
+        match self.busy_since {
+            Some(since) => Err(format!(
                 "busy: an optimisation has been running for {:.1} s; requests are not queued, \
                  call again when it has finished",
                 since.elapsed().as_secs_f64()
-            ));
+            )),
+            None => Ok(()),
         }
+    }
+
+    /// Start a goal's optimisation (checked and found idle by the caller), `observer` seeing
+    /// every iteration.
+    pub(crate) fn submit_goal(
+        &mut self,
+        goal: GoalId,
+        request: OptimizeGaitRequest,
+        stops_before: u64,
+        observer: Box<dyn Observer + Send>,
+    ) -> Result<(), String> {
+        self.idle()?;
+        self.start(Job {
+            origin: Origin::Goal(goal),
+            request,
+            stops_before,
+            observer: Some(observer),
+        })
+    }
+
+    fn start(&mut self, job: Job) -> Result<(), String> {
         self.jobs
-            .send(Job {
-                id,
-                request,
-                stops_before,
-            })
+            .send(job)
             .map_err(|_| "the optimiser thread has stopped".to_string())?;
         self.busy_since = Some(Instant::now());
         Ok(())
@@ -227,10 +304,19 @@ impl Worker {
     }
 }
 
-/// Run the optimiser; a panic in it becomes a refusal rather than a dead service.
-fn run_guarded(optimiser: &mut dyn GaitOptimiser, request: &OptimizeGaitRequest) -> Optimised {
+/// Run the optimiser, watched by `observer` if any; a panic in it becomes a refusal rather than a
+/// dead service.
+fn run_guarded(
+    optimiser: &mut dyn GaitOptimiser,
+    request: &OptimizeGaitRequest,
+    observer: Option<Box<dyn Observer + Send>>,
+) -> Optimised {
     let started = Instant::now();
-    match catch_unwind(AssertUnwindSafe(|| optimiser.optimise(request))) {
+    let run = || match observer {
+        Some(mut o) => optimiser.optimise_observed(request, o.as_mut()),
+        None => optimiser.optimise(request),
+    };
+    match catch_unwind(AssertUnwindSafe(run)) {
         Ok(o) => o,
         Err(p) => {
             let what = super::servo::panic_message(p.as_ref());
@@ -398,7 +484,7 @@ mod tests {
     #[test]
     fn a_panic_becomes_a_refusal() {
         let mut o = |_: &OptimizeGaitRequest| -> Optimised { panic!("boom") };
-        let out = run_guarded(&mut o, &OptimizeGaitRequest::default());
+        let out = run_guarded(&mut o, &OptimizeGaitRequest::default(), None);
         assert!(!out.response.success);
         assert!(out.response.message.contains("boom"));
     }
@@ -407,7 +493,7 @@ mod tests {
     fn success_without_a_change_is_not_claimed_applied() {
         let (tx, _rx) = mpsc::channel();
         let done = Done {
-            id: RmwRequestId::default(),
+            origin: Origin::Service(RmwRequestId::default()),
             apply: true,
             stops_before: 0,
             outcome: Optimised::answer(OptimizeGaitResponse {
