@@ -1,15 +1,26 @@
-//! `re-gait call optimize [--step-length M ...] [--apply]` and `re-gait call walk true|false`:
-//! clients of the node's services for machines without the ROS 2 command line, in either service
-//! mapping. The answer is printed as YAML on stdout; an answer with `success: false` also exits 1
-//! with its message on stderr.
+//! `re-gait call optimize [--step-length M ...] [--apply] [--service]` and `re-gait call walk
+//! true|false`: clients of the node's `/optimize_gait` action and its services for machines
+//! without the ROS 2 command line, in either service mapping. `optimize` sends a goal to the
+//! action and shows its feedback as the progress of `re-gait optimize` (a bar on a terminal, a
+//! line per iteration elsewhere); `--service` calls the service instead (one answer at the end).
+//! The answer (the action's result has the service answer's fields) is printed as YAML on
+//! stdout; an answer with `success: false` also exits 1 with its message on stderr.
 
 use anyhow::{Context as _, Result, anyhow, bail};
 use re_gait::exec;
+use super::progress::{Progress, Style};
+use re_gait::exec::block_on_until;
 use re_gait::msgs::{
-    OptimizeGait, OptimizeGaitRequest, OptimizeGaitResponse, RosService, SetBool, SetBoolRequest,
+    OptimizeGait, OptimizeGaitAction, OptimizeGaitFeedback, OptimizeGaitGoal, OptimizeGaitRequest,
+    OptimizeGaitResponse, OptimizeGaitResult, RosAction, RosService, SetBool, SetBoolRequest,
 };
-use re_gait::node::{self, ServiceMappingParam, config};
-use ros2_client::{Context, ContextOptions, Message, NodeName, NodeOptions, ServiceTypeName};
+use re_gait::node::{self, Mapping, ServiceMappingParam, config};
+use re_gait::optim::{IterationReport, Observer};
+use ros2_client::action::{ActionClientQosPolicies, GoalStatusEnum};
+use ros2_client::{
+    ActionTypeName, Context, ContextOptions, Message, Node, NodeName, NodeOptions,
+    ServiceTypeName,
+};
 use std::time::{Duration, Instant};
 
 /// Options of `re-gait call`.
@@ -74,6 +85,12 @@ pub struct OptimizeArgs {
     /// Stream the result.
     #[arg(long)]
     pub apply: bool,
+    /// Call the /optimize_gait service rather than send a goal to the action (no progress).
+    #[arg(long)]
+    pub service: bool,
+    /// Show no progress.
+    #[arg(long)]
+    pub quiet: bool,
 }
 
 impl OptimizeArgs {
@@ -129,8 +146,12 @@ pub fn run(args: CallArgs) -> Result<()> {
             }
         }
         CallService::Optimize(o) => {
-            let resp: OptimizeGaitResponse =
-                call::<OptimizeGait>("optimize_gait", &args, o.request(), timeout(600.0)?)?;
+            let resp: OptimizeGaitResponse = if o.service {
+                call::<OptimizeGait>("optimize_gait", &args, o.request(), timeout(600.0)?)?
+            } else {
+                let progress = Progress::remote(Style::for_stderr(o.quiet));
+                optimize(&args, o.request().into(), progress, timeout(600.0)?)?
+            };
             print!("{}", serde_yaml::to_string(&resp)?);
             if !resp.success {
                 bail!("/optimize_gait answered success = false: {}", resp.message);
@@ -138,6 +159,41 @@ pub fn run(args: CallArgs) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// A participant and node of our own, its spinner running; the domain and the mapping.
+fn client_node(args: &CallArgs) -> Result<(Node, u16, Mapping)> {
+    let domain = config::domain_id_from_env()?;
+    let mapping = args.mapping.resolve_from_env();
+    let ctx = Context::with_options(ContextOptions::new().domain_id(domain))
+        .map_err(|e| anyhow!("DDS participant: {e}"))?;
+    let name = NodeName::new("/", &format!("re_gait_call_{}", std::process::id()))
+        .map_err(|e| anyhow!("node name: {e}"))?;
+    let client_node = ctx
+        .new_node(name, NodeOptions::new().enable_rosout(false))
+        .map_err(|e| anyhow!("DDS node: {e}"))?;
+    Ok((client_node, domain, mapping))
+}
+
+fn spin(client_node: &mut Node) -> Result<()> {
+    let spinner = client_node
+        .spinner()
+        .map_err(|e| anyhow!("DDS spinner: {e}"))?;
+    std::thread::Builder::new()
+        .name("re_gait call spinner".into())
+        .spawn(move || {
+            let _ = exec::block_on(spinner.spin());
+        })
+        .context("starting the spinner thread")?;
+    Ok(())
+}
+
+/// The other mapping's name, for the hint when no answer comes.
+fn other(mapping: Mapping) -> &'static str {
+    match mapping {
+        Mapping::Enhanced => "cyclone",
+        Mapping::Cyclone => "enhanced",
+    }
 }
 
 /// One call: a participant of our own, wait for the server, send, wait for the answer.
@@ -153,15 +209,7 @@ where
 {
     let ty = S::DEFINITION;
     let deadline = Instant::now() + timeout;
-    let domain = config::domain_id_from_env()?;
-    let mapping = args.mapping.resolve_from_env();
-    let ctx = Context::with_options(ContextOptions::new().domain_id(domain))
-        .map_err(|e| anyhow!("DDS participant: {e}"))?;
-    let name = NodeName::new("/", &format!("re_gait_call_{}", std::process::id()))
-        .map_err(|e| anyhow!("node name: {e}"))?;
-    let mut client_node = ctx
-        .new_node(name, NodeOptions::new().enable_rosout(false))
-        .map_err(|e| anyhow!("DDS node: {e}"))?;
+    let (mut client_node, domain, mapping) = client_node(args)?;
     let client = client_node
         .create_client::<S::Request, S::Response>(
             node::ros_mapping(mapping),
@@ -171,15 +219,7 @@ where
             node::service_qos(),
         )
         .map_err(|e| anyhow!("/{service} client: {e}"))?;
-    let spinner = client_node
-        .spinner()
-        .map_err(|e| anyhow!("DDS spinner: {e}"))?;
-    std::thread::Builder::new()
-        .name("re_gait call spinner".into())
-        .spawn(move || {
-            let _ = exec::block_on(spinner.spin());
-        })
-        .context("starting the spinner thread")?;
+    spin(&mut client_node)?;
     let secs = timeout.as_secs_f64();
     exec::block_on_until(client.wait_for_service(&client_node), deadline).ok_or_else(|| {
         anyhow!(
@@ -196,13 +236,110 @@ where
             anyhow!(
                 "/{service} did not answer within {secs} s (a server in the other mapping \
                  matches but never answers: try --mapping {})",
-                match mapping {
-                    node::Mapping::Enhanced => "cyclone",
-                    node::Mapping::Cyclone => "enhanced",
-                }
+                other(mapping)
             )
         })?
         .map_err(|e| anyhow!("/{service}: {e:?}"))
+}
+
+/// A feedback message as the progress display takes it (only the best so far is known).
+fn report(f: &OptimizeGaitFeedback) -> IterationReport {
+    IterationReport {
+        iteration: f.iteration,
+        evaluations: f.evaluations,
+        best: f64::NAN,
+        mean: f64::NAN,
+        best_so_far: f.best_cost,
+        feasible: f.feasible,
+        tracked_mean: f64::NAN,
+        tracked_sigma: f64::NAN,
+    }
+}
+
+/// Send `goal` to the action `/optimize_gait`, show its feedback on `progress`, and wait for the
+/// result: the answer, as the service's.
+fn optimize(
+    args: &CallArgs,
+    goal: OptimizeGaitGoal,
+    mut progress: Progress,
+    timeout: Duration,
+) -> Result<OptimizeGaitResponse> {
+    let deadline = Instant::now() + timeout;
+    let secs = timeout.as_secs_f64();
+    let (mut client_node, domain, mapping) = client_node(args)?;
+    let ty = OptimizeGaitAction::DEFINITION;
+    let qos = ActionClientQosPolicies {
+        goal_service: node::service_qos(),
+        result_service: node::service_qos(),
+        cancel_service: node::service_qos(),
+        feedback_subscription: node::service_qos(),
+        status_subscription: node::service_qos(),
+    };
+    let client = client_node
+        .create_action_client::<OptimizeGaitGoal, OptimizeGaitResult, OptimizeGaitFeedback>(
+            node::ros_mapping(mapping),
+            &node::root_name("optimize_gait")?,
+            &ActionTypeName::new(ty.package, ty.name),
+            qos,
+        )
+        .map_err(|e| anyhow!("/optimize_gait action client: {e}"))?;
+    spin(&mut client_node)?;
+    let servers = async {
+        client.goal_client().wait_for_service(&client_node).await;
+        client.result_client().wait_for_service(&client_node).await;
+    };
+    block_on_until(servers, deadline).ok_or_else(|| {
+        anyhow!(
+            "no /optimize_gait action server on ROS_DOMAIN_ID {domain} within {secs} s (is the \
+             node running, in the {} mapping? --service calls the service)",
+            mapping.name()
+        )
+    })?;
+    // As in `call`: let the server match our reply readers and feedback subscription too.
+    std::thread::sleep(Duration::from_millis(200));
+    let (goal_id, answer) = block_on_until(client.async_send_goal(goal), deadline)
+        .ok_or_else(|| {
+            anyhow!(
+                "/optimize_gait did not answer the goal within {secs} s (try --mapping {})",
+                other(mapping)
+            )
+        })?
+        .map_err(|e| anyhow!("/optimize_gait goal: {e:?}"))?;
+    if !answer.accepted {
+        bail!(
+            "/optimize_gait rejected the goal: an optimisation is running (requests are not \
+             queued; the node's log says more)"
+        );
+    }
+    let asked = client
+        .request_result(goal_id)
+        .map_err(|e| anyhow!("/optimize_gait result request: {e:?}"))?;
+    let mut planned = 0;
+    loop {
+        while let Ok(Some(f)) = client.receive_feedback(goal_id) {
+            if f.planned_iterations != planned {
+                planned = f.planned_iterations;
+                progress.on_start(planned);
+            }
+            progress.on_iteration(&report(&f));
+        }
+        match client.receive_result(asked) {
+            Ok(Some((status, result))) => {
+                progress.finish();
+                let mut response = OptimizeGaitResponse::from(result);
+                if status == GoalStatusEnum::Canceled && response.success {
+                    response.success = false;
+                }
+                return Ok(response);
+            }
+            Ok(None) => {}
+            Err(e) => bail!("/optimize_gait result: {e:?}"),
+        }
+        if Instant::now() >= deadline {
+            bail!("/optimize_gait: no result within {secs} s");
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
 }
 
 #[cfg(test)]

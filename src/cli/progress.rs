@@ -1,6 +1,8 @@
 //! The optimisation's progress on the terminal: one line redrawn in place (a bar, the iteration,
 //! the evaluations, the best cost so far and the time left) when stderr is a terminal, one plain
-//! line per iteration when it is not (a log file, a pipe), nothing with `--quiet`.
+//! line per iteration when it is not (a log file, a pipe), nothing with `--quiet`. A remote run
+//! (the node's action, whose feedback carries the best so far but not each population's best
+//! and mean) shows the same bar and shorter plain lines.
 
 use re_gait::optim::{IterationReport, Observer};
 use std::io::{IsTerminal, Write};
@@ -83,12 +85,29 @@ pub fn plain_line(r: &IterationReport, total: u32) -> String {
     )
 }
 
+/// The plain line for a remote run's report `r` of `total` (only its best so far is known).
+pub fn remote_line(r: &IterationReport, total: u32) -> String {
+    format!(
+        "iteration {:>4}/{} evaluations {:>6} best so far {:>12.6}{}",
+        r.iteration,
+        total,
+        r.evaluations,
+        r.best_so_far,
+        if r.feasible {
+            " feasible"
+        } else {
+            " infeasible"
+        }
+    )
+}
+
 /// An [`Observer`] that shows the progress on stderr in a [`Style`].
 pub struct Progress {
     style: Style,
     total: u32,
     started: Instant,
     drawn: bool,
+    remote: bool,
 }
 
 impl Progress {
@@ -99,7 +118,16 @@ impl Progress {
             total,
             started: Instant::now(),
             drawn: false,
+            remote: false,
         }
+    }
+
+    /// Progress of a remote run: plain lines show the best so far only, and the planned
+    /// iterations come with the reports ([`Observer::on_start`]).
+    pub fn remote(style: Style) -> Progress {
+        let mut p = Progress::new(style, 0);
+        p.remote = true;
+        p
     }
 
     /// End the redrawn line (before anything else is printed).
@@ -112,9 +140,14 @@ impl Progress {
 }
 
 impl Observer for Progress {
+    fn on_start(&mut self, planned_iterations: u32) {
+        self.total = planned_iterations;
+    }
+
     fn on_iteration(&mut self, r: &IterationReport) {
         match self.style {
             Style::Quiet => {}
+            Style::Lines if self.remote => eprintln!("{}", remote_line(r, self.total)),
             Style::Lines => eprintln!("{}", plain_line(r, self.total)),
             Style::Bar => {
                 let line = bar_line(r, self.total, self.started.elapsed().as_secs_f64());
@@ -187,5 +220,10 @@ mod tests {
             assert!(l.contains(part), "{part} missing from {l}");
         }
         assert!(l.ends_with(" feasible"));
+        let l = remote_line(&report(3, false), 6);
+        assert_eq!(
+            l,
+            "iteration    3/6 evaluations     61 best so far     0.250000 infeasible"
+        );
     }
 }
