@@ -42,7 +42,8 @@ fn session(domain: u16, script: &Value, node: &Proc, dir: &TempDir, name: &str) 
 }
 
 fn num(v: &Value, what: &str) -> f64 {
-    v.as_f64().unwrap_or_else(|| panic!("{what}: not a number: {v}"))
+    v.as_f64()
+        .unwrap_or_else(|| panic!("{what}: not a number: {v}"))
 }
 
 /// The fields an optimisation's answer shares with any other of the same request and seed: all
@@ -66,7 +67,10 @@ fn check_feedback(feedback: &[Value], population: u64, planned: u64) {
         assert_eq!(f["evaluations"], 1 + population * it, "{f}");
         assert_eq!(f["planned_iterations"], planned, "{f}");
         let cost = num(&f["best_cost"], "best_cost");
-        assert!(cost <= best, "the best cost rose at iteration {it}: {cost} > {best}");
+        assert!(
+            cost <= best,
+            "the best cost rose at iteration {it}: {cost} > {best}"
+        );
         best = cost;
         assert!(num(&f["elapsed"], "elapsed") > 0.0, "{f}");
     }
@@ -112,7 +116,10 @@ fn feedback_every_iteration_and_the_result_is_the_services() {
         // What a user's callback sees: the same messages, a prefix of them (rclpy drops a goal's
         // feedback callback once its result is in).
         let seen = good["feedback"].as_array().expect("callback feedback");
-        assert!(!seen.is_empty(), "the ActionClient's callback got no feedback");
+        assert!(
+            !seen.is_empty(),
+            "the ActionClient's callback got no feedback"
+        );
         for (s, r) in seen.iter().zip(raw) {
             assert_eq!(outcome_fb(s), outcome_fb(r));
         }
@@ -125,7 +132,10 @@ fn feedback_every_iteration_and_the_result_is_the_services() {
         );
 
         let bad = &report["goals"]["bad"];
-        assert_eq!(bad["accepted"], true, "a bad goal is accepted to say why: {bad}");
+        assert_eq!(
+            bad["accepted"], true,
+            "a bad goal is accepted to say why: {bad}"
+        );
         assert_eq!(bad["status"], ABORTED, "{bad}");
         let message = bad["result"]["message"].as_str().expect("message");
         assert!(
@@ -141,7 +151,11 @@ fn feedback_every_iteration_and_the_result_is_the_services() {
         let report = session(domain, &json!([{"call": request}]), &b, &dir, "service");
         let answer = &report["steps"][0]["response"];
         assert_eq!(answer["success"], true, "{answer}");
-        assert_eq!(outcome(result), outcome(answer), "the action's result and the service's");
+        assert_eq!(
+            outcome(result),
+            outcome(answer),
+            "the action's result and the service's"
+        );
         let bits = |v: &Value| -> Vec<u64> {
             v["key_poses"]
                 .as_array()
@@ -195,7 +209,10 @@ fn cancel_returns_the_best_so_far_unapplied_and_a_busy_goal_is_rejected() {
         let busy = &report["steps"][3]["response"];
         assert_eq!(busy["success"], false, "{busy}");
         assert!(
-            busy["message"].as_str().expect("message").starts_with("busy"),
+            busy["message"]
+                .as_str()
+                .expect("message")
+                .starts_with("busy"),
             "{busy}"
         );
 
@@ -293,7 +310,11 @@ fn call_optimize_shows_the_feedback_and_matches_the_service() {
             .lines()
             .filter(|l| l.trim_start().starts_with("iteration"))
             .collect();
-        assert_eq!(lines.len(), 6, "one progress line per iteration:\n{progress}");
+        assert_eq!(
+            lines.len(),
+            6,
+            "one progress line per iteration:\n{progress}"
+        );
         for (k, l) in lines.iter().enumerate() {
             assert!(
                 l.contains(&format!("iteration {:>4}/6", k + 1)),
@@ -307,5 +328,51 @@ fn call_optimize_shows_the_feedback_and_matches_the_service() {
             "the service has no progress to show: {quiet}"
         );
         assert_eq!(outcome(&action), outcome(&service));
+    });
+}
+
+/// `re-gait call optimize` and Ctrl-C: SIGINT after the second progress line cancels the goal;
+/// the best so far is printed (`success: false`, the message naming the iterations run, far fewer
+/// than the 200 asked) and the exit code is 1.
+#[test]
+#[ignore = "needs the peers: bash tests/run_all.sh"]
+fn call_optimize_cancels_on_sigint() {
+    let _one = serial();
+    with_timeout(Duration::from_secs(180), || {
+        let dir = TempDir::new("action_sigint");
+        let domain = free_domain(RCLPY_DOMAINS);
+        let n = node(domain, &dir, "node");
+        let mut cmd = Command::new(BIN);
+        cmd.args(["call", "optimize", "--iterations", "200", "--seed", "4"])
+            .env("ROS_DOMAIN_ID", domain.to_string())
+            .env_remove("RMW_IMPLEMENTATION");
+        let mut p = Proc::spawn(cmd, &dir, "call");
+        let progressed = |p: &Proc| p.stderr().matches("iteration ").count() >= 2;
+        let until = std::time::Instant::now() + Duration::from_secs(60);
+        while !progressed(&p) {
+            assert!(
+                std::time::Instant::now() < until,
+                "no progress: {}\nnode: {}",
+                p.stderr(),
+                n.stderr()
+            );
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        p.signal(libc::SIGINT);
+        let code = p.wait_exit(Duration::from_secs(60));
+        let err = p.stderr();
+        assert_eq!(code, Some(1), "{err}");
+        assert!(err.contains("canceling the goal"), "{err}");
+        let yaml: serde_yaml::Value = serde_yaml::from_str(&p.stdout()).expect("YAML");
+        let result = serde_json::to_value(yaml).expect("as JSON");
+        assert_eq!(result["success"], false, "{result}");
+        let done = result["iterations"].as_u64().expect("iterations");
+        assert!((2..200).contains(&done), "{done} iterations");
+        let message = result["message"].as_str().expect("message");
+        assert!(
+            message.contains(&format!("after {done} of 200 iterations")),
+            "{message}"
+        );
+        assert_eq!(result["key_poses"].as_array().map(Vec::len), Some(69));
     });
 }

@@ -199,8 +199,9 @@ impl GaitService {
         };
         let plan = Arc::new(out.plan);
         let e = &out.file.evaluation;
-        let walk = check_walk_stops(&plan, &p.cost);
-        let feasible = e.feasible && walk.feasible;
+        // A stopped run is never applied: its walk is not checked, so that the stop is quick.
+        let walk = (!out.stopped).then(|| check_walk_stops(&plan, &p.cost));
+        let feasible = e.feasible && walk.as_ref().is_none_or(|w| w.feasible);
         let budget_note = if out.timed_out {
             format!(
                 "stopped at the time budget node.optimize_timeout_s = {} s after {} of {} \
@@ -227,8 +228,8 @@ impl GaitService {
         if out.stopped {
             response.success = false;
             response.message = format!(
-                "stopped at the caller's request after {} of {} iterations: the best so far, \
-                 not applied",
+                "stopped at the caller's request after {} of {} iterations: the best so far \
+                 (feasible: its cycle; its walk not checked), not applied",
                 out.file.optimizer.iterations, p.optimizer.iterations
             );
             return ServiceOutcome {
@@ -240,7 +241,7 @@ impl GaitService {
             let why = if e.feasible {
                 format!(
                     "the gait is feasible but its start or stop is not ({:?}); not applied",
-                    walk.violations
+                    walk.map(|w| w.violations).unwrap_or_default()
                 )
             } else {
                 format!("no feasible gait found ({:?}); not applied", e.violations)

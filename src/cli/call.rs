@@ -2,13 +2,14 @@
 //! true|false`: clients of the node's `/optimize_gait` action and its services for machines
 //! without the ROS 2 command line, in either service mapping. `optimize` sends a goal to the
 //! action and shows its feedback as the progress of `re-gait optimize` (a bar on a terminal, a
-//! line per iteration elsewhere); `--service` calls the service instead (one answer at the end).
+//! line per iteration elsewhere); Ctrl-C (SIGINT or SIGTERM) cancels the goal, and the best so far
+//! is printed; `--service` calls the service instead (one answer at the end).
 //! The answer (the action's result has the service answer's fields) is printed as YAML on
 //! stdout; an answer with `success: false` also exits 1 with its message on stderr.
 
+use super::progress::{Progress, Style};
 use anyhow::{Context as _, Result, anyhow, bail};
 use re_gait::exec;
-use super::progress::{Progress, Style};
 use re_gait::exec::block_on_until;
 use re_gait::msgs::{
     OptimizeGait, OptimizeGaitAction, OptimizeGaitFeedback, OptimizeGaitGoal, OptimizeGaitRequest,
@@ -18,9 +19,11 @@ use re_gait::node::{self, Mapping, ServiceMappingParam, config};
 use re_gait::optim::{IterationReport, Observer};
 use ros2_client::action::{ActionClientQosPolicies, GoalStatusEnum};
 use ros2_client::{
-    ActionTypeName, Context, ContextOptions, Message, Node, NodeName, NodeOptions,
-    ServiceTypeName,
+    ActionTypeName, Context, ContextOptions, Message, Node, NodeName, NodeOptions, ServiceTypeName,
 };
+use signal_hook::consts::{SIGINT, SIGTERM};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 /// Options of `re-gait call`.
@@ -314,8 +317,24 @@ fn optimize(
     let asked = client
         .request_result(goal_id)
         .map_err(|e| anyhow!("/optimize_gait result request: {e:?}"))?;
+    // The first SIGINT or SIGTERM cancels the goal; a second one ends this program at once.
+    let stop = Arc::new(AtomicBool::new(false));
+    for sig in [SIGINT, SIGTERM] {
+        signal_hook::flag::register_conditional_default(sig, Arc::clone(&stop))
+            .and_then(|_| signal_hook::flag::register(sig, Arc::clone(&stop)))
+            .context("installing the signal handlers")?;
+    }
+    let mut canceled = false;
     let mut planned = 0;
     loop {
+        if stop.load(Ordering::SeqCst) && !canceled {
+            canceled = true;
+            progress.finish();
+            eprintln!("canceling the goal: the node answers the best so far");
+            client
+                .cancel_goal(goal_id)
+                .map_err(|e| anyhow!("/optimize_gait cancel: {e:?}"))?;
+        }
         while let Ok(Some(f)) = client.receive_feedback(goal_id) {
             if f.planned_iterations != planned {
                 planned = f.planned_iterations;
@@ -367,6 +386,17 @@ mod tests {
             parse(&["call", "walk", "on"]).service,
             CallService::Walk { walk: true }
         ));
+    }
+
+    #[test]
+    fn optimize_takes_the_action_unless_told_the_service() {
+        let pick = |v: &[&str]| match parse(v).service {
+            CallService::Optimize(o) => (o.service, o.quiet),
+            CallService::Walk { .. } => panic!("optimize expected"),
+        };
+        assert_eq!(pick(&["call", "optimize"]), (false, false));
+        assert_eq!(pick(&["call", "optimize", "--service"]), (true, false));
+        assert_eq!(pick(&["call", "optimize", "--quiet"]), (false, true));
     }
 
     #[test]

@@ -40,9 +40,9 @@ use ros2_client::dds::rustdds::mio1::{Interest, Registry, Token, Waker};
 use ros2_client::qos::{Durability, History, WhenFull};
 use ros2_client::{ActionTypeName, Node, QosProfile, RmwRequestId};
 use std::collections::VecDeque;
+use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{self, Receiver, Sender};
-use std::sync::Arc;
 use std::time::Instant;
 
 /// Ended goals whose results are kept for late result requests.
@@ -181,7 +181,9 @@ impl GoalServer {
             let id = sent.goal_id;
             let request = OptimizeGaitRequest::from(sent.goal);
             if self.knows(id) {
-                log.warn(&format!("/optimize_gait goal {id:?} rejected: a duplicate goal id"));
+                log.warn(&format!(
+                    "/optimize_gait goal {id:?} rejected: a duplicate goal id"
+                ));
                 self.respond(req_id, false, log);
                 continue;
             }
@@ -254,7 +256,9 @@ impl GoalServer {
             let response = match cancel_target(&request) {
                 Ok(target) => self.cancel(&target, log),
                 Err(e) => {
-                    log.warn(&format!("/optimize_gait: an unreadable cancel request: {e}"));
+                    log.warn(&format!(
+                        "/optimize_gait: an unreadable cancel request: {e}"
+                    ));
                     CancelGoalResponse {
                         return_code: CancelGoalResponseEnum::Rejected,
                         goals_canceling: Vec::new(),
@@ -438,7 +442,9 @@ impl GoalServer {
             .server
             .send_goal_statuses(GoalStatusArray { status_list })
         {
-            log.warn(&format!("/optimize_gait: cannot publish the goals' status: {e:?}"));
+            log.warn(&format!(
+                "/optimize_gait: cannot publish the goals' status: {e:?}"
+            ));
         }
     }
 }

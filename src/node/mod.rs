@@ -441,7 +441,8 @@ pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
     let mut opt_srv = server::<OptimizeGait>(&mut node, names, "optimize_gait", setup.mapping)?;
     let mut poll = Poll::new().map_err(dds("the poll"))?;
     let waker = Arc::new(Waker::new(poll.registry(), WAKE).map_err(dds("the waker"))?);
-    let mut goals = action::GoalServer::create(&mut node, names, setup.mapping, Arc::clone(&waker))?;
+    let mut goals =
+        action::GoalServer::create(&mut node, names, setup.mapping, Arc::clone(&waker))?;
     let spinner = node.spinner().map_err(dds("the spinner"))?;
     std::thread::Builder::new()
         .name("re_gait spinner".into())
