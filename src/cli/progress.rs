@@ -124,6 +124,7 @@ impl Progress {
 
     /// Progress of a remote run: plain lines show the best so far only, and the planned
     /// iterations come with the reports ([`Observer::on_start`]).
+    #[cfg(feature = "ros")]
     pub fn remote(style: Style) -> Progress {
         let mut p = Progress::new(style, 0);
         p.remote = true;
