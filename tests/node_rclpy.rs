@@ -103,12 +103,32 @@ fn documented(kind: &str) -> Vec<Value> {
         "publishers" => &[
             ("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray"),
             ("/joint_trajectory", "trajectory_msgs/msg/JointTrajectory"),
+            (
+                "/optimize_gait/_action/feedback",
+                "re_gait_msgs/action/OptimizeGait_FeedbackMessage",
+            ),
+            (
+                "/optimize_gait/_action/status",
+                "action_msgs/msg/GoalStatusArray",
+            ),
             ("/parameter_events", "rcl_interfaces/msg/ParameterEvent"),
             ("/rosout", "rcl_interfaces/msg/Log"),
             ("/zmp", "re_gait_msgs/msg/ZmpState"),
         ],
         "services" => &[
             ("/optimize_gait", "re_gait_msgs/srv/OptimizeGait"),
+            (
+                "/optimize_gait/_action/cancel_goal",
+                "action_msgs/srv/CancelGoal",
+            ),
+            (
+                "/optimize_gait/_action/get_result",
+                "re_gait_msgs/action/OptimizeGait_GetResult",
+            ),
+            (
+                "/optimize_gait/_action/send_goal",
+                "re_gait_msgs/action/OptimizeGait_SendGoal",
+            ),
             (
                 "/re_gait/describe_parameters",
                 "rcl_interfaces/srv/DescribeParameters",
