@@ -4,6 +4,7 @@ re_gait:
   ros__parameters:
     urdf: ""                     # empty: the embedded urdf/robo_erectus.urdf; embedded:robo_erectus or
                                  # embedded:re_sagittal7: a built-in robot; else a file path (must exist)
+    use_sim_time: false          # true: tick and stamp on /clock (rosgraph_msgs/Clock), stream nothing without it
     # The robot's roles. Without this section the names of the checked-in URDFs are used (as
     # below for robo_erectus.urdf; a planar leg such as re_sagittal7.urdf's gets ~ in the slots it
     # lacks). Give it for a URDF with other names; keys left out take the values below. Checked

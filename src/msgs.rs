@@ -1,9 +1,9 @@
 //! Wire types: the ROS 2 messages and services the node speaks, as serde structs whose field
 //! order is the CDR order. Each is tied to its definition ([`RosMessage`], [`RosService`]), the
 //! `.msg`/`.srv` text kept once in `msgs/` (this package's `re_gait_msgs` and, under `msgs/std/`,
-//! the standard `std_msgs`, `builtin_interfaces`, `trajectory_msgs`, `std_srvs` and
-//! `diagnostic_msgs` the node uses); the test below checks every struct against its definition
-//! field for field. The DDS type name and the schema a bag stores come from the definition.
+//! the standard `std_msgs`, `builtin_interfaces`, `trajectory_msgs`, `std_srvs`,
+//! `diagnostic_msgs` and `rosgraph_msgs` the node uses); the test below checks every struct
+//! against its definition field for field. The DDS type name and the schema a bag stores come from the definition.
 //!
 //! These are kept apart from the computation types ([`crate::gait::Setpoint`]): the node converts
 //! at its edge.
@@ -228,6 +228,13 @@ pub(crate) struct DiagnosticArray {
     pub(crate) status: Vec<DiagnosticStatus>,
 }
 
+/// `rosgraph_msgs/msg/Clock`: the simulated time on `/clock`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub(crate) struct Clock {
+    /// The simulation's time now.
+    pub(crate) clock: Time,
+}
+
 /// Ties a wire struct to its definition, and makes it a ros2-client message.
 macro_rules! message {
     ($ty:ty, $def:ident) => {
@@ -245,6 +252,7 @@ message!(ZmpState, ZMP_STATE);
 message!(KeyValue, KEY_VALUE);
 message!(DiagnosticStatus, DIAGNOSTIC_STATUS);
 message!(DiagnosticArray, DIAGNOSTIC_ARRAY);
+message!(Clock, CLOCK);
 
 // ros2-client makes its builtin types messages itself.
 impl RosMessage for Time {
@@ -608,6 +616,9 @@ mod schema_test {
             status: vec![status],
         };
         check_message(&diag);
+        check_message(&Clock {
+            clock: Time::new(1, 2),
+        });
     }
 
     #[test]

@@ -605,6 +605,10 @@ pub struct Params {
     pub optimizer: OptimizerParams,
     /// The node's own settings (servo rate, look-ahead, service mapping, recording).
     pub node: NodeParams,
+    /// The ROS 2 convention's `use_sim_time` (`-p use_sim_time:=true`): the servo loop ticks on
+    /// the simulated time of `/clock` (`rosgraph_msgs/Clock`) instead of the monotonic clock, and
+    /// stamps with it; until a `/clock` arrives nothing is streamed. Default false.
+    pub use_sim_time: bool,
     /// The robot's roles: the legs' joints, the mirror pairs, the sole frames and the sole
     /// rectangle. Absent: the names of the checked-in URDFs ([`RobotRoles::conventional`]); a
     /// section's missing keys take `urdf/robo_erectus.urdf`'s names ([`RobotRoles::default`]).

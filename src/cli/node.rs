@@ -230,6 +230,7 @@ pub fn run(args: NodeArgs, ros: RosArgs) -> Result<()> {
         all.node.record_dir = dir.to_string_lossy().into_owned();
     }
     let params = all.node.clone();
+    let use_sim_time = all.use_sim_time;
     let shutdown = Shutdown::new();
     handle_signals(
         Arc::clone(&shutdown),
@@ -277,6 +278,7 @@ pub fn run(args: NodeArgs, ros: RosArgs) -> Result<()> {
         shutdown,
         notes,
         names: ros_names(&ros),
+        use_sim_time,
         timing_gait,
     })?;
     Ok(())

@@ -296,6 +296,13 @@ impl Walker {
         self.restart = false;
     }
 
+    /// Stand at once back at the origin, as [`Self::halt`] does: for when the robot itself was
+    /// put back where it started (a simulation reset).
+    pub fn reset(&mut self) {
+        self.halt();
+        self.mode = Mode::Standing { origin_x: 0.0 };
+    }
+
     /// Use `plan` from now on: at once when standing (and start walking when `walk`), or through
     /// a stop and a fresh start when walking. The plan must have been checked with [`check_walk`].
     pub fn apply(&mut self, plan: Arc<GaitPlan>, walk: bool, t: f64) -> Result<(), WalkError> {

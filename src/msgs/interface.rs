@@ -107,6 +107,7 @@ pub(crate) const DIAGNOSTIC_STATUS: Definition =
     standard!(Msg, "diagnostic_msgs", "DiagnosticStatus", "msg");
 pub(crate) const KEY_VALUE: Definition = standard!(Msg, "diagnostic_msgs", "KeyValue", "msg");
 pub(crate) const SET_BOOL: Definition = standard!(Srv, "std_srvs", "SetBool", "srv");
+pub(crate) const CLOCK: Definition = standard!(Msg, "rosgraph_msgs", "Clock", "msg");
 pub(crate) const ZMP_STATE: Definition = own!(Msg, "ZmpState", "msg");
 pub(crate) const OPTIMIZE_GAIT: Definition = own!(Srv, "OptimizeGait", "srv");
 
@@ -120,6 +121,7 @@ pub(crate) const MESSAGES: &[&Definition] = &[
     &DIAGNOSTIC_ARRAY,
     &DIAGNOSTIC_STATUS,
     &KEY_VALUE,
+    &CLOCK,
     &ZMP_STATE,
 ];
 

@@ -36,6 +36,35 @@ pub(crate) struct Snapshot {
     pub(crate) state: WalkState,
     /// The faults so far.
     pub(crate) faults: Faults,
+    /// The `/clock` readings so far (with `use_sim_time`).
+    pub(crate) clock: ClockCounts,
+}
+
+/// What the servo loop counted of `/clock` at one moment.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub(crate) struct ClockCounts {
+    /// Readings taken.
+    pub(crate) readings: u64,
+    /// The last reading, ns.
+    pub(crate) ns: i64,
+    /// Times the clock went back.
+    pub(crate) resets: u64,
+    /// The reading before the last time it went back, ns.
+    pub(crate) reset_from_ns: i64,
+    /// Messages that could not be read.
+    pub(crate) bad: u64,
+}
+
+impl ClockCounts {
+    fn take(stats: &ServoStats) -> ClockCounts {
+        ClockCounts {
+            readings: stats.clocks.load(Ordering::Relaxed),
+            ns: stats.clock_ns.load(Ordering::Relaxed),
+            resets: stats.clock_resets.load(Ordering::Relaxed),
+            reset_from_ns: stats.reset_from_ns.load(Ordering::Relaxed),
+            bad: stats.bad_clocks.load(Ordering::Relaxed),
+        }
+    }
 }
 
 /// The servo loop's fault counters at one moment.
@@ -82,6 +111,7 @@ impl Snapshot {
             margin_m: stats.margin(),
             state: stats.state(),
             faults: Faults::take(stats),
+            clock: ClockCounts::take(stats),
         }
     }
 }
@@ -99,6 +129,8 @@ pub(crate) struct Context {
     pub(crate) hardware_id: String,
     /// The servo thread runs at real-time priority.
     pub(crate) realtime: bool,
+    /// The loop ticks on `/clock` (`use_sim_time`).
+    pub(crate) sim_time: bool,
 }
 
 /// Achieved rate over a window, Hz.
@@ -156,7 +188,10 @@ pub(crate) fn status(prev: &Snapshot, now: &Snapshot, ctx: &Context) -> Diagnost
     if failed_now > 0 {
         warn(format!("{failed_now} publishes refused (send window full)"));
     }
-    if (rate - ctx.rate_hz).abs() > 0.01 * ctx.rate_hz {
+    if ctx.sim_time {
+        // The rate follows the simulation, whatever its speed.
+        clock_problems(prev, now).into_iter().for_each(&mut warn);
+    } else if (rate - ctx.rate_hz).abs() > 0.01 * ctx.rate_hz {
         warn(format!("rate {rate:.1} Hz of {:.1} Hz", ctx.rate_hz));
     }
     if now.margin_m < 0.0 {
@@ -177,34 +212,92 @@ pub(crate) fn status(prev: &Snapshot, now: &Snapshot, ctx: &Context) -> Diagnost
         key: k.into(),
         value: v,
     };
+    let mut values = vec![
+        kv("state", now.state.name().into()),
+        kv("optimising", ctx.optimising.to_string()),
+        kv("servo_rate_hz", format!("{:.3}", ctx.rate_hz)),
+        kv("achieved_rate_hz", format!("{rate:.3}")),
+        kv("missed_ticks", now.missed.to_string()),
+        kv("publish_failures", now.publish_failures.to_string()),
+        kv("limit_holds", now.clamped.to_string()),
+        kv("guard_trips", f.guard_trips.to_string()),
+        kv("holding", f.holding.to_string()),
+        kv("restart_failures", f.restart_failures.to_string()),
+        kv("expired_commands", f.expired.to_string()),
+        kv("max_wake_late_ms", format!("{:.3}", now.max_late_s * 1e3)),
+        kv("max_tick_ms", format!("{:.3}", now.max_tick_s * 1e3)),
+        kv("realtime", ctx.realtime.to_string()),
+        kv("zmp_margin_m", format!("{:.5}", now.margin_m)),
+        kv(
+            "last_cost",
+            ctx.last_cost
+                .map_or_else(|| "none".into(), |c| format!("{c:.6}")),
+        ),
+    ];
+    values.extend(clock_values(prev, now, ctx));
     DiagnosticStatus {
         level,
         name: "re_gait: servo".into(),
         message,
         hardware_id: ctx.hardware_id.clone(),
-        values: vec![
-            kv("state", now.state.name().into()),
-            kv("optimising", ctx.optimising.to_string()),
-            kv("servo_rate_hz", format!("{:.3}", ctx.rate_hz)),
-            kv("achieved_rate_hz", format!("{rate:.3}")),
-            kv("missed_ticks", now.missed.to_string()),
-            kv("publish_failures", now.publish_failures.to_string()),
-            kv("limit_holds", now.clamped.to_string()),
-            kv("guard_trips", f.guard_trips.to_string()),
-            kv("holding", f.holding.to_string()),
-            kv("restart_failures", f.restart_failures.to_string()),
-            kv("expired_commands", f.expired.to_string()),
-            kv("max_wake_late_ms", format!("{:.3}", now.max_late_s * 1e3)),
-            kv("max_tick_ms", format!("{:.3}", now.max_tick_s * 1e3)),
-            kv("realtime", ctx.realtime.to_string()),
-            kv("zmp_margin_m", format!("{:.5}", now.margin_m)),
-            kv(
-                "last_cost",
-                ctx.last_cost
-                    .map_or_else(|| "none".into(), |c| format!("{c:.6}")),
-            ),
-        ],
+        values,
     }
+}
+
+/// What is wrong with `/clock` in the window from `prev` to `now` (with `use_sim_time`).
+fn clock_problems(prev: &Snapshot, now: &Snapshot) -> Vec<String> {
+    let (was, is) = (&prev.clock, &now.clock);
+    let mut out = Vec::new();
+    if is.readings == was.readings {
+        out.push(if is.readings == 0 {
+            "use_sim_time: waiting for the first /clock; nothing is streamed".to_string()
+        } else {
+            format!(
+                "use_sim_time: no /clock for {:.1} s (the last at {:.3} s); nothing is streamed",
+                now.at.saturating_duration_since(prev.at).as_secs_f64(),
+                is.ns as f64 * 1e-9
+            )
+        });
+    }
+    if is.resets > was.resets {
+        out.push(format!(
+            "the clock went back from {:.3} s (a simulation reset): the stream restarted at the \
+             stand",
+            is.reset_from_ns as f64 * 1e-9
+        ));
+    }
+    if is.bad > was.bad {
+        out.push(format!(
+            "{} /clock messages could not be read",
+            is.bad - was.bad
+        ));
+    }
+    out
+}
+
+/// The time source, and with `use_sim_time` the simulated time and its speed.
+fn clock_values(prev: &Snapshot, now: &Snapshot, ctx: &Context) -> Vec<KeyValue> {
+    let kv = |k: &str, v: String| KeyValue {
+        key: k.into(),
+        value: v,
+    };
+    if !ctx.sim_time {
+        return vec![kv("time_source", "system".into())];
+    }
+    let wall = now.at.saturating_duration_since(prev.at).as_secs_f64();
+    let sim = (now.clock.ns - prev.clock.ns) as f64 * 1e-9;
+    let factor = if wall > 0.0 && prev.clock.readings > 0 {
+        format!("{:.3}", sim / wall)
+    } else {
+        "none".into()
+    };
+    vec![
+        kv("time_source", "sim (/clock)".into()),
+        kv("sim_time_s", format!("{:.3}", now.clock.ns as f64 * 1e-9)),
+        kv("clock_readings", now.clock.readings.to_string()),
+        kv("real_time_factor", factor),
+        kv("clock_resets", now.clock.resets.to_string()),
+    ]
 }
 
 /// Add the recorder's state to `status` (when the node records): `recording` is `ok`, or, once a
@@ -274,6 +367,7 @@ mod tests {
             margin_m: 0.02,
             state: WalkState::Standing,
             faults: Faults::default(),
+            clock: ClockCounts::default(),
         }
     }
 
@@ -284,6 +378,7 @@ mod tests {
             last_cost: None,
             hardware_id: "robo_erectus".into(),
             realtime: true,
+            sim_time: false,
         }
     }
 
@@ -411,5 +506,79 @@ mod tests {
         let s = status(&snap(t0, 0), &now, &ctx());
         assert_eq!(s.level, DiagnosticStatus::ERROR);
         assert!(s.message.contains("panicked (boom)"), "{}", s.message);
+    }
+
+    fn sim_snap(at: Instant, ticks: u64, readings: u64, ns: i64) -> Snapshot {
+        let mut s = snap(at, ticks);
+        s.clock.readings = readings;
+        s.clock.ns = ns;
+        s
+    }
+
+    fn sim_ctx() -> Context {
+        Context {
+            sim_time: true,
+            ..ctx()
+        }
+    }
+
+    #[test]
+    fn on_sim_time_the_rate_follows_the_clock_and_no_clock_warns() {
+        let t0 = Instant::now();
+        let t1 = t0 + Duration::from_secs(1);
+        // Half real time: 50 ticks in a wall second is right, not a slow rate.
+        let s = status(
+            &sim_snap(t0, 0, 1, 0),
+            &sim_snap(t1, 50, 51, 500_000_000),
+            &sim_ctx(),
+        );
+        assert_eq!(s.level, DiagnosticStatus::OK, "{}", s.message);
+        assert_eq!(value(&s, "time_source"), "sim (/clock)");
+        assert_eq!(value(&s, "real_time_factor"), "0.500");
+        assert_eq!(value(&s, "sim_time_s"), "0.500");
+        // The same window on the system clock warns about the rate.
+        let s = status(&snap(t0, 0), &snap(t1, 50), &ctx());
+        assert_eq!(s.level, DiagnosticStatus::WARN);
+        assert_eq!(value(&s, "time_source"), "system");
+        // No reading yet, then none for a window.
+        let s = status(&sim_snap(t0, 0, 0, 0), &sim_snap(t1, 0, 0, 0), &sim_ctx());
+        assert_eq!(s.level, DiagnosticStatus::WARN);
+        assert!(
+            s.message.contains("waiting for the first /clock"),
+            "{}",
+            s.message
+        );
+        let s = status(
+            &sim_snap(t0, 7, 7, 70_000_000),
+            &sim_snap(t1, 7, 7, 70_000_000),
+            &sim_ctx(),
+        );
+        assert_eq!(s.level, DiagnosticStatus::WARN);
+        assert!(
+            s.message
+                .contains("no /clock for 1.0 s (the last at 0.070 s)"),
+            "{}",
+            s.message
+        );
+    }
+
+    #[test]
+    fn a_clock_going_back_warns_once() {
+        let t0 = Instant::now();
+        let prev = sim_snap(t0, 100, 100, 1_000_000_000);
+        let mut now = sim_snap(t0 + Duration::from_secs(1), 120, 120, 100_000_000);
+        now.clock.resets = 1;
+        now.clock.reset_from_ns = 1_100_000_000;
+        let s = status(&prev, &now, &sim_ctx());
+        assert_eq!(s.level, DiagnosticStatus::WARN);
+        assert!(
+            s.message.contains("the clock went back from 1.100 s"),
+            "{}",
+            s.message
+        );
+        assert_eq!(value(&s, "clock_resets"), "1");
+        let mut later = sim_snap(t0 + Duration::from_secs(2), 220, 220, 1_100_000_000);
+        later.clock.resets = 1;
+        assert_eq!(status(&now, &later, &sim_ctx()).level, DiagnosticStatus::OK);
     }
 }

@@ -2,6 +2,8 @@
 //! threads:
 //!
 //! - **servo** ([`servo`]): the fixed-rate stream of `/joint_trajectory` and `/zmp`;
+//! - **clock** ([`clock`], with `use_sim_time` only): hands the `/clock` readings to the servo
+//!   loop, which then ticks on simulated time;
 //! - **optimiser** ([`services::Worker`]): runs `/optimize_gait` requests, one at a time;
 //! - **spinner**: ros2-client's background work (graph discovery, parameter services, `/clock`);
 //! - **the caller's thread**: answers `/walk` and `/optimize_gait` and publishes `/diagnostics`
@@ -10,6 +12,7 @@
 //! Nothing here is computed: the walker ([`crate::gait::Walker`]) says what to stream and the
 //! supplied [`GaitOptimiser`] what to optimise.
 
+mod clock;
 pub mod config;
 pub(crate) mod diagnostics;
 mod guard;
@@ -25,8 +28,9 @@ use crate::app::params::StreamReliability;
 use crate::exec;
 use crate::gait::{GaitPlan, WalkState, Walker};
 use crate::msgs::{
-    DiagnosticArray, JointTrajectory, OptimizeGait, OptimizeGaitRequest, OptimizeGaitResponse,
-    RosMessage, RosService, SetBool, SetBoolRequest, SetBoolResponse, Time, ZmpState,
+    Clock, DiagnosticArray, JointTrajectory, OptimizeGait, OptimizeGaitRequest,
+    OptimizeGaitResponse, RosMessage, RosService, SetBool, SetBoolRequest, SetBoolResponse, Time,
+    ZmpState,
 };
 use ros2_client::dds::rustdds::mio1::{Events, Interest, Poll, Token, Waker};
 use ros2_client::log::LogLevel;
@@ -244,6 +248,8 @@ pub struct NodeSetup {
     pub notes: Vec<String>,
     /// Its name, namespace and remaps.
     pub names: RosNames,
+    /// Tick on `/clock` (the `use_sim_time` parameter).
+    pub use_sim_time: bool,
     /// A gait like the ones the node will stream (e.g. the optimiser's starting one), to time a
     /// walking tick before the stream starts; `None`: no check.
     pub timing_gait: Option<Arc<GaitPlan>>,
@@ -344,6 +350,31 @@ fn log_reliability(log: &Log, choice: StreamReliability, rate: f64) {
 /// Keep-last depth of the streams' writers.
 pub(crate) const STREAM_DEPTH: usize = 10;
 
+/// Keep-last depth of the `/clock` reader: a burst of readings waits for the feed.
+const CLOCK_DEPTH: usize = 100;
+
+/// The `/clock` reader: best-effort (rclcpp's clock QoS), so that it matches a simulator's
+/// writer whether that is reliable or best-effort; keep-last [`CLOCK_DEPTH`], volatile.
+fn clock_subscription(
+    node: &mut Node,
+    names: &RosNames,
+) -> Result<ros2_client::Subscription<Clock>, NodeError> {
+    let qos = QosProfile::subscription_default()
+        .reliability_best_effort()
+        .durability(Durability::Volatile)
+        .history(History::KeepLast { depth: CLOCK_DEPTH });
+    let ty = Clock::DEFINITION;
+    let t = node
+        .create_topic(
+            &names.name("clock")?,
+            MessageTypeName::new(ty.package, ty.name),
+            &qos,
+        )
+        .map_err(dds("a topic"))?;
+    node.create_subscription::<Clock>(&t, Some(qos))
+        .map_err(dds("a subscription"))
+}
+
 /// QoS of the services (the rmw default: reliable, volatile, keep-last 10).
 pub fn service_qos() -> QosProfile {
     QosProfile::publisher_default()
@@ -433,6 +464,11 @@ pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
     // Once a period: a reliable window of 8192 lasts hours.
     let diag =
         publisher::<DiagnosticArray, DiagnosticArray>(&mut node, names, "diagnostics", true)?;
+    // Before the spinner, whose own `/clock` reader then shares this topic's type.
+    let clock_sub = match setup.use_sim_time {
+        true => Some(clock_subscription(&mut node, names)?),
+        false => None,
+    };
     let mut walk_srv = server::<SetBool>(&mut node, names, "walk", setup.mapping)?;
     let mut opt_srv = server::<OptimizeGait>(&mut node, names, "optimize_gait", setup.mapping)?;
     let spinner = node.spinner().map_err(dds("the spinner"))?;
@@ -462,6 +498,7 @@ pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
     let servo = servo::Servo {
         walker: setup.walker,
         rate_hz: setup.params.servo_rate_hz,
+        use_sim_time: setup.use_sim_time,
         priority: setup.params.servo_priority,
         lookahead_points: setup.params.lookahead_points as usize,
         joint_names: robot.joint_names(),
@@ -480,6 +517,13 @@ pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
     .spawn()
     .map_err(dds("the servo thread"))?;
     let (servo, realtime) = servo;
+    let clock_feed = match clock_sub {
+        Some(sub) => Some(
+            clock::Feed::spawn(sub, commands.clone(), Arc::clone(&stats))
+                .map_err(dds("the clock thread"))?,
+        ),
+        None => None,
+    };
     log.info(&format!(
         "streaming {} joints of {} at {} Hz ({} points per message) on ROS_DOMAIN_ID {}, \
          service mapping {}",
@@ -492,6 +536,14 @@ pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
     ));
     for n in &setup.notes {
         log.warn(n);
+    }
+    if setup.use_sim_time {
+        log.info(&format!(
+            "use_sim_time: the servo loop ticks on {} (one tick per {:.3} ms of simulated time); \
+             nothing is streamed until it comes",
+            names.resolve("clock"),
+            1e3 / rate
+        ));
     }
     log_reliability(&log, setup.params.stream_reliability, rate);
     if let Some(r) = &recorder {
@@ -527,6 +579,7 @@ pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
             last_cost: None,
             hardware_id: robot.name().to_string(),
             realtime: realtime.is_ok() && setup.params.servo_priority > 0,
+            sim_time: setup.use_sim_time,
         },
         prev: diagnostics::Snapshot::take(&stats),
         stats,
@@ -587,6 +640,10 @@ pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
         record,
         ..
     } = shell;
+    // The feed holds a sender too: it goes first, so the loop sees the channel close.
+    if let Some(f) = clock_feed {
+        f.stop();
+    }
     drop(commands);
     drop(record);
     // The loop sees the closed channel at once; it ends within one tick.
@@ -790,7 +847,12 @@ impl Shell {
             diagnostics::add_recording(&mut status, failure, counts);
         }
         self.prev = now;
-        let msg = diagnostics::array(Time::now(), status);
+        // With use_sim_time the node's time is the last /clock (0 before the first), as rclcpp's.
+        let stamp = match self.diag_ctx.sim_time {
+            true => Time::from_nanos(self.prev.clock.ns),
+            false => Time::now(),
+        };
+        let msg = diagnostics::array(stamp, status);
         if let Some(tap) = self.record.as_mut() {
             let ns = msg.header.stamp.to_nanos().max(0) as u64;
             tap.record(recording::DIAGNOSTICS, ns, &msg);

@@ -12,6 +12,7 @@
 //! tries); it never logs. A panic on the thread is caught and handed to the node, which reports
 //! it and exits non-zero.
 
+use super::clock::{Due, Schedule};
 use super::guard::{Guard, Mode as GuardMode};
 use crate::gait::walk::Walk;
 use crate::gait::walker::shift_duration;
@@ -23,7 +24,7 @@ use crate::msgs::{
 use ros2_client::Publisher;
 use serde::{Serialize, Serializer};
 use std::panic::{AssertUnwindSafe, catch_unwind};
-use std::sync::atomic::{AtomicBool, AtomicU8, AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicI64, AtomicU8, AtomicU64, Ordering};
 use std::sync::mpsc::{Receiver, RecvTimeoutError, SyncSender, TryRecvError};
 use std::sync::{Arc, Mutex, PoisonError};
 use std::thread::JoinHandle;
@@ -72,6 +73,8 @@ pub(crate) enum ServoCommand {
         /// Its outcome: whether the robot walks with the new gait.
         reply: SyncSender<Result<bool, String>>,
     },
+    /// A `/clock` reading, ns of simulated time (with `use_sim_time`; see [`super::clock`]).
+    Clock(i64),
 }
 
 /// What the loop reports, readable at any time from any thread.
@@ -107,6 +110,16 @@ pub(crate) struct ServoStats {
     pub(crate) fault: Mutex<String>,
     /// Set when the servo thread panicked: the panic's message.
     pub(crate) panic: Mutex<Option<String>>,
+    /// `/clock` readings taken (with `use_sim_time`).
+    pub(crate) clocks: AtomicU64,
+    /// The last `/clock` reading, ns.
+    pub(crate) clock_ns: AtomicI64,
+    /// Times the clock went back and the stream restarted.
+    pub(crate) clock_resets: AtomicU64,
+    /// The reading before the last time the clock went back, ns.
+    pub(crate) reset_from_ns: AtomicI64,
+    /// `/clock` messages that could not be read.
+    pub(crate) bad_clocks: AtomicU64,
 }
 
 impl ServoStats {
@@ -228,6 +241,8 @@ pub(crate) struct Servo {
     pub(crate) walker: Walker,
     /// Tick rate, Hz.
     pub(crate) rate_hz: f64,
+    /// Tick on the `/clock` readings sent as [`ServoCommand::Clock`], not the monotonic clock.
+    pub(crate) use_sim_time: bool,
     /// SCHED_FIFO priority to ask for (0: normal scheduling).
     pub(crate) priority: u32,
     /// Points per trajectory message.
@@ -428,6 +443,9 @@ impl Loop {
     }
 
     fn run(mut self) {
+        if self.s.use_sim_time {
+            return self.run_on_clock();
+        }
         // One mapping from the monotonic clock to ROS time, taken once: the stamps are exactly
         // periodic, whatever the wake-ups do.
         self.start = Instant::now();
@@ -459,6 +477,59 @@ impl Loop {
             self.s.stats.max_tick_ns.fetch_max(took, Ordering::Relaxed);
             k += 1;
         }
+    }
+
+    /// The loop with `use_sim_time`: wait for commands and `/clock` readings (never for a
+    /// deadline: without a clock nothing is streamed, and commands are still served at once),
+    /// and make the ticks each reading makes due ([`super::clock::Schedule`]).
+    fn run_on_clock(mut self) {
+        let mut schedule = Schedule::new(self.period_ns);
+        while let Ok(cmd) = self.s.commands.recv() {
+            let ServoCommand::Clock(ns) = cmd else {
+                self.serve(cmd, schedule.now_s());
+                continue;
+            };
+            let st = &self.s.stats;
+            st.clock_ns.store(ns, Ordering::Relaxed);
+            st.clocks.fetch_add(1, Ordering::Relaxed);
+            let (first, last) = match schedule.on_clock(ns) {
+                Due::Nothing => continue,
+                Due::Ticks {
+                    first,
+                    last,
+                    skipped,
+                } => {
+                    st.missed.fetch_add(skipped, Ordering::Relaxed);
+                    (first, last)
+                }
+                Due::Restart { from_ns, .. } => {
+                    st.reset_from_ns.store(from_ns, Ordering::Relaxed);
+                    st.clock_resets.fetch_add(1, Ordering::Relaxed);
+                    self.restart();
+                    (0, 0)
+                }
+            };
+            self.start_ns = schedule.start_ns().unwrap_or(ns);
+            for k in first..=last {
+                let began = Instant::now();
+                self.tick(k);
+                let took = began.elapsed().as_nanos() as u64;
+                self.s.stats.max_tick_ns.fetch_max(took, Ordering::Relaxed);
+            }
+        }
+    }
+
+    /// Start the stream over at the stand, as at start: the walk and any fault are forgotten
+    /// (the simulated robot was put back).
+    fn restart(&mut self) {
+        self.s.walker.reset();
+        let mut first = Setpoint::new(self.s.walker.dof());
+        if !self.s.walker.sample(0.0, &mut first) {
+            first.positions.clone_from(&self.s.walker.stand().q);
+        }
+        self.guard = Guard::new(&self.s.limits, &first.positions, 0.0);
+        self.walk_began = None;
+        self.s.stats.holding.store(false, Ordering::Relaxed);
     }
 
     fn now_s(&self) -> f64 {
@@ -526,6 +597,8 @@ impl Loop {
                 // The asker may have given up; then there is no one to tell.
                 let _ = reply.try_send((r, self.s.walker.state()));
             }
+            // Only the clock-driven loop takes readings.
+            ServoCommand::Clock(_) => {}
             ServoCommand::Change {
                 change,
                 stops_before,

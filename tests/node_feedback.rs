@@ -1,0 +1,235 @@
+//! The node with feedback from a robot (issue 12), against small peers of our own in
+//! `tests/peers/` (Cyclone DDS from PyPI, on loopback): `use_sim_time`, the lock-step with a
+//! simulator's `/clock`.
+//!
+//! Run with the peers' venv: `RE_GAIT_PYTHON=... cargo test --test node_feedback --
+//! --include-ignored`.
+
+mod common;
+
+use common::{
+    NO_GAIT, NODE_DOMAINS, Proc, TempDir, free_domain, node_command, peer, serial, with_timeout,
+};
+use serde_json::{Value, json};
+use std::fs;
+use std::time::Duration;
+
+/// The servo rate of the nodes here, Hz, and its period, ns.
+const RATE: f64 = 100.0;
+const PERIOD_NS: i64 = 10_000_000;
+
+/// A node at [`RATE`] on simulated time (`-p use_sim_time:=true`, as ROS 2 launch passes it),
+/// with the Cyclone service mapping.
+fn sim_node(dir: &TempDir) -> (Proc, u16) {
+    let params = dir.file(
+        "params.yaml",
+        &common::node_params(&format!(
+            "      servo_rate_hz: {RATE}\n      service_mapping: cyclone\n"
+        )),
+    );
+    let domain = free_domain(NODE_DOMAINS);
+    let mut cmd = node_command(domain, &params);
+    cmd.args(["--ros-args", "-p", "use_sim_time:=true"]);
+    (Proc::spawn(cmd, dir, "node"), domain)
+}
+
+/// One trajectory as `clock_drive.py` recorded it.
+struct Traj {
+    step: i64,
+    stamp: i64,
+    q: Vec<f64>,
+}
+
+/// Run `clock_drive.py` with `script`; its report and the trajectories it saw.
+fn drive(domain: u16, script: &Value, node: &Proc, dir: &TempDir) -> (Value, Vec<Traj>) {
+    let script_path = dir.file("script.json", &script.to_string());
+    let stream = dir.join("stream.jsonl");
+    let mut cmd = peer("clock_drive.py");
+    cmd.arg("--domain")
+        .arg(domain.to_string())
+        .arg("--period-ns")
+        .arg(PERIOD_NS.to_string())
+        .arg("--script")
+        .arg(&script_path)
+        .arg("--stream")
+        .arg(&stream);
+    let report = Proc::spawn(cmd, dir, "clock").json(Duration::from_secs(150), Some(node));
+    let text = fs::read_to_string(&stream).expect("stream file");
+    let trajs = text
+        .lines()
+        .map(|l| {
+            let v: Value = serde_json::from_str(l).expect("stream line");
+            Traj {
+                step: v["step"].as_i64().expect("step"),
+                stamp: v["stamp"].as_i64().expect("stamp"),
+                q: v["q"]
+                    .as_array()
+                    .expect("q")
+                    .iter()
+                    .map(|x| x.as_f64().expect("number"))
+                    .collect(),
+            }
+        })
+        .collect();
+    (report, trajs)
+}
+
+/// The `/diagnostics` statuses received during step `i`.
+fn diags(report: &Value, i: i64) -> Vec<&Value> {
+    report["diagnostics"]
+        .as_array()
+        .expect("diagnostics")
+        .iter()
+        .filter(|d| d["step"] == i)
+        .collect()
+}
+
+/// Every reading of a clock step was answered by exactly one trajectory with its stamp.
+fn lock_stepped(step: &Value) {
+    assert!(step["sent"].as_u64() > Some(0), "{step}");
+    assert_eq!(
+        step["answered"], step["sent"],
+        "unanswered readings: {step}"
+    );
+    assert_eq!(
+        step["received"], step["sent"],
+        "one trajectory per reading: {step}"
+    );
+    assert_eq!(
+        step["stray"],
+        json!([]),
+        "stamps that are no reading: {step}"
+    );
+    assert_eq!(step["duplicates"], 0, "{step}");
+}
+
+fn distance(a: &[f64], b: &[f64]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
+}
+
+#[test]
+#[ignore = "needs the peers: bash tests/run_all.sh"]
+fn on_sim_time_the_node_streams_one_trajectory_per_clock_stamped_with_it() {
+    let _one = serial();
+    with_timeout(Duration::from_secs(120), || {
+        let dir = TempDir::new("simtime");
+        let (node, domain) = sim_node(&dir);
+        let script = json!([
+            {"quiet": 2.5},
+            {"walk": true, "timeout": 5},
+            {"clock": 100, "speed": 0.5},
+            {"clock": 300, "speed": 0},
+            {"quiet": 2.5},
+        ]);
+        let (r, trajs) = drive(domain, &script, &node, &dir);
+        let steps = &r["steps"];
+        // No clock: nothing streamed, the waiting said, and /walk still answered at once (the
+        // servo thread serves commands while it waits for the clock).
+        assert!(
+            trajs.iter().all(|t| t.step != 0),
+            "streamed without a clock"
+        );
+        let waiting = diags(&r, 0);
+        assert!(!waiting.is_empty(), "no /diagnostics without a clock: {r}");
+        for d in &waiting {
+            assert_eq!(d["level"], 1, "{d}");
+            let m = d["message"].as_str().expect("message");
+            assert!(m.contains("waiting for the first /clock"), "{m}");
+            assert_eq!(d["values"]["time_source"], "sim (/clock)", "{d}");
+        }
+        let walk = &steps[1];
+        assert_eq!(walk["answered"], true, "{walk}");
+        assert_eq!(walk["response"]["message"], NO_GAIT, "{walk}");
+        assert!(walk["wall_s"].as_f64() < Some(1.0), "{walk}");
+
+        // Slower than real time (half speed), then as fast as the node answers: one trajectory
+        // per reading, stamped with it, whatever the speed.
+        let (slow, fast) = (&steps[2], &steps[3]);
+        lock_stepped(slow);
+        lock_stepped(fast);
+        assert_eq!(slow["first_ns"], 0);
+        assert_eq!(fast["first_ns"], 100 * PERIOD_NS);
+        assert!(slow["wall_s"].as_f64() >= Some(1.9), "{slow}");
+        // 3 s of simulated time in less wall time: faster than real time.
+        assert!(fast["wall_s"].as_f64() < Some(3.0), "{fast}");
+        let stamps: Vec<i64> = trajs.iter().map(|t| t.stamp).collect();
+        let want: Vec<i64> = (0..400).map(|k| k * PERIOD_NS).collect();
+        assert_eq!(stamps, want, "the stamps are the readings, in order");
+        // The diagnostics of the run are stamped on simulated time and do not warn of the
+        // rate, whatever the speed.
+        for d in diags(&r, 2).into_iter().chain(diags(&r, 3)) {
+            assert!(d["stamp"].as_i64() <= Some(400 * PERIOD_NS), "{d}");
+            let m = d["message"].as_str().expect("message");
+            assert!(!m.contains(" Hz of "), "{m}");
+        }
+        // The clock stops: the node says so.
+        let stopped = diags(&r, 4);
+        assert!(
+            stopped.iter().any(|d| d["level"] == 1
+                && d["message"]
+                    .as_str()
+                    .is_some_and(|m| m.contains("no /clock for"))),
+            "{stopped:?}"
+        );
+        assert!(!node.stderr().contains("panicked"), "{}", node.stderr());
+    });
+}
+
+#[test]
+#[ignore = "needs the peers: bash tests/run_all.sh"]
+fn a_clock_going_back_restarts_the_stream_at_the_stand() {
+    let _one = serial();
+    with_timeout(Duration::from_secs(160), || {
+        let dir = TempDir::new("simreset");
+        let (node, domain) = sim_node(&dir);
+        let script = json!([
+            {"clock": 20, "speed": 0},
+            {"optimize_gait": {"iterations": 20, "seed": 3, "apply": true}, "timeout": 90},
+            {"clock": 300, "speed": 0},
+            {"clock": 150, "speed": 0, "from_ns": 0},
+            {"quiet": 1.5},
+        ]);
+        let (r, trajs) = drive(domain, &script, &node, &dir);
+        let steps = &r["steps"];
+        assert_eq!(steps[1]["response"]["success"], true, "{}", steps[1]);
+        for i in [0, 2, 3] {
+            lock_stepped(&steps[i]);
+        }
+        let stand = trajs.first().expect("a trajectory").q.clone();
+        let walked = trajs
+            .iter()
+            .filter(|t| t.step == 2)
+            .map(|t| distance(&t.q, &stand))
+            .fold(0.0, f64::max);
+        assert!(walked > 1e-3, "it never walked: {walked}");
+        // Back at 0: the stream starts over at the stand, stamped with the new readings, and
+        // stays there.
+        let after: Vec<&Traj> = trajs.iter().filter(|t| t.step == 3).collect();
+        assert_eq!(after.first().map(|t| t.stamp), Some(0));
+        for t in &after {
+            assert!(
+                distance(&t.q, &stand) < 1e-9,
+                "at {} ns the stream is {} rad from the stand",
+                t.stamp,
+                distance(&t.q, &stand)
+            );
+        }
+        let said = diags(&r, 3).into_iter().chain(diags(&r, 4)).any(|d| {
+            d["level"] == 1
+                && d["message"]
+                    .as_str()
+                    .is_some_and(|m| m.contains("the clock went back from 3.190 s"))
+        });
+        assert!(said, "{}", r["diagnostics"]);
+        let last = r["diagnostics"]
+            .as_array()
+            .and_then(|d| d.last())
+            .expect("diagnostics");
+        assert_eq!(last["values"]["state"], "standing", "{last}");
+        assert_eq!(last["values"]["clock_resets"], "1", "{last}");
+        assert!(!node.stderr().contains("panicked"), "{}", node.stderr());
+    });
+}
