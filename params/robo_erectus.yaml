@@ -73,3 +73,10 @@ re_gait:
       servo_priority: 50         # real-time priority of the servo thread when allowed
       optimize_timeout_s: 60.0   # [0.1, 3600] /optimize_gait answers the best so far after this
       shutdown_timeout_s: 3.0    # [0.1, 30] SIGINT/SIGTERM while walking: controlled stop within this
+      imu_topic: imu             # the torso IMU (sensor_msgs/Imu); "": none, no fall detection
+      fall:
+        tilt_rad: 0.5            # [0.05, 1.5] torso tilt past which the robot has fallen
+        rate_rad_s: 3.0          # [0.1, 50] roll/pitch rate past which it has fallen
+        upright_rad: 0.15        # [0.01, tilt_rad) standing again under this: /reset is accepted
+        response: crouch         # crouch (stream a crouch, rate-limited) | limp (stop streaming)
+        crouch_drop_m: 0.06      # [0, 0.15] the crouch: the pelvis this much below the stand

@@ -235,6 +235,66 @@ pub(crate) struct Clock {
     pub(crate) clock: Time,
 }
 
+/// `geometry_msgs/msg/Quaternion`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub(crate) struct Quaternion {
+    /// Vector part.
+    pub(crate) x: f64,
+    /// Vector part.
+    pub(crate) y: f64,
+    /// Vector part.
+    pub(crate) z: f64,
+    /// Scalar part.
+    pub(crate) w: f64,
+}
+
+/// `geometry_msgs/msg/Vector3`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub(crate) struct Vector3 {
+    /// x.
+    pub(crate) x: f64,
+    /// y.
+    pub(crate) y: f64,
+    /// z.
+    pub(crate) z: f64,
+}
+
+/// `sensor_msgs/msg/Imu`: the torso IMU's reading on `/imu`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub(crate) struct Imu {
+    /// When it was measured; the sensor's frame.
+    pub(crate) header: Header,
+    /// The sensor frame's orientation in a fixed frame with z up.
+    pub(crate) orientation: Quaternion,
+    /// Row-major 3 x 3; -1 first: no orientation given.
+    pub(crate) orientation_covariance: [f64; 9],
+    /// rad/s, sensor frame.
+    pub(crate) angular_velocity: Vector3,
+    /// Row-major 3 x 3.
+    pub(crate) angular_velocity_covariance: [f64; 9],
+    /// m/s^2, sensor frame.
+    pub(crate) linear_acceleration: Vector3,
+    /// Row-major 3 x 3.
+    pub(crate) linear_acceleration_covariance: [f64; 9],
+}
+
+/// `std_srvs/srv/Trigger` request: no field; CDR carries rosidl's one placeholder byte of an
+/// empty structure.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct TriggerRequest {
+    /// Always 0.
+    pub structure_needs_at_least_one_member: u8,
+}
+
+/// `std_srvs/srv/Trigger` response.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct TriggerResponse {
+    /// It was done.
+    pub success: bool,
+    /// What happened, or why not.
+    pub message: String,
+}
+
 /// Ties a wire struct to its definition, and makes it a ros2-client message.
 macro_rules! message {
     ($ty:ty, $def:ident) => {
@@ -253,6 +313,9 @@ message!(KeyValue, KEY_VALUE);
 message!(DiagnosticStatus, DIAGNOSTIC_STATUS);
 message!(DiagnosticArray, DIAGNOSTIC_ARRAY);
 message!(Clock, CLOCK);
+message!(Quaternion, QUATERNION);
+message!(Vector3, VECTOR3);
+message!(Imu, IMU);
 
 // ros2-client makes its builtin types messages itself.
 impl RosMessage for Time {
@@ -266,6 +329,18 @@ impl Message for OptimizeGaitRequest {}
 impl Message for OptimizeGaitResponse {}
 impl Message for SetBoolRequest {}
 impl Message for SetBoolResponse {}
+impl Message for TriggerRequest {}
+impl Message for TriggerResponse {}
+
+/// `std_srvs/srv/Trigger`.
+#[derive(Clone, Copy, Debug)]
+pub struct Trigger;
+
+impl RosService for Trigger {
+    type Request = TriggerRequest;
+    type Response = TriggerResponse;
+    const DEFINITION: &'static Definition = &interface::TRIGGER;
+}
 
 /// `re_gait_msgs/srv/OptimizeGait`.
 #[derive(Clone, Copy, Debug)]
@@ -306,6 +381,8 @@ mod schema_test {
     enum Shape {
         Prim(&'static str),
         Seq(Box<Shape>),
+        /// A fixed-size array (`float64[9]`).
+        Array(usize, Box<Shape>),
         Struct(Vec<(String, Shape)>),
     }
 
@@ -329,7 +406,8 @@ mod schema_test {
     }
 
     struct ShapeSer;
-    struct SeqShape(Option<Shape>);
+    /// The element seen, and the length of a fixed array (`None`: a sequence).
+    struct SeqShape(Option<Shape>, Option<usize>);
     struct StructShape(Vec<(String, Shape)>);
 
     fn unsupported<T>(what: &str) -> Result<T, Unsupported> {
@@ -342,7 +420,7 @@ mod schema_test {
         type Ok = Shape;
         type Error = Unsupported;
         type SerializeSeq = SeqShape;
-        type SerializeTuple = Impossible<Shape, Unsupported>;
+        type SerializeTuple = SeqShape;
         type SerializeTupleStruct = Impossible<Shape, Unsupported>;
         type SerializeTupleVariant = Impossible<Shape, Unsupported>;
         type SerializeMap = Impossible<Shape, Unsupported>;
@@ -428,10 +506,10 @@ mod schema_test {
             unsupported("an enum")
         }
         fn serialize_seq(self, _: Option<usize>) -> Result<SeqShape, Unsupported> {
-            Ok(SeqShape(None))
+            Ok(SeqShape(None, None))
         }
-        fn serialize_tuple(self, _: usize) -> Result<Self::SerializeTuple, Unsupported> {
-            unsupported("a tuple (fixed array)")
+        fn serialize_tuple(self, n: usize) -> Result<Self::SerializeTuple, Unsupported> {
+            Ok(SeqShape(None, Some(n)))
         }
         fn serialize_tuple_struct(
             self,
@@ -483,7 +561,21 @@ mod schema_test {
             let elem = self
                 .0
                 .ok_or_else(|| Unsupported("empty sequence: give the sample one element".into()))?;
-            Ok(Shape::Seq(Box::new(elem)))
+            Ok(match self.1 {
+                Some(n) => Shape::Array(n, Box::new(elem)),
+                None => Shape::Seq(Box::new(elem)),
+            })
+        }
+    }
+
+    impl ser::SerializeTuple for SeqShape {
+        type Ok = Shape;
+        type Error = Unsupported;
+        fn serialize_element<T: Serialize + ?Sized>(&mut self, v: &T) -> Result<(), Unsupported> {
+            ser::SerializeSeq::serialize_element(self, v)
+        }
+        fn end(self) -> Result<Shape, Unsupported> {
+            ser::SerializeSeq::end(self)
         }
     }
 
@@ -521,10 +613,14 @@ mod schema_test {
                     declared(d.package, d.text)
                 }
             };
-            let s = if f.is_array() {
-                Shape::Seq(Box::new(elem))
-            } else {
-                elem
+            let fixed =
+                f.ty.split('[')
+                    .nth(1)
+                    .and_then(|r| r.trim_end_matches(']').parse().ok());
+            let s = match (f.is_array(), fixed) {
+                (true, Some(n)) => Shape::Array(n, Box::new(elem)),
+                (true, None) => Shape::Seq(Box::new(elem)),
+                (false, _) => elem,
             };
             out.push((f.name.to_string(), s));
         }
@@ -551,9 +647,17 @@ mod schema_test {
     }
 
     fn check<T: Serialize>(name: &str, package: &str, text: &str, sample: &T) {
+        let mut want = declared(package, text);
+        // rosidl gives an empty structure one placeholder byte, and so does its CDR.
+        if want == Shape::Struct(Vec::new()) {
+            want = Shape::Struct(vec![(
+                "structure_needs_at_least_one_member".into(),
+                Shape::Prim("uint8"),
+            )]);
+        }
         assert_eq!(
             shape_of(sample),
-            declared(package, text),
+            want,
             "the Rust struct for {package}/{name} does not match its definition"
         );
     }
@@ -619,6 +723,16 @@ mod schema_test {
         check_message(&Clock {
             clock: Time::new(1, 2),
         });
+        check_message(&Imu {
+            header: header(),
+            orientation: Quaternion::default(),
+            orientation_covariance: [0.0; 9],
+            angular_velocity: Vector3::default(),
+            angular_velocity_covariance: [0.0; 9],
+            linear_acceleration: Vector3::default(),
+            linear_acceleration_covariance: [0.0; 9],
+        });
+        check_service::<Trigger>(&TriggerRequest::default(), &TriggerResponse::default());
     }
 
     #[test]

@@ -233,3 +233,180 @@ fn a_clock_going_back_restarts_the_stream_at_the_stand() {
         assert!(!node.stderr().contains("panicked"), "{}", node.stderr());
     });
 }
+
+/// A node at [`RATE`] on the system clock, reading the IMU on `/imu` (the default).
+fn imu_node(dir: &TempDir, fall: &str) -> (Proc, u16) {
+    let params = dir.file(
+        "params.yaml",
+        &common::node_params(&format!(
+            "      servo_rate_hz: {RATE}\n      service_mapping: cyclone\n{fall}"
+        )),
+    );
+    let domain = free_domain(NODE_DOMAINS);
+    (
+        Proc::spawn(node_command(domain, &params), dir, "node"),
+        domain,
+    )
+}
+
+/// Run `imu_session.py` with `script`; its report.
+fn imu_session(domain: u16, script: &Value, node: &Proc, dir: &TempDir) -> Value {
+    let script_path = dir.file("script.json", &script.to_string());
+    let mut cmd = peer("imu_session.py");
+    cmd.arg("--domain")
+        .arg(domain.to_string())
+        .arg("--urdf")
+        .arg(common::checked_in_urdf("robo_erectus.urdf"))
+        .arg("--script")
+        .arg(&script_path);
+    Proc::spawn(cmd, dir, "imu").json(Duration::from_secs(150), Some(node))
+}
+
+/// Point 0's positions of the trajectories that arrived during step `i`.
+fn poses(report: &Value, i: i64) -> Vec<Vec<f64>> {
+    report["trajectories"]
+        .as_array()
+        .expect("trajectories")
+        .iter()
+        .filter(|t| t["step"] == i)
+        .map(|t| {
+            t["q"]
+                .as_array()
+                .expect("q")
+                .iter()
+                .map(|x| x.as_f64().expect("number"))
+                .collect()
+        })
+        .collect()
+}
+
+#[test]
+#[ignore = "needs the peers: bash tests/run_all.sh"]
+fn a_fall_stops_the_walk_crouches_and_walking_waits_for_a_reset_upright() {
+    let _one = serial();
+    with_timeout(Duration::from_secs(160), || {
+        let dir = TempDir::new("fall");
+        let (node, domain) = imu_node(&dir, "");
+        let script = json!([
+            {"record": 1.0},
+            {"optimize_gait": {"iterations": 20, "seed": 3, "apply": true}, "timeout": 90},
+            {"record": 2.0},
+            {"imu": {"tilt_rad": 0.8}},
+            {"record": 2.0},
+            {"walk": true},
+            {"reset": true},
+            {"imu": {"tilt_rad": 0.02}},
+            {"record": 0.3},
+            {"reset": true},
+            {"record": 1.5},
+            {"walk": true},
+            {"record": 2.0},
+        ]);
+        let r = imu_session(domain, &script, &node, &dir);
+        let steps = &r["steps"];
+        let answer = |i: usize| &steps[i]["response"];
+        assert_eq!(answer(1)["success"], true, "{}", steps[1]);
+        let stand = poses(&r, 0).first().expect("standing").clone();
+        let walking = poses(&r, 2);
+        assert!(
+            walking.iter().any(|q| distance(q, &stand) > 1e-3),
+            "it never walked"
+        );
+        // Detected within 200 ms of the tilted reading: the ERROR is reported at once.
+        let tilted_at = steps[3]["start"].as_f64().expect("start");
+        let error = r["diagnostics"]
+            .as_array()
+            .expect("diagnostics")
+            .iter()
+            .find(|d| {
+                d["level"] == 2
+                    && d["message"]
+                        .as_str()
+                        .is_some_and(|m| m.contains("the robot fell (torso tilt 0.800 rad"))
+            })
+            .unwrap_or_else(|| panic!("no ERROR for the fall: {}", r["diagnostics"]));
+        let after = error["arrival"].as_f64().expect("arrival") - tilted_at;
+        eprintln!(
+            "fall reported {:.0} ms after the tilted reading",
+            after * 1e3
+        );
+        assert!((0.0..0.2).contains(&after), "reported after {after} s");
+        assert_eq!(error["values"]["fallen"], "true", "{error}");
+        // The safe pose: the stream comes to rest at the crouch, lower than the stand (the
+        // knees bend more), never faster than the velocity limits allow.
+        let down = poses(&r, 4);
+        let last = down.last().expect("streamed while down");
+        let tail = &down[down.len() - 20..];
+        assert!(tail.iter().all(|q| distance(q, last) < 1e-12), "not still");
+        assert!(distance(last, &stand) > 0.05, "the crouch is the stand");
+        let share = r["max_rate_share"].as_f64().expect("max_rate_share");
+        assert!(share <= 1.0 + 1e-6, "a move at {share} of a velocity limit");
+        // Refused while down, and a reset refused until upright.
+        let walk = answer(5);
+        assert_eq!(walk["success"], false, "{walk}");
+        assert!(
+            walk["message"]
+                .as_str()
+                .is_some_and(|m| m.contains("has fallen") && m.contains("/reset")),
+            "{walk}"
+        );
+        let early = answer(6);
+        assert_eq!(early["success"], false, "{early}");
+        assert!(
+            early["message"]
+                .as_str()
+                .is_some_and(|m| m.contains("not upright")),
+            "{early}"
+        );
+        let reset = answer(9);
+        assert_eq!(reset["success"], true, "{reset}");
+        // Back at the stand, then walking again.
+        let back = poses(&r, 10);
+        assert!(
+            distance(back.last().expect("after the reset"), &stand) < 1e-9,
+            "not back at the stand"
+        );
+        let walk = answer(11);
+        assert_eq!(walk["success"], true, "{walk}");
+        assert!(
+            poses(&r, 12).iter().any(|q| distance(q, &stand) > 1e-3),
+            "it did not walk again"
+        );
+        assert!(!node.stderr().contains("panicked"), "{}", node.stderr());
+    });
+}
+
+#[test]
+#[ignore = "needs the peers: bash tests/run_all.sh"]
+fn limp_stops_the_stream_on_a_fall() {
+    let _one = serial();
+    with_timeout(Duration::from_secs(60), || {
+        let dir = TempDir::new("limp");
+        let (node, domain) = imu_node(&dir, "      fall:\n        response: limp\n");
+        let script = json!([
+            {"record": 1.0},
+            {"imu": {"tilt_rad": 0.8}},
+            {"record": 1.5},
+            {"imu": {"tilt_rad": 0.0}},
+            {"record": 0.3},
+            {"reset": true},
+            {"record": 1.0},
+        ]);
+        let r = imu_session(domain, &script, &node, &dir);
+        let trajs = r["trajectories"].as_array().expect("trajectories");
+        let tilted_at = r["steps"][1]["start"].as_f64().expect("start");
+        // Nothing arrives once the fall is seen (one tick and the messages in flight aside).
+        let late: Vec<&Value> = trajs
+            .iter()
+            .filter(|t| t["arrival"].as_f64().is_some_and(|a| a > tilted_at + 0.2))
+            .filter(|t| t["step"] == 2)
+            .collect();
+        assert!(late.is_empty(), "{} trajectories while limp", late.len());
+        assert_eq!(
+            r["steps"][5]["response"]["success"], true,
+            "{}",
+            r["steps"][5]
+        );
+        assert!(!poses(&r, 6).is_empty(), "the stream did not resume");
+    });
+}

@@ -525,6 +525,94 @@ pub struct NodeParams {
     /// the stand for a few ticks, closes the bag and exits 0; past this budget it stops streaming
     /// wherever the walk is. A second signal exits at once. Default 3, bounds [0.1, 30].
     pub shutdown_timeout_s: f64,
+    /// The torso IMU's topic (`sensor_msgs/Imu`), resolved like the node's other names; empty:
+    /// no IMU (no fall detection). Default `imu`.
+    pub imu_topic: String,
+    /// What a fall is and what the node does then.
+    pub fall: FallParams,
+}
+
+/// What the node does when the robot falls: how it tells (the IMU's tilt and tilting rate) and
+/// where it puts the joints.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FallParams {
+    /// Torso tilt past which the robot has fallen, rad. Default 0.5 (29 degrees), bounds
+    /// [0.05, 1.5].
+    pub tilt_rad: f64,
+    /// Roll and pitch rate of the torso past which it has fallen, rad/s. Default 3, bounds
+    /// [0.1, 50].
+    pub rate_rad_s: f64,
+    /// Tilt under which it stands again (`/reset` is accepted), rad. Default 0.15, bounds
+    /// [0.01, tilt_rad).
+    pub upright_rad: f64,
+    /// `crouch` or `limp`; see [`FallResponse`].
+    pub response: FallResponse,
+    /// How much lower than the stand the crouch puts the pelvis, m. Default 0.06, bounds
+    /// [0, 0.15].
+    pub crouch_drop_m: f64,
+}
+
+impl Default for FallParams {
+    fn default() -> Self {
+        FallParams {
+            tilt_rad: 0.5,
+            rate_rad_s: 3.0,
+            upright_rad: 0.15,
+            response: FallResponse::Crouch,
+            crouch_drop_m: 0.06,
+        }
+    }
+}
+
+impl FallParams {
+    /// Check every bound.
+    fn validate(&self) -> Result<(), ParamError> {
+        check("node.fall.tilt_rad", self.tilt_rad, 0.05, 1.5, "rad")?;
+        check("node.fall.rate_rad_s", self.rate_rad_s, 0.1, 50.0, "rad/s")?;
+        check("node.fall.upright_rad", self.upright_rad, 0.01, 1.5, "rad")?;
+        if self.upright_rad >= self.tilt_rad {
+            return Err(ParamError::Bound {
+                field: "node.fall.upright_rad".into(),
+                value: self.upright_rad.to_string(),
+                bound: format!(
+                    "must be below node.fall.tilt_rad = {} rad (upright again under it)",
+                    self.tilt_rad
+                ),
+            });
+        }
+        check(
+            "node.fall.crouch_drop_m",
+            self.crouch_drop_m,
+            0.0,
+            0.15,
+            "m",
+        )
+    }
+}
+
+/// Where the joints go when the robot falls.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum FallResponse {
+    /// Stream a crouch (the stand with the pelvis `crouch_drop_m` lower), reached from where the
+    /// stream was at a quarter of each joint's velocity limit through the same guard as every
+    /// setpoint, and hold it.
+    #[default]
+    Crouch,
+    /// Stop streaming. Position servos then hold the last setpoint they got (what
+    /// joint_trajectory_controller does at the end of a trajectory); they are not unpowered.
+    Limp,
+}
+
+impl FallResponse {
+    /// Its name in the params file.
+    pub fn name(self) -> &'static str {
+        match self {
+            FallResponse::Crouch => "crouch",
+            FallResponse::Limp => "limp",
+        }
+    }
 }
 
 impl Default for NodeParams {
@@ -542,6 +630,8 @@ impl Default for NodeParams {
             record_fsync: true,
             optimize_timeout_s: 60.0,
             shutdown_timeout_s: 3.0,
+            imu_topic: "imu".into(),
+            fall: FallParams::default(),
         }
     }
 }
@@ -583,7 +673,8 @@ impl NodeParams {
             0.1,
             30.0,
             "s",
-        )
+        )?;
+        self.fall.validate()
     }
 }
 
@@ -897,6 +988,51 @@ mod tests {
         ] {
             assert!(msg.contains(field) && msg.contains('['), "{msg}");
         }
+    }
+
+    #[test]
+    fn fall_bounds_name_the_field() {
+        let with = |f: fn(&mut FallParams)| {
+            let mut p = Params::default();
+            f(&mut p.node.fall);
+            p.validate().expect_err("out of range").to_string()
+        };
+        for (msg, field, bound) in [
+            (
+                with(|f| f.tilt_rad = 2.0),
+                "node.fall.tilt_rad",
+                "[0.05, 1.5]",
+            ),
+            (
+                with(|f| f.rate_rad_s = 0.0),
+                "node.fall.rate_rad_s",
+                "[0.1, 50]",
+            ),
+            (
+                with(|f| f.upright_rad = 0.6),
+                "node.fall.upright_rad",
+                "below node.fall.tilt_rad = 0.5",
+            ),
+            (
+                with(|f| f.crouch_drop_m = -0.01),
+                "node.fall.crouch_drop_m",
+                "[0, 0.15]",
+            ),
+        ] {
+            assert!(msg.contains(field) && msg.contains(bound), "{msg}");
+        }
+        let p = parse(
+            "re_gait:\n  ros__parameters:\n    node:\n      imu_topic: /torso/imu\n      \
+             fall: {response: limp, tilt_rad: 0.7}\n",
+        )
+        .expect("valid");
+        assert_eq!(p.node.fall.response, FallResponse::Limp);
+        assert_eq!(p.node.fall.tilt_rad, 0.7);
+        assert_eq!(p.node.imu_topic, "/torso/imu");
+        assert!(
+            parse("re_gait:\n  ros__parameters:\n    node:\n      fall: {response: flop}\n")
+                .is_err()
+        );
     }
 
     #[test]

@@ -251,6 +251,11 @@ pub fn run(args: NodeArgs, ros: RosArgs) -> Result<()> {
     let nominal = vec![0.0; robot.dof()];
     let stand = StandPose::compute(&robot, &roles, &nominal, all.stand.pelvis_drop_m)
         .context("standing pose")?;
+    // The safe pose of a fall: the stand with the pelvis lower.
+    let drop = all.stand.pelvis_drop_m + all.node.fall.crouch_drop_m;
+    let crouch = StandPose::compute(&robot, &roles, &nominal, drop)
+        .with_context(|| format!("the crouch (node.fall.crouch_drop_m, pelvis {drop} m down)"))?
+        .q;
     let mut walker = Walker::standing(Arc::new(robot), &roles, stand);
     walker.set_settings(all.cost);
     let ctx = walker.context().cloned().context(
@@ -279,6 +284,7 @@ pub fn run(args: NodeArgs, ros: RosArgs) -> Result<()> {
         notes,
         names: ros_names(&ros),
         use_sim_time,
+        crouch: Some(crouch),
         timing_gait,
     })?;
     Ok(())

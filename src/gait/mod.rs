@@ -6,6 +6,7 @@ pub mod context;
 pub mod error;
 pub mod evaluate;
 pub mod export;
+pub mod fall;
 pub mod footsteps;
 pub mod key_poses;
 pub mod mirror;

@@ -107,6 +107,10 @@ pub(crate) const DIAGNOSTIC_STATUS: Definition =
     standard!(Msg, "diagnostic_msgs", "DiagnosticStatus", "msg");
 pub(crate) const KEY_VALUE: Definition = standard!(Msg, "diagnostic_msgs", "KeyValue", "msg");
 pub(crate) const SET_BOOL: Definition = standard!(Srv, "std_srvs", "SetBool", "srv");
+pub(crate) const QUATERNION: Definition = standard!(Msg, "geometry_msgs", "Quaternion", "msg");
+pub(crate) const VECTOR3: Definition = standard!(Msg, "geometry_msgs", "Vector3", "msg");
+pub(crate) const IMU: Definition = standard!(Msg, "sensor_msgs", "Imu", "msg");
+pub(crate) const TRIGGER: Definition = standard!(Srv, "std_srvs", "Trigger", "srv");
 pub(crate) const CLOCK: Definition = standard!(Msg, "rosgraph_msgs", "Clock", "msg");
 pub(crate) const ZMP_STATE: Definition = own!(Msg, "ZmpState", "msg");
 pub(crate) const OPTIMIZE_GAIT: Definition = own!(Srv, "OptimizeGait", "srv");
@@ -122,12 +126,15 @@ pub(crate) const MESSAGES: &[&Definition] = &[
     &DIAGNOSTIC_STATUS,
     &KEY_VALUE,
     &CLOCK,
+    &QUATERNION,
+    &VECTOR3,
+    &IMU,
     &ZMP_STATE,
 ];
 
 /// Every service definition.
 #[cfg(test)]
-pub(crate) const SERVICES: &[&Definition] = &[&SET_BOOL, &OPTIMIZE_GAIT];
+pub(crate) const SERVICES: &[&Definition] = &[&SET_BOOL, &TRIGGER, &OPTIMIZE_GAIT];
 
 /// The primitive field types of the ROS 2 interface language.
 const PRIMITIVES: [&str; 15] = [

@@ -9,19 +9,17 @@
 //! instead of making the robot miss setpoints.
 //!
 //! [`Schedule`] is the pure part (which ticks a clock reading makes due, and when the clock went
-//! back); [`Feed`] is the thread that reads `/clock` and hands each reading to the servo loop
+//! back); [`feed`] starts the thread that reads `/clock` and hands each reading to the servo loop
 //! through its command channel, so that the loop waits on one thing only and every command is
 //! still served at once while no clock comes.
 
+use super::feed::Feed;
 use super::servo::{ServoCommand, ServoStats};
 use crate::msgs::Clock;
 use ros2_client::Subscription;
-use ros2_client::dds::rustdds::mio1::{Events, Interest, Poll, Token, Waker};
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::Ordering;
 use std::sync::mpsc::Sender;
-use std::thread::JoinHandle;
-use std::time::Duration;
 
 /// Ticks one clock reading makes at most; when more are due (the clock leapt forward) the
 /// earlier ones are skipped and counted as missed, as a late wake-up does in real time. Equal to
@@ -123,78 +121,22 @@ impl Schedule {
     }
 }
 
-const CLOCK: Token = Token(0);
-const WAKE: Token = Token(1);
-
-/// How long the feed waits for a reading before it looks at its stop flag again.
-const POLL_PERIOD: Duration = Duration::from_millis(100);
-
-/// The thread that reads `/clock` and hands each reading to the servo loop.
-pub(crate) struct Feed {
-    stop: Arc<AtomicBool>,
-    waker: Arc<Waker>,
-    handle: JoinHandle<()>,
-}
-
-impl Feed {
-    /// Read `sub` on a thread of its own, sending every reading into `to` as
-    /// [`ServoCommand::Clock`]; readings that cannot be decoded are counted in
-    /// [`ServoStats::bad_clocks`]. It ends
-    /// with [`Feed::stop`], or when the loop has gone.
-    pub(crate) fn spawn(
-        mut sub: Subscription<Clock>,
-        to: Sender<ServoCommand>,
-        stats: Arc<ServoStats>,
-    ) -> std::io::Result<Feed> {
-        let mut poll = Poll::new()?;
-        let waker = Arc::new(Waker::new(poll.registry(), WAKE)?);
-        poll.registry()
-            .register(&mut sub, CLOCK, Interest::READABLE)?;
-        let stop = Arc::new(AtomicBool::new(false));
-        let stopped = Arc::clone(&stop);
-        let handle = std::thread::Builder::new()
-            .name("re_gait clock".into())
-            .spawn(move || {
-                let mut events = Events::with_capacity(4);
-                while !stopped.load(Ordering::SeqCst) {
-                    // An interrupted or failed poll is retried; the timeout bounds the wait.
-                    let _ = poll.poll(&mut events, Some(POLL_PERIOD));
-                    if !forward(&sub, &to, &stats) {
-                        return;
-                    }
-                }
-            })?;
-        Ok(Feed {
-            stop,
-            waker,
-            handle,
-        })
-    }
-
-    /// End the thread and wait for it (within one poll period).
-    pub(crate) fn stop(self) {
-        self.stop.store(true, Ordering::SeqCst);
-        let _ = self.waker.wake();
-        let _ = self.handle.join();
-    }
-}
-
-/// Send every reading waiting at `sub`; false when the loop has gone.
-fn forward(sub: &Subscription<Clock>, to: &Sender<ServoCommand>, stats: &ServoStats) -> bool {
-    loop {
-        match sub.take() {
-            Ok(Some((c, _))) => {
-                if to.send(ServoCommand::Clock(c.clock.to_nanos())).is_err() {
-                    return false;
-                }
-            }
-            Ok(None) => return true,
-            Err(_) => {
-                stats.bad_clocks.fetch_add(1, Ordering::Relaxed);
-                return true;
-            }
-        }
-    }
+/// Read `/clock` on a thread of its own ([`Feed`]), sending every reading into `to` as
+/// [`ServoCommand::Clock`]; readings that cannot be decoded are counted in
+/// [`ServoStats::bad_clocks`]. It ends with [`Feed::stop`], or when the loop has gone.
+pub(crate) fn feed(
+    sub: Subscription<Clock>,
+    to: Sender<ServoCommand>,
+    stats: Arc<ServoStats>,
+) -> std::io::Result<Feed> {
+    Feed::spawn(
+        "re_gait clock",
+        sub,
+        move |c: Clock| to.send(ServoCommand::Clock(c.clock.to_nanos())).is_ok(),
+        move || {
+            stats.bad_clocks.fetch_add(1, Ordering::Relaxed);
+        },
+    )
 }
 
 #[cfg(test)]

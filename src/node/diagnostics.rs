@@ -38,6 +38,42 @@ pub(crate) struct Snapshot {
     pub(crate) faults: Faults,
     /// The `/clock` readings so far (with `use_sim_time`).
     pub(crate) clock: ClockCounts,
+    /// Falls and the IMU.
+    pub(crate) fall: FallCounts,
+}
+
+/// What the servo loop counted of the IMU and of falls at one moment.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub(crate) struct FallCounts {
+    /// IMU readings received.
+    pub(crate) imu_readings: u64,
+    /// IMU messages that could not be read.
+    pub(crate) bad_imu: u64,
+    /// Falls detected.
+    pub(crate) falls: u64,
+    /// Down now.
+    pub(crate) fallen: bool,
+    /// The last fall's cause.
+    pub(crate) cause: String,
+    /// The last tilt, rad (NaN: no reading).
+    pub(crate) tilt_rad: f64,
+}
+
+impl FallCounts {
+    fn take(stats: &ServoStats) -> FallCounts {
+        FallCounts {
+            imu_readings: stats.imu_readings.load(Ordering::Relaxed),
+            bad_imu: stats.bad_imu.load(Ordering::Relaxed),
+            falls: stats.falls.load(Ordering::Relaxed),
+            fallen: stats.fallen.load(Ordering::Relaxed),
+            cause: stats
+                .fall_cause
+                .lock()
+                .map(|c| c.clone())
+                .unwrap_or_default(),
+            tilt_rad: f64::from_bits(stats.tilt_bits.load(Ordering::Relaxed)),
+        }
+    }
 }
 
 /// What the servo loop counted of `/clock` at one moment.
@@ -112,6 +148,7 @@ impl Snapshot {
             state: stats.state(),
             faults: Faults::take(stats),
             clock: ClockCounts::take(stats),
+            fall: FallCounts::take(stats),
         }
     }
 }
@@ -146,6 +183,8 @@ pub(crate) fn achieved_rate_hz(prev: &Snapshot, now: &Snapshot) -> f64 {
 /// The status for the window from `prev` to `now`.
 pub(crate) fn status(prev: &Snapshot, now: &Snapshot, ctx: &Context) -> DiagnosticStatus {
     let rate = achieved_rate_hz(prev, now);
+    // A status sent early (at a fall) covers too short a window to judge the rate by.
+    let short = now.at.saturating_duration_since(prev.at).as_secs_f64() < 0.5;
     let missed_now = now.missed.saturating_sub(prev.missed);
     let failed_now = now.publish_failures.saturating_sub(prev.publish_failures);
     let mut problems: Vec<String> = Vec::new();
@@ -162,7 +201,13 @@ pub(crate) fn status(prev: &Snapshot, now: &Snapshot, ctx: &Context) -> Diagnost
         level = DiagnosticStatus::ERROR;
         problems.push(format!("the servo thread panicked ({p}); the node exits"));
     }
-    if f.holding {
+    if now.fall.fallen {
+        level = DiagnosticStatus::ERROR;
+        problems.push(format!(
+            "the robot fell ({}): /walk is refused until it stands and /reset is called",
+            now.fall.cause
+        ));
+    } else if f.holding {
         level = DiagnosticStatus::ERROR;
         problems.push(f.last.clone());
     }
@@ -191,7 +236,7 @@ pub(crate) fn status(prev: &Snapshot, now: &Snapshot, ctx: &Context) -> Diagnost
     if ctx.sim_time {
         // The rate follows the simulation, whatever its speed.
         clock_problems(prev, now).into_iter().for_each(&mut warn);
-    } else if (rate - ctx.rate_hz).abs() > 0.01 * ctx.rate_hz {
+    } else if (rate - ctx.rate_hz).abs() > 0.01 * ctx.rate_hz && !now.fall.fallen && !short {
         warn(format!("rate {rate:.1} Hz of {:.1} Hz", ctx.rate_hz));
     }
     if now.margin_m < 0.0 {
@@ -235,6 +280,20 @@ pub(crate) fn status(prev: &Snapshot, now: &Snapshot, ctx: &Context) -> Diagnost
         ),
     ];
     values.extend(clock_values(prev, now, ctx));
+    let fl = &now.fall;
+    values.extend([
+        kv("fallen", fl.fallen.to_string()),
+        kv("falls", fl.falls.to_string()),
+        kv("imu_readings", fl.imu_readings.to_string()),
+        kv(
+            "torso_tilt_rad",
+            if fl.tilt_rad.is_finite() {
+                format!("{:.4}", fl.tilt_rad)
+            } else {
+                "none".into()
+            },
+        ),
+    ]);
     DiagnosticStatus {
         level,
         name: "re_gait: servo".into(),
@@ -368,6 +427,7 @@ mod tests {
             state: WalkState::Standing,
             faults: Faults::default(),
             clock: ClockCounts::default(),
+            fall: FallCounts::default(),
         }
     }
 

@@ -123,6 +123,12 @@ impl Guard {
         }
     }
 
+    /// Move back to the walker's setpoints from where the stream is, as after a hold (the
+    /// robot stood up again after a fall).
+    pub(crate) fn start_return(&mut self) {
+        self.mode = Mode::Return;
+    }
+
     /// Fill `points` with the held position, still, due from `t0`.
     pub(crate) fn fill_hold(&mut self, points: &mut [JointTrajectoryPoint], t0: f64) {
         for p in points.iter_mut() {

@@ -15,6 +15,8 @@
 mod clock;
 pub mod config;
 pub(crate) mod diagnostics;
+mod fall;
+mod feed;
 mod guard;
 mod recording;
 pub(crate) mod services;
@@ -26,11 +28,12 @@ pub use servo::WalkerChange;
 
 use crate::app::params::StreamReliability;
 use crate::exec;
+use crate::gait::fall::FallLimits;
 use crate::gait::{GaitPlan, WalkState, Walker};
 use crate::msgs::{
-    Clock, DiagnosticArray, JointTrajectory, OptimizeGait, OptimizeGaitRequest,
+    Clock, DiagnosticArray, Imu, JointTrajectory, OptimizeGait, OptimizeGaitRequest,
     OptimizeGaitResponse, RosMessage, RosService, SetBool, SetBoolRequest, SetBoolResponse, Time,
-    ZmpState,
+    Trigger, TriggerRequest, TriggerResponse, ZmpState,
 };
 use ros2_client::dds::rustdds::mio1::{Events, Interest, Poll, Token, Waker};
 use ros2_client::log::LogLevel;
@@ -55,6 +58,7 @@ const MALFORMED_PER_WAKE: u32 = 100;
 const WALK: Token = Token(1);
 const OPTIMIZE: Token = Token(2);
 const WAKE: Token = Token(3);
+const RESET: Token = Token(4);
 
 /// Why the node could not run.
 #[derive(Debug, thiserror::Error)]
@@ -250,6 +254,9 @@ pub struct NodeSetup {
     pub names: RosNames,
     /// Tick on `/clock` (the `use_sim_time` parameter).
     pub use_sim_time: bool,
+    /// The safe crouch a fall streams (`node.fall.response: crouch`), in URDF joint order;
+    /// `None`: the stand.
+    pub crouch: Option<Vec<f64>>,
     /// A gait like the ones the node will stream (e.g. the optimiser's starting one), to time a
     /// walking tick before the stream starts; `None`: no check.
     pub timing_gait: Option<Arc<GaitPlan>>,
@@ -349,6 +356,29 @@ fn log_reliability(log: &Log, choice: StreamReliability, rate: f64) {
 
 /// Keep-last depth of the streams' writers.
 pub(crate) const STREAM_DEPTH: usize = 10;
+
+/// A sensor reader on `topic` (resolved like every name): best-effort (the ROS 2 sensor-data
+/// convention, which matches any writer), keep-last 10, volatile.
+fn sensor_subscription<M: RosMessage + serde::de::DeserializeOwned + 'static>(
+    node: &mut Node,
+    names: &RosNames,
+    topic: &str,
+) -> Result<ros2_client::Subscription<M>, NodeError> {
+    let qos = QosProfile::subscription_default()
+        .reliability_best_effort()
+        .durability(Durability::Volatile)
+        .history(History::KeepLast { depth: 10 });
+    let ty = M::DEFINITION;
+    let t = node
+        .create_topic(
+            &names.name(topic)?,
+            MessageTypeName::new(ty.package, ty.name),
+            &qos,
+        )
+        .map_err(dds("a topic"))?;
+    node.create_subscription::<M>(&t, Some(qos))
+        .map_err(dds("a subscription"))
+}
 
 /// Keep-last depth of the `/clock` reader: a burst of readings waits for the feed.
 const CLOCK_DEPTH: usize = 100;
@@ -471,6 +501,11 @@ pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
     };
     let mut walk_srv = server::<SetBool>(&mut node, names, "walk", setup.mapping)?;
     let mut opt_srv = server::<OptimizeGait>(&mut node, names, "optimize_gait", setup.mapping)?;
+    let mut reset_srv = server::<Trigger>(&mut node, names, "reset", setup.mapping)?;
+    let imu_sub = match setup.params.imu_topic.as_str() {
+        "" => None,
+        topic => Some(sensor_subscription::<Imu>(&mut node, names, topic)?),
+    };
     let spinner = node.spinner().map_err(dds("the spinner"))?;
     std::thread::Builder::new()
         .name("re_gait spinner".into())
@@ -488,10 +523,17 @@ pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
         .map_err(dds("polling /walk"))?;
     reg.register(&mut opt_srv, OPTIMIZE, Interest::READABLE)
         .map_err(dds("polling /optimize_gait"))?;
+    reg.register(&mut reset_srv, RESET, Interest::READABLE)
+        .map_err(dds("polling /reset"))?;
     let mut worker = services::Worker::spawn(setup.optimiser, Arc::clone(&waker))
         .map_err(dds("the optimiser thread"))?;
 
     let robot = Arc::clone(setup.walker.robot());
+    let crouch = setup
+        .crouch
+        .clone()
+        .unwrap_or_else(|| setup.walker.stand().q.clone());
+    let imu_slot = Arc::new(fall::ImuSlot::default());
     let (recorder, servo_tap, diag_tap) = recording::start(&setup.params, reliable)?;
     let (commands, command_rx) = mpsc::channel();
     let stats = Arc::new(ServoStats::default());
@@ -509,6 +551,22 @@ pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
         commands: command_rx,
         record: servo_tap,
         inject,
+        fall: fall::FallWatch::new(
+            FallLimits {
+                tilt_rad: setup.params.fall.tilt_rad,
+                rate_rad_s: setup.params.fall.rate_rad_s,
+                upright_rad: setup.params.fall.upright_rad,
+            },
+            setup.params.fall.response,
+            crouch,
+            imu_sub.as_ref().map(|_| Arc::clone(&imu_slot)),
+        ),
+        on_fall: {
+            let w = Arc::clone(&waker);
+            Box::new(move || {
+                let _ = w.wake();
+            })
+        },
         // The node's thread learns at once that the loop has ended (it polls for the panic).
         on_exit: Box::new(move |_| {
             let _ = waker.wake();
@@ -517,9 +575,15 @@ pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
     .spawn()
     .map_err(dds("the servo thread"))?;
     let (servo, realtime) = servo;
+    let imu_feed = match imu_sub {
+        Some(sub) => {
+            Some(fall::feed(sub, imu_slot, Arc::clone(&stats)).map_err(dds("the IMU thread"))?)
+        }
+        None => None,
+    };
     let clock_feed = match clock_sub {
         Some(sub) => Some(
-            clock::Feed::spawn(sub, commands.clone(), Arc::clone(&stats))
+            clock::feed(sub, commands.clone(), Arc::clone(&stats))
                 .map_err(dds("the clock thread"))?,
         ),
         None => None,
@@ -569,6 +633,8 @@ pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
 
     let mut shell = Shell {
         walk_srv,
+        reset_srv,
+        falls_seen: 0,
         opt_srv,
         diag,
         commands,
@@ -605,13 +671,15 @@ pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
         for ev in events.iter() {
             match ev.token() {
                 WALK => shell.serve_walk(),
+                RESET => shell.serve_reset(),
                 OPTIMIZE => shell.serve_optimize(&mut worker),
                 _ => {}
             }
         }
         shell.finish_optimisations(&mut worker);
         let now = Instant::now();
-        if now >= next_diag {
+        // A fall is reported at once, not at the next period.
+        if now >= next_diag || shell.new_fall() {
             shell.publish_diagnostics(worker.busy());
             next_diag = (next_diag + period).max(now);
         }
@@ -644,6 +712,9 @@ pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
     if let Some(f) = clock_feed {
         f.stop();
     }
+    if let Some(f) = imu_feed {
+        f.stop();
+    }
     drop(commands);
     drop(record);
     // The loop sees the closed channel at once; it ends within one tick.
@@ -671,6 +742,9 @@ pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
 /// The node-thread side: servers, diagnostics, and the line to the servo loop.
 struct Shell {
     walk_srv: Server<SetBoolRequest, SetBoolResponse>,
+    reset_srv: Server<TriggerRequest, TriggerResponse>,
+    /// Falls reported so far.
+    falls_seen: u64,
     opt_srv: Server<OptimizeGaitRequest, OptimizeGaitResponse>,
     diag: Publisher<DiagnosticArray>,
     commands: Sender<ServoCommand>,
@@ -766,6 +840,47 @@ impl Shell {
                     .warn(&format!("/walk: cannot send the answer: {e}"));
             }
         }
+    }
+
+    fn serve_reset(&mut self) {
+        let mut malformed = 0;
+        while let Some((id, _)) = next_request(
+            &self.log,
+            "/reset",
+            || self.reset_srv.receive_request(),
+            &mut malformed,
+        ) {
+            let resp = fall::reset(&self.commands);
+            self.log.info(&format!(
+                "/reset: {} ({})",
+                if resp.success { "accepted" } else { "refused" },
+                resp.message
+            ));
+            if let Err(e) = self.reset_srv.send_response(id, resp) {
+                self.log
+                    .warn(&format!("/reset: cannot send the answer: {e}"));
+            }
+        }
+    }
+
+    /// Whether the servo loop detected a fall since the last call; logs it as an ERROR.
+    fn new_fall(&mut self) -> bool {
+        let falls = self.stats.falls.load(Ordering::Relaxed);
+        if falls == self.falls_seen {
+            return false;
+        }
+        self.falls_seen = falls;
+        let cause = self
+            .stats
+            .fall_cause
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .clone();
+        self.log.error(&format!(
+            "the robot fell ({cause}): walking stopped; /walk is refused until it stands and \
+             /reset is called"
+        ));
+        true
     }
 
     fn serve_optimize(&mut self, worker: &mut services::Worker) {

@@ -22,7 +22,7 @@ use std::time::{Duration, Instant};
 
 /// How long a service waits for the servo loop to take a command (it takes them between ticks,
 /// within microseconds unless a tick is running). The loop drops a command it reaches later.
-const SERVO_ANSWER_TIMEOUT: Duration = Duration::from_millis(500);
+pub(crate) const SERVO_ANSWER_TIMEOUT: Duration = Duration::from_millis(500);
 
 /// How much longer than the command's deadline the asker waits for the answer: the loop checks
 /// the deadline before it starts a command, and a gait change takes a few milliseconds.
@@ -312,7 +312,7 @@ pub(crate) fn walk(servo: &Sender<ServoCommand>, on: bool) -> SetBoolResponse {
 
 /// The loop's answer to a command given `deadline`. Past it (and a grace for the command under
 /// way) the loop will not start the command any more, so "did not answer" means not carried out.
-fn wait_servo<T>(answer: &Receiver<T>, deadline: Instant) -> Result<T, String> {
+pub(crate) fn wait_servo<T>(answer: &Receiver<T>, deadline: Instant) -> Result<T, String> {
     let wait = (deadline + SERVO_ANSWER_GRACE).saturating_duration_since(Instant::now());
     answer.recv_timeout(wait).map_err(|_| {
         format!(

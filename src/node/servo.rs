@@ -73,6 +73,13 @@ pub(crate) enum ServoCommand {
         /// Its outcome: whether the robot walks with the new gait.
         reply: SyncSender<Result<bool, String>>,
     },
+    /// `/reset`: leave the fallen state if the robot stands again.
+    Reset {
+        /// Carry it out only before this.
+        deadline: Instant,
+        /// What follows, or why not.
+        reply: SyncSender<Result<String, String>>,
+    },
     /// A `/clock` reading, ns of simulated time (with `use_sim_time`; see [`super::clock`]).
     Clock(i64),
 }
@@ -120,6 +127,18 @@ pub(crate) struct ServoStats {
     pub(crate) reset_from_ns: AtomicI64,
     /// `/clock` messages that could not be read.
     pub(crate) bad_clocks: AtomicU64,
+    /// IMU readings received.
+    pub(crate) imu_readings: AtomicU64,
+    /// IMU messages that could not be read.
+    pub(crate) bad_imu: AtomicU64,
+    /// Falls detected.
+    pub(crate) falls: AtomicU64,
+    /// The robot is down (fallen, not yet reset).
+    pub(crate) fallen: AtomicBool,
+    /// The last fall's cause, in words.
+    pub(crate) fall_cause: Mutex<String>,
+    /// The torso's tilt at the last tick, rad (f64 bits; NaN without an IMU reading).
+    pub(crate) tilt_bits: AtomicU64,
 }
 
 impl ServoStats {
@@ -264,6 +283,11 @@ pub(crate) struct Servo {
     pub(crate) record: Option<crate::bag::Tap>,
     /// Faults to make happen (tests only).
     pub(crate) inject: Injection,
+    /// Falls: the IMU's slot, the thresholds and the safe pose.
+    pub(crate) fall: super::fall::FallWatch,
+    /// Called on the servo thread when a fall is detected (wakes the node's thread, which
+    /// reports it at once).
+    pub(crate) on_fall: Box<dyn Fn() + Send>,
     /// Called once when the thread ends: with the panic's message if it panicked.
     pub(crate) on_exit: Box<dyn FnOnce(Option<String>) + Send>,
 }
@@ -529,7 +553,9 @@ impl Loop {
         }
         self.guard = Guard::new(&self.s.limits, &first.positions, 0.0);
         self.walk_began = None;
+        self.s.fall.forget();
         self.s.stats.holding.store(false, Ordering::Relaxed);
+        self.s.stats.fallen.store(false, Ordering::Relaxed);
     }
 
     fn now_s(&self) -> f64 {
@@ -576,14 +602,18 @@ impl Loop {
         let held = self.guard.mode() != GuardMode::Pass;
         let stats = &self.s.stats;
         match cmd {
-            ServoCommand::Walk { deadline, .. } | ServoCommand::Change { deadline, .. }
+            ServoCommand::Walk { deadline, .. }
+            | ServoCommand::Change { deadline, .. }
+            | ServoCommand::Reset { deadline, .. }
                 if Instant::now() > deadline =>
             {
                 // Its asker has been told it timed out: carrying it out now would surprise them.
                 stats.expired.fetch_add(1, Ordering::Relaxed);
             }
             ServoCommand::Walk { walk, reply, .. } => {
-                let r = if walk && held {
+                let r = if let (true, Some(why)) = (walk, self.s.fall.refusal()) {
+                    Err(why)
+                } else if walk && held {
                     Err(HELD.to_string())
                 } else {
                     self.s
@@ -599,13 +629,26 @@ impl Loop {
             }
             // Only the clock-driven loop takes readings.
             ServoCommand::Clock(_) => {}
+            ServoCommand::Reset { reply, .. } => {
+                let was = self.s.fall.fallen().is_some();
+                let r = self.s.fall.reset();
+                if was && r.is_ok() {
+                    // Back to the stand from the safe pose, through the guard.
+                    self.guard.start_return();
+                    stats.holding.store(true, Ordering::Relaxed);
+                    stats.fallen.store(false, Ordering::Relaxed);
+                }
+                let _ = reply.try_send(r);
+            }
             ServoCommand::Change {
                 change,
                 stops_before,
                 reply,
                 ..
             } => {
-                let r = if held {
+                let r = if let Some(why) = self.s.fall.refusal() {
+                    Err(why)
+                } else if held {
                     Err(HELD.to_string())
                 } else {
                     let walk = stats.stops.load(Ordering::Relaxed) == stops_before;
@@ -656,6 +699,20 @@ impl Loop {
             self.s.inject.freeze_at = None;
             std::thread::sleep(Duration::from_secs(2));
         }
+        if let Some(cause) = self.s.fall.check() {
+            self.s.walker.halt();
+            let st = &self.s.stats;
+            st.falls.fetch_add(1, Ordering::Relaxed);
+            st.fallen.store(true, Ordering::Relaxed);
+            if let Ok(mut c) = st.fall_cause.try_lock() {
+                *c = cause.to_string();
+            }
+            (self.s.on_fall)();
+        }
+        self.s
+            .stats
+            .tilt_bits
+            .store(self.s.fall.tilt_rad().to_bits(), Ordering::Relaxed);
         let ik = self.injected(self.s.inject.ik_at, t);
         let jump = self.injected(self.s.inject.jump_at, t);
         let stamp = self.stamp(k);
@@ -673,7 +730,21 @@ impl Loop {
         let t0 = t + self.period_s;
         let mut clamped = 0;
         let mode = self.guard.mode();
-        if mode == GuardMode::Pass {
+        let down = self.s.fall.fallen().is_some();
+        if down {
+            let Some(pose) = self.s.fall.safe_pose() else {
+                // Limp: nothing is streamed; the servos hold their last setpoint.
+                self.s
+                    .stats
+                    .state
+                    .store(state_code(walker.state()), Ordering::Relaxed);
+                return;
+            };
+            for p in traj.points.iter_mut() {
+                p.positions.copy_from_slice(pose);
+            }
+            self.guard.fill_return(&mut traj.points, t0, self.period_s);
+        } else if mode == GuardMode::Pass {
             let mut trouble = (!sampled).then(|| format!("no setpoint at {t:.3} s"));
             for (k, point) in traj.points.iter_mut().enumerate() {
                 if trouble.is_some() {
