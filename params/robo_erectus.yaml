@@ -74,6 +74,9 @@ re_gait:
       optimize_timeout_s: 60.0   # [0.1, 3600] /optimize_gait answers the best so far after this
       shutdown_timeout_s: 3.0    # [0.1, 30] SIGINT/SIGTERM while walking: controlled stop within this
       imu_topic: imu             # the torso IMU (sensor_msgs/Imu); "": none, no fall detection
+      imu_timeout_s: 0.1         # [0.005, 10] no reading this long: the IMU stopped, open loop
+      imu_max_rate_rad_s: 20.0   # [1, 1000] orientation turning faster between readings: a jump, open loop
+      imu_recover_s: 1.0         # [0, 60] trusted readings this long after a fault: closed loop again
       fall:
         tilt_rad: 0.5            # [0.05, 1.5] torso tilt past which the robot has fallen
         rate_rad_s: 3.0          # [0.1, 50] roll/pitch rate past which it has fallen

@@ -291,12 +291,12 @@ fn a_fall_stops_the_walk_crouches_and_walking_waits_for_a_reset_upright() {
             {"record": 1.0},
             {"optimize_gait": {"iterations": 20, "seed": 3, "apply": true}, "timeout": 90},
             {"record": 2.0},
-            {"imu": {"tilt_rad": 0.8}},
+            {"imu": {"tilt_rad": 0.8, "over_s": 0.3, "mark_above": 0.5}},
             {"record": 2.0},
             {"walk": true},
             {"reset": true},
-            {"imu": {"tilt_rad": 0.02}},
-            {"record": 0.3},
+            {"imu": {"tilt_rad": 0.02, "over_s": 0.5}},
+            {"record": 0.8},
             {"reset": true},
             {"record": 1.5},
             {"walk": true},
@@ -312,8 +312,9 @@ fn a_fall_stops_the_walk_crouches_and_walking_waits_for_a_reset_upright() {
             walking.iter().any(|q| distance(q, &stand) > 1e-3),
             "it never walked"
         );
-        // Detected within 200 ms of the tilted reading: the ERROR is reported at once.
-        let tilted_at = steps[3]["start"].as_f64().expect("start");
+        // Detected within 200 ms of the first reading past node.fall.tilt_rad (0.5 rad): the
+        // ERROR is reported at once.
+        let tilted_at = steps[3]["crossed"].as_f64().expect("crossed");
         let error = r["diagnostics"]
             .as_array()
             .expect("diagnostics")
@@ -322,12 +323,12 @@ fn a_fall_stops_the_walk_crouches_and_walking_waits_for_a_reset_upright() {
                 d["level"] == 2
                     && d["message"]
                         .as_str()
-                        .is_some_and(|m| m.contains("the robot fell (torso tilt 0.800 rad"))
+                        .is_some_and(|m| m.contains("the robot fell (torso tilt 0.5"))
             })
             .unwrap_or_else(|| panic!("no ERROR for the fall: {}", r["diagnostics"]));
         let after = error["arrival"].as_f64().expect("arrival") - tilted_at;
         eprintln!(
-            "fall reported {:.0} ms after the tilted reading",
+            "fall reported {:.0} ms after the first reading past the threshold",
             after * 1e3
         );
         assert!((0.0..0.2).contains(&after), "reported after {after} s");
@@ -385,16 +386,16 @@ fn limp_stops_the_stream_on_a_fall() {
         let (node, domain) = imu_node(&dir, "      fall:\n        response: limp\n");
         let script = json!([
             {"record": 1.0},
-            {"imu": {"tilt_rad": 0.8}},
+            {"imu": {"tilt_rad": 0.8, "over_s": 0.3, "mark_above": 0.5}},
             {"record": 1.5},
-            {"imu": {"tilt_rad": 0.0}},
-            {"record": 0.3},
+            {"imu": {"tilt_rad": 0.0, "over_s": 0.3}},
+            {"record": 0.6},
             {"reset": true},
             {"record": 1.0},
         ]);
         let r = imu_session(domain, &script, &node, &dir);
         let trajs = r["trajectories"].as_array().expect("trajectories");
-        let tilted_at = r["steps"][1]["start"].as_f64().expect("start");
+        let tilted_at = r["steps"][1]["crossed"].as_f64().expect("crossed");
         // Nothing arrives once the fall is seen (one tick and the messages in flight aside).
         let late: Vec<&Value> = trajs
             .iter()
@@ -408,5 +409,100 @@ fn limp_stops_the_stream_on_a_fall() {
             r["steps"][5]
         );
         assert!(!poses(&r, 6).is_empty(), "the stream did not resume");
+    });
+}
+
+/// The `/diagnostics` statuses received during steps `from..=to` of an `imu_session.py` run.
+fn diags_during(report: &Value, from: i64, to: i64) -> Vec<&Value> {
+    report["diagnostics"]
+        .as_array()
+        .expect("diagnostics")
+        .iter()
+        .filter(|d| d["step"].as_i64().is_some_and(|s| (from..=to).contains(&s)))
+        .collect()
+}
+
+#[test]
+#[ignore = "needs the peers: bash tests/run_all.sh"]
+fn imu_faults_fall_back_to_open_loop_with_a_warning_and_no_jump() {
+    let _one = serial();
+    with_timeout(Duration::from_secs(160), || {
+        let dir = TempDir::new("imufaults");
+        let (node, domain) = imu_node(&dir, "");
+        let script = json!([
+            {"optimize_gait": {"iterations": 20, "seed": 3, "apply": true}, "timeout": 90},
+            {"record": 1.5},
+            // 2: a spike of 0.8 rad for 0.3 s, stepped in one reading (80 rad/s) and out: a
+            // jump, not a fall.
+            {"imu": {"tilt_rad": 0.8}},
+            {"record": 0.3},
+            {"imu": {"tilt_rad": 0.0}},
+            {"record": 2.5},
+            // 6: NaN.
+            {"imu": {"nan": true}},
+            {"record": 1.5},
+            {"imu": {"tilt_rad": 0.0}},
+            {"record": 2.5},
+            // 10: silence.
+            {"imu": {"stop": true}},
+            {"record": 1.5},
+            {"imu": {"tilt_rad": 0.0}},
+            {"record": 2.5},
+        ]);
+        let r = imu_session(domain, &script, &node, &dir);
+        assert_eq!(
+            r["steps"][0]["response"]["success"], true,
+            "{}",
+            r["steps"][0]
+        );
+        let closed = |d: &&Value| d["values"]["loop"] == "closed";
+        let before = diags_during(&r, 1, 1);
+        assert!(
+            !before.is_empty() && before.iter().all(closed),
+            "{before:?}"
+        );
+        for (fault, said) in [
+            (3, "the IMU's orientation jumped 0.800 rad"),
+            (7, "the IMU reported NaN"),
+            (11, "the IMU stopped"),
+        ] {
+            // From the fault to the end of the recovery (a status a second): `open loop: ...`
+            // while it lasts, or, in the window it ended in, `the IMU's readings went wrong
+            // (...) and are trusted again`.
+            let during = diags_during(&r, fault, fault + 2);
+            let warned = during.iter().any(|d| {
+                d["level"] == 1 && d["message"].as_str().is_some_and(|m| m.contains(said))
+            });
+            assert!(warned, "step {fault}: no WARN `{said}`: {during:?}");
+            // On /rosout (the node's log, which the terminal copies) too.
+            assert!(
+                node.stderr().contains(&format!("open loop: {said}")),
+                "not logged: {said}"
+            );
+            // Trusted readings close the loop again.
+            let after = diags_during(&r, fault + 2, fault + 2);
+            assert!(
+                after.last().is_some_and(closed),
+                "step {}: {after:?}",
+                fault + 2
+            );
+        }
+        // No fault was taken for a fall, the walk went on throughout, and the setpoints never
+        // jumped: no ERROR, no guard trip, every move within the velocity limits.
+        let all = diags_during(&r, 1, 13);
+        assert!(all.iter().all(|d| d["level"] != 2), "an ERROR: {all:?}");
+        assert!(
+            all.iter().all(|d| d["values"]["state"] == "walking"
+                && d["values"]["falls"] == "0"
+                && d["values"]["guard_trips"] == "0"),
+            "{all:?}"
+        );
+        let share = r["max_rate_share"].as_f64().expect("max_rate_share");
+        assert!(share <= 1.0 + 1e-6, "a move at {share} of a velocity limit");
+        let last = poses(&r, 13);
+        assert!(
+            last.windows(2).any(|w| distance(&w[0], &w[1]) > 1e-6),
+            "not walking at the end"
+        );
     });
 }

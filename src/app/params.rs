@@ -528,6 +528,16 @@ pub struct NodeParams {
     /// The torso IMU's topic (`sensor_msgs/Imu`), resolved like the node's other names; empty:
     /// no IMU (no fall detection). Default `imu`.
     pub imu_topic: String,
+    /// No IMU reading for longer than this is a stopped IMU: the node falls back to open
+    /// loop, s. Default 0.1, bounds [0.005, 10].
+    pub imu_timeout_s: f64,
+    /// An IMU orientation that turns faster than this between two readings (by their stamps)
+    /// is a jump, not a motion: the node falls back to open loop, rad/s. Default 20, bounds
+    /// [1, 1000].
+    pub imu_max_rate_rad_s: f64,
+    /// Trusted IMU readings for this long after a fault close the loop again, s. Default 1,
+    /// bounds [0, 60].
+    pub imu_recover_s: f64,
     /// What a fall is and what the node does then.
     pub fall: FallParams,
 }
@@ -631,6 +641,9 @@ impl Default for NodeParams {
             optimize_timeout_s: 60.0,
             shutdown_timeout_s: 3.0,
             imu_topic: "imu".into(),
+            imu_timeout_s: 0.1,
+            imu_max_rate_rad_s: 20.0,
+            imu_recover_s: 1.0,
             fall: FallParams::default(),
         }
     }
@@ -674,6 +687,15 @@ impl NodeParams {
             30.0,
             "s",
         )?;
+        check("node.imu_timeout_s", self.imu_timeout_s, 0.005, 10.0, "s")?;
+        check(
+            "node.imu_max_rate_rad_s",
+            self.imu_max_rate_rad_s,
+            1.0,
+            1000.0,
+            "rad/s",
+        )?;
+        check("node.imu_recover_s", self.imu_recover_s, 0.0, 60.0, "s")?;
         self.fall.validate()
     }
 }
@@ -992,6 +1014,11 @@ mod tests {
 
     #[test]
     fn fall_bounds_name_the_field() {
+        let with_node = |f: fn(&mut NodeParams)| {
+            let mut p = Params::default();
+            f(&mut p.node);
+            p.validate().expect_err("out of range").to_string()
+        };
         let with = |f: fn(&mut FallParams)| {
             let mut p = Params::default();
             f(&mut p.node.fall);
@@ -1028,6 +1055,25 @@ mod tests {
         .expect("valid");
         assert_eq!(p.node.fall.response, FallResponse::Limp);
         assert_eq!(p.node.fall.tilt_rad, 0.7);
+        for (msg, field, bound) in [
+            (
+                with_node(|n| n.imu_timeout_s = 0.0),
+                "node.imu_timeout_s",
+                "[0.005, 10]",
+            ),
+            (
+                with_node(|n| n.imu_max_rate_rad_s = 0.5),
+                "node.imu_max_rate_rad_s",
+                "[1, 1000]",
+            ),
+            (
+                with_node(|n| n.imu_recover_s = -1.0),
+                "node.imu_recover_s",
+                "[0, 60]",
+            ),
+        ] {
+            assert!(msg.contains(field) && msg.contains(bound), "{msg}");
+        }
         assert_eq!(p.node.imu_topic, "/torso/imu");
         assert!(
             parse("re_gait:\n  ros__parameters:\n    node:\n      fall: {response: flop}\n")

@@ -109,6 +109,86 @@ impl FallLimits {
     }
 }
 
+/// Why the IMU's readings are not to be trusted (the node then runs open loop).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum SensorFault {
+    /// No reading for longer than the timeout.
+    Stopped {
+        /// Since the last reading, s.
+        for_s: f64,
+    },
+    /// A reading with NaN or an infinity in its orientation or angular velocity.
+    NotFinite,
+    /// The orientation turned faster than a body can between two readings.
+    Jump {
+        /// The turn, rad.
+        angle_rad: f64,
+        /// Between the readings' stamps, s.
+        dt_s: f64,
+        /// The bound, rad/s.
+        limit_rad_s: f64,
+    },
+}
+
+impl std::fmt::Display for SensorFault {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            SensorFault::Stopped { for_s } => {
+                write!(f, "the IMU stopped: no reading for {for_s:.3} s")
+            }
+            SensorFault::NotFinite => write!(f, "the IMU reported NaN or infinity"),
+            SensorFault::Jump {
+                angle_rad,
+                dt_s,
+                limit_rad_s,
+            } => write!(
+                f,
+                "the IMU's orientation jumped {angle_rad:.3} rad in {:.1} ms, past \
+                 node.imu_max_rate_rad_s = {limit_rad_s} rad/s",
+                dt_s * 1e3
+            ),
+        }
+    }
+}
+
+/// The angle of the rotation from orientation `a` to `b` (quaternions `[x, y, z, w]` of any
+/// non-zero norm), rad in [0, pi].
+pub fn rotation_between(a: [f64; 4], b: [f64; 4]) -> f64 {
+    let n = |q: [f64; 4]| q.iter().map(|v| v * v).sum::<f64>().sqrt();
+    let dot: f64 = a.iter().zip(&b).map(|(x, y)| x * y).sum();
+    // q and -q are one rotation.
+    let c = (dot.abs() / (n(a) * n(b))).min(1.0);
+    2.0 * c.acos()
+}
+
+/// The shortest time between two readings a jump is judged over, s: readings with equal or
+/// backward stamps are taken this far apart.
+pub const MIN_READING_DT_S: f64 = 1e-3;
+
+/// Whether the reading (`orientation`, `rate`, stamped `t_s`) is to be trusted after the
+/// accepted reading `prev` (orientation, stamp): finite, and turned from `prev` no faster than
+/// `max_rate_rad_s`.
+pub fn reading_fault(
+    prev: Option<([f64; 4], f64)>,
+    orientation: [f64; 4],
+    rate: [f64; 3],
+    t_s: f64,
+    max_rate_rad_s: f64,
+) -> Option<SensorFault> {
+    let finite = orientation.iter().chain(&rate).all(|v| v.is_finite());
+    if !finite || orientation.iter().all(|v| *v == 0.0) {
+        return Some(SensorFault::NotFinite);
+    }
+    let (q0, t0) = prev?;
+    let dt = (t_s - t0).max(MIN_READING_DT_S);
+    let angle = rotation_between(q0, orientation);
+    (angle > max_rate_rad_s * dt).then_some(SensorFault::Jump {
+        angle_rad: angle,
+        dt_s: dt,
+        limit_rad_s: max_rate_rad_s,
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -185,5 +265,55 @@ mod tests {
         assert!(LIMITS.upright(about([0.0, 1.0, 0.0], 0.1)));
         assert!(!LIMITS.upright(about([0.0, 1.0, 0.0], 0.3)));
         assert!(!LIMITS.upright([0.0; 4]));
+    }
+
+    #[test]
+    fn the_rotation_between_two_orientations_is_the_relative_angle() {
+        let a = about([0.0, 1.0, 0.0], 0.2);
+        let b = about([0.0, 1.0, 0.0], 0.5);
+        assert!((rotation_between(a, b) - 0.3).abs() < 1e-12);
+        // The sign and the norm of a quaternion do not matter.
+        let minus_b = b.map(|v| -2.0 * v);
+        assert!((rotation_between(a, minus_b) - 0.3).abs() < 1e-12);
+        assert!(rotation_between(a, a).abs() < 1e-6);
+    }
+
+    #[test]
+    fn a_reading_is_faulty_when_not_finite_or_turning_beyond_the_bound() {
+        let up = about([1.0, 0.0, 0.0], 0.0);
+        assert_eq!(reading_fault(None, up, [0.0; 3], 0.0, 20.0), None);
+        assert_eq!(
+            reading_fault(None, [f64::NAN, 0.0, 0.0, 1.0], [0.0; 3], 0.0, 20.0),
+            Some(SensorFault::NotFinite)
+        );
+        assert_eq!(
+            reading_fault(None, up, [0.0, f64::INFINITY, 0.0], 0.0, 20.0),
+            Some(SensorFault::NotFinite)
+        );
+        assert_eq!(
+            reading_fault(None, [0.0; 4], [0.0; 3], 0.0, 20.0),
+            Some(SensorFault::NotFinite)
+        );
+        // 0.15 rad in 10 ms is 15 rad/s: within 20; 0.8 rad is 80 rad/s: a jump.
+        let prev = Some((up, 1.0));
+        let q = about([0.0, 1.0, 0.0], 0.15);
+        assert_eq!(reading_fault(prev, q, [0.0; 3], 1.01, 20.0), None);
+        let q = about([0.0, 1.0, 0.0], 0.8);
+        match reading_fault(prev, q, [0.0; 3], 1.01, 20.0) {
+            Some(SensorFault::Jump {
+                angle_rad, dt_s, ..
+            }) => {
+                assert!((angle_rad - 0.8).abs() < 1e-12);
+                assert!((dt_s - 0.01).abs() < 1e-9);
+            }
+            other => panic!("{other:?}"),
+        }
+        // A repeated stamp is judged over MIN_READING_DT_S.
+        let q = about([0.0, 1.0, 0.0], 0.01);
+        assert_eq!(reading_fault(prev, q, [0.0; 3], 1.0, 20.0), None);
+        let q = about([0.0, 1.0, 0.0], 0.03);
+        assert!(reading_fault(prev, q, [0.0; 3], 1.0, 20.0).is_some());
+        let why = SensorFault::Stopped { for_s: 0.25 }.to_string();
+        assert_eq!(why, "the IMU stopped: no reading for 0.250 s");
     }
 }

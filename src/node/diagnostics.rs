@@ -57,6 +57,14 @@ pub(crate) struct FallCounts {
     pub(crate) cause: String,
     /// The last tilt, rad (NaN: no reading).
     pub(crate) tilt_rad: f64,
+    /// The IMU's readings are trusted.
+    pub(crate) loop_closed: bool,
+    /// Why the loop is open or closed.
+    pub(crate) loop_reason: String,
+    /// Times the readings went wrong.
+    pub(crate) sensor_faults: u64,
+    /// The last time they did, in words.
+    pub(crate) sensor_fault: String,
 }
 
 impl FallCounts {
@@ -72,6 +80,18 @@ impl FallCounts {
                 .map(|c| c.clone())
                 .unwrap_or_default(),
             tilt_rad: f64::from_bits(stats.tilt_bits.load(Ordering::Relaxed)),
+            loop_closed: stats.loop_closed.load(Ordering::Relaxed),
+            loop_reason: stats
+                .loop_reason
+                .lock()
+                .map(|c| c.clone())
+                .unwrap_or_default(),
+            sensor_faults: stats.sensor_faults.load(Ordering::Relaxed),
+            sensor_fault: stats
+                .sensor_fault
+                .lock()
+                .map(|c| c.clone())
+                .unwrap_or_default(),
         }
     }
 }
@@ -221,6 +241,15 @@ pub(crate) fn status(prev: &Snapshot, now: &Snapshot, ctx: &Context) -> Diagnost
     if f.restart_failures > prev.faults.restart_failures {
         warn(f.last.clone());
     }
+    let fl = &now.fall;
+    if !fl.loop_closed && fl.sensor_faults > 0 {
+        warn(format!("open loop: {}", fl.loop_reason));
+    } else if fl.sensor_faults > prev.fall.sensor_faults {
+        warn(format!(
+            "the IMU's readings went wrong ({}) and are trusted again",
+            fl.sensor_fault
+        ));
+    }
     let expired_now = f.expired.saturating_sub(prev.faults.expired);
     if expired_now > 0 {
         warn(format!(
@@ -280,8 +309,13 @@ pub(crate) fn status(prev: &Snapshot, now: &Snapshot, ctx: &Context) -> Diagnost
         ),
     ];
     values.extend(clock_values(prev, now, ctx));
-    let fl = &now.fall;
     values.extend([
+        kv(
+            "loop",
+            if fl.loop_closed { "closed" } else { "open" }.into(),
+        ),
+        kv("loop_reason", fl.loop_reason.clone()),
+        kv("sensor_faults", fl.sensor_faults.to_string()),
         kv("fallen", fl.fallen.to_string()),
         kv("falls", fl.falls.to_string()),
         kv("imu_readings", fl.imu_readings.to_string()),
@@ -640,5 +674,57 @@ mod tests {
         let mut later = sim_snap(t0 + Duration::from_secs(2), 220, 220, 1_100_000_000);
         later.clock.resets = 1;
         assert_eq!(status(&now, &later, &sim_ctx()).level, DiagnosticStatus::OK);
+    }
+
+    #[test]
+    fn an_untrusted_imu_warns_while_the_loop_is_open_and_no_imu_is_fine() {
+        let t0 = Instant::now();
+        let t1 = t0 + Duration::from_secs(1);
+        let prev = snap(t0, 0);
+        let mut now = snap(t1, 100);
+        now.fall.loop_reason = "no IMU reading".into();
+        let s = status(&prev, &now, &ctx());
+        assert_eq!(s.level, DiagnosticStatus::OK, "{}", s.message);
+        assert_eq!(value(&s, "loop"), "open");
+        assert_eq!(value(&s, "loop_reason"), "no IMU reading");
+        now.fall.sensor_faults = 1;
+        now.fall.sensor_fault = "the IMU reported NaN or infinity".into();
+        now.fall.loop_reason = now.fall.sensor_fault.clone();
+        let s = status(&prev, &now, &ctx());
+        assert_eq!(s.level, DiagnosticStatus::WARN);
+        assert!(
+            s.message
+                .contains("open loop: the IMU reported NaN or infinity"),
+            "{}",
+            s.message
+        );
+        // Closed again within the window: still said once; the next window is OK.
+        now.fall.loop_closed = true;
+        now.fall.loop_reason = "the IMU's readings are trusted".into();
+        let s = status(&prev, &now, &ctx());
+        assert_eq!(s.level, DiagnosticStatus::WARN);
+        assert!(s.message.contains("went wrong"), "{}", s.message);
+        assert_eq!(value(&s, "loop"), "closed");
+        let mut later = snap(t1 + Duration::from_secs(1), 200);
+        later.fall = now.fall.clone();
+        assert_eq!(status(&now, &later, &ctx()).level, DiagnosticStatus::OK);
+    }
+
+    #[test]
+    fn a_fall_is_an_error_and_an_early_status_does_not_judge_the_rate() {
+        let t0 = Instant::now();
+        let mut now = snap(t0 + Duration::from_millis(200), 5);
+        now.fall.fallen = true;
+        now.fall.falls = 1;
+        now.fall.cause = "torso tilt 0.510 rad past node.fall.tilt_rad = 0.5 rad".into();
+        let s = status(&snap(t0, 0), &now, &ctx());
+        assert_eq!(s.level, DiagnosticStatus::ERROR);
+        assert!(
+            s.message.contains("the robot fell (torso tilt 0.510"),
+            "{}",
+            s.message
+        );
+        assert!(!s.message.contains(" Hz of "), "{}", s.message);
+        assert_eq!(value(&s, "fallen"), "true");
     }
 }

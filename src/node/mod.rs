@@ -557,6 +557,11 @@ pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
                 rate_rad_s: setup.params.fall.rate_rad_s,
                 upright_rad: setup.params.fall.upright_rad,
             },
+            fall::ImuLimits {
+                timeout_s: setup.params.imu_timeout_s,
+                max_rate_rad_s: setup.params.imu_max_rate_rad_s,
+                recover_s: setup.params.imu_recover_s,
+            },
             setup.params.fall.response,
             crouch,
             imu_sub.as_ref().map(|_| Arc::clone(&imu_slot)),
@@ -679,7 +684,8 @@ pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
         shell.finish_optimisations(&mut worker);
         let now = Instant::now();
         // A fall is reported at once, not at the next period.
-        if now >= next_diag || shell.new_fall() {
+        let fell = shell.new_fall();
+        if now >= next_diag || fell {
             shell.publish_diagnostics(worker.busy());
             next_diag = (next_diag + period).max(now);
         }
@@ -938,6 +944,15 @@ impl Shell {
         if was.holding && !is.holding {
             self.log
                 .info("the stream is back at the stand after the fault; /walk is accepted again");
+        }
+        if now.fall.sensor_faults > self.prev.fall.sensor_faults {
+            self.log.warn(&format!(
+                "open loop: {}; the node streams the plan without feedback until the IMU's \
+                 readings are trusted again",
+                now.fall.sensor_fault
+            ));
+        } else if now.fall.loop_closed && !self.prev.fall.loop_closed {
+            self.log.info("closed loop: the IMU's readings are trusted");
         }
         if is.expired > was.expired {
             self.log.warn(&format!(

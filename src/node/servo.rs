@@ -139,6 +139,14 @@ pub(crate) struct ServoStats {
     pub(crate) fall_cause: Mutex<String>,
     /// The torso's tilt at the last tick, rad (f64 bits; NaN without an IMU reading).
     pub(crate) tilt_bits: AtomicU64,
+    /// The IMU's readings are trusted: closed loop.
+    pub(crate) loop_closed: AtomicBool,
+    /// Times the IMU's readings went wrong (stopped, jumped, NaN).
+    pub(crate) sensor_faults: AtomicU64,
+    /// Why the loop is open or closed, in words.
+    pub(crate) loop_reason: Mutex<String>,
+    /// The last sensor fault, in words.
+    pub(crate) sensor_fault: Mutex<String>,
 }
 
 impl ServoStats {
@@ -631,7 +639,7 @@ impl Loop {
             ServoCommand::Clock(_) => {}
             ServoCommand::Reset { reply, .. } => {
                 let was = self.s.fall.fallen().is_some();
-                let r = self.s.fall.reset();
+                let r = self.s.fall.reset(t);
                 if was && r.is_ok() {
                     // Back to the stand from the safe pose, through the guard.
                     self.guard.start_return();
@@ -699,20 +707,10 @@ impl Loop {
             self.s.inject.freeze_at = None;
             std::thread::sleep(Duration::from_secs(2));
         }
-        if let Some(cause) = self.s.fall.check() {
+        if self.s.fall.tick(t, &self.s.stats) {
             self.s.walker.halt();
-            let st = &self.s.stats;
-            st.falls.fetch_add(1, Ordering::Relaxed);
-            st.fallen.store(true, Ordering::Relaxed);
-            if let Ok(mut c) = st.fall_cause.try_lock() {
-                *c = cause.to_string();
-            }
             (self.s.on_fall)();
         }
-        self.s
-            .stats
-            .tilt_bits
-            .store(self.s.fall.tilt_rad().to_bits(), Ordering::Relaxed);
         let ik = self.injected(self.s.inject.ik_at, t);
         let jump = self.injected(self.s.inject.jump_at, t);
         let stamp = self.stamp(k);

@@ -7,7 +7,13 @@ the node's services (rmw_cyclonedds mapping) and records /joint_trajectory and /
 
 SCRIPT is a JSON list of steps, run in order:
     {"record": s}                      record for s seconds
-    {"imu": {"tilt_rad": a}}           from now on the IMU reads a pitch of a rad (and no rate)
+    {"imu": {"tilt_rad": a}}           from now on the IMU reads a pitch of a rad (and no rate): a
+                                       step, which the node should take for a sensor fault
+    {"imu": {"tilt_rad": a, "over_s": d}}  tilt from where it is to a rad at a steady pitch rate
+                                       over d s (a fall, or standing up); with "mark_above": b
+                                       the step's entry says when the first reading past b went
+    {"imu": {"nan": true}}             the readings' orientation and rate are NaN
+    {"imu": {"stop": true}}            publish nothing (a later "imu" step resumes)
     {"walk": true|false}               call /walk
     {"reset": true}                    call /reset (std_srvs/Trigger)
     {"optimize_gait": {field: value}}  call /optimize_gait
@@ -58,16 +64,36 @@ def main():
     seq = 0
     step = -1
     tilt = 0.0
+    ramp = None      # (from, to, start, duration)
+    nan = stopped = False
+    mark = None      # (threshold, step entry) waiting for the first reading past it
     next_imu = 0.0
     trajs, diags, answers = [], [], {}
     t0 = time.monotonic()
 
     def publish_imu():
+        nonlocal tilt, ramp, mark
+        if stopped:
+            return
+        rate = 0.0
+        if ramp is not None:
+            a, b, start, d = ramp
+            u = min(1.0, (time.monotonic() - start) / d)
+            tilt = a + (b - a) * u
+            rate = (b - a) / d if u < 1.0 else 0.0
+            if u >= 1.0:
+                ramp = None
         now = time.time_ns()
         s, c = math.sin(tilt / 2.0), math.cos(tilt / 2.0)
-        imu_w.write(Imu(Header(Time(now // 1_000_000_000, now % 1_000_000_000), "imu"),
-                        Quaternion(0.0, s, 0.0, c), [0.0] * 9, Vector3(0.0, 0.0, 0.0),
-                        [0.0] * 9, Vector3(0.0, 0.0, 9.81), [0.0] * 9))
+        q = Quaternion(0.0, s, 0.0, c)
+        w = Vector3(0.0, rate, 0.0)
+        if nan:
+            q, w = Quaternion(math.nan, math.nan, math.nan, math.nan), Vector3(math.nan, 0.0, 0.0)
+        imu_w.write(Imu(Header(Time(now // 1_000_000_000, now % 1_000_000_000), "imu"), q,
+                        [0.0] * 9, w, [0.0] * 9, Vector3(0.0, 0.0, 9.81), [0.0] * 9))
+        if mark is not None and not nan and tilt > mark[0]:
+            mark[1]["crossed"] = time.monotonic() - t0
+            mark = None
 
     def pump(wait_ms=2):
         nonlocal next_imu
@@ -119,7 +145,15 @@ def main():
             while time.monotonic() < end:
                 pump()
         elif "imu" in s:
-            tilt = float(s["imu"]["tilt_rad"])
+            i = s["imu"]
+            nan, stopped = bool(i.get("nan", False)), bool(i.get("stop", False))
+            if "tilt_rad" in i:
+                if "over_s" in i:
+                    ramp = (tilt, float(i["tilt_rad"]), time.monotonic(), float(i["over_s"]))
+                else:
+                    tilt, ramp = float(i["tilt_rad"]), None
+            if "mark_above" in i:
+                mark = (float(i["mark_above"]), entry)
             next_imu = 0.0  # publish the new reading now
             entry["start"] = time.monotonic() - t0
             pump()
