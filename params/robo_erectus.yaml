@@ -4,6 +4,7 @@ re_gait:
   ros__parameters:
     urdf: ""                     # empty: the embedded urdf/robo_erectus.urdf; embedded:robo_erectus or
                                  # embedded:re_sagittal7: a built-in robot; else a file path (must exist)
+    use_sim_time: false          # true: tick and stamp on /clock (rosgraph_msgs/Clock), stream nothing without it
     # The robot's roles. Without this section the names of the checked-in URDFs are used (as
     # below for robo_erectus.urdf; a planar leg such as re_sagittal7.urdf's gets ~ in the slots it
     # lacks). Give it for a URDF with other names; keys left out take the values below. Checked
@@ -77,3 +78,13 @@ re_gait:
       optimize_timeout_s: 60.0   # [0.1, 3600] /optimize_gait answers the best so far after this
       gait_cache_dir: ""         # gaits found are kept here; "" = ~/.cache/re-gait/gaits, off = none
       shutdown_timeout_s: 3.0    # [0.1, 30] SIGINT/SIGTERM while walking: controlled stop within this
+      imu_topic: imu             # the torso IMU (sensor_msgs/Imu); "": none, no fall detection
+      imu_timeout_s: 0.1         # [0.005, 10] no reading this long: the IMU stopped, open loop
+      imu_max_rate_rad_s: 20.0   # [1, 1000] orientation turning faster between readings: a jump, open loop
+      imu_recover_s: 1.0         # [0, 60] trusted readings this long after a fault: closed loop again
+      fall:
+        tilt_rad: 0.5            # [0.05, 1.5] torso tilt past which the robot has fallen
+        rate_rad_s: 3.0          # [0.1, 50] roll/pitch rate past which it has fallen
+        upright_rad: 0.15        # [0.01, tilt_rad) standing again under this: /reset is accepted
+        response: crouch         # crouch (stream a crouch, rate-limited) | limp (stop streaming)
+        crouch_drop_m: 0.06      # [0, 0.15] the crouch: the pelvis this much below the stand

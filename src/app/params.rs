@@ -644,6 +644,118 @@ pub struct NodeParams {
     /// (`$XDG_CACHE_HOME/re-gait/gaits`, else `~/.cache/re-gait/gaits`), `off` for no cache, else
     /// the directory.
     pub gait_cache_dir: String,
+    /// The torso IMU's topic (`sensor_msgs/Imu`), resolved like the node's other names; empty:
+    /// no IMU (no fall detection). Default `imu`.
+    pub imu_topic: String,
+    /// No IMU reading for longer than this is a stopped IMU: the node falls back to open
+    /// loop, s. Default 0.1, bounds [0.005, 10].
+    pub imu_timeout_s: f64,
+    /// An IMU orientation that turns faster than this between two readings (by their stamps)
+    /// is a jump, not a motion: the node falls back to open loop, rad/s. Default 20, bounds
+    /// [1, 1000].
+    pub imu_max_rate_rad_s: f64,
+    /// Trusted IMU readings for this long after a fault close the loop again, s. Default 1,
+    /// bounds [0, 60].
+    pub imu_recover_s: f64,
+    /// What a fall is and what the node does then.
+    pub fall: FallParams,
+}
+
+/// What the node does when the robot falls: how it tells (the IMU's tilt and tilting rate) and
+/// where it puts the joints.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FallParams {
+    /// Torso tilt past which the robot has fallen, rad. Default 0.5 (29 degrees), bounds
+    /// [0.05, 1.5].
+    pub tilt_rad: f64,
+    /// Roll and pitch rate of the torso past which it has fallen, rad/s. Default 3, bounds
+    /// [0.1, 50].
+    pub rate_rad_s: f64,
+    /// Tilt under which it stands again (`/reset` is accepted), rad. Default 0.15, bounds
+    /// [0.01, tilt_rad).
+    pub upright_rad: f64,
+    /// `crouch` or `limp`; see [`FallResponse`].
+    pub response: FallResponse,
+    /// How much lower than the stand the crouch puts the pelvis, m. Default 0.06, bounds
+    /// [0, 0.15].
+    pub crouch_drop_m: f64,
+}
+
+impl Default for FallParams {
+    fn default() -> Self {
+        FallParams {
+            tilt_rad: 0.5,
+            rate_rad_s: 3.0,
+            upright_rad: 0.15,
+            response: FallResponse::Crouch,
+            crouch_drop_m: 0.06,
+        }
+    }
+}
+
+impl FallParams {
+    /// The simple bounds of `node.fall`.
+    fn rules(&self) -> Vec<Rule> {
+        use Rule::Real;
+        vec![
+            Real(
+                Bound::closed("node.fall.tilt_rad", 0.05, 1.5, "rad"),
+                self.tilt_rad,
+            ),
+            Real(
+                Bound::closed("node.fall.rate_rad_s", 0.1, 50.0, "rad/s"),
+                self.rate_rad_s,
+            ),
+            Real(
+                Bound::closed("node.fall.upright_rad", 0.01, 1.5, "rad"),
+                self.upright_rad,
+            ),
+            Real(
+                Bound::closed("node.fall.crouch_drop_m", 0.0, 0.15, "m"),
+                self.crouch_drop_m,
+            ),
+        ]
+    }
+
+    /// The bound between two of them (the simple ones are in the node's rules).
+    fn validate(&self) -> Result<(), ParamError> {
+        if self.upright_rad >= self.tilt_rad {
+            return Err(ParamError::Bound {
+                field: "node.fall.upright_rad".into(),
+                value: self.upright_rad.to_string(),
+                bound: format!(
+                    "must be below node.fall.tilt_rad = {} rad (upright again under it)",
+                    self.tilt_rad
+                ),
+            });
+        }
+        Ok(())
+    }
+}
+
+/// Where the joints go when the robot falls.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum FallResponse {
+    /// Stream a crouch (the stand with the pelvis `crouch_drop_m` lower), reached from where the
+    /// stream was at a quarter of each joint's velocity limit through the same guard as every
+    /// setpoint, and hold it.
+    #[default]
+    Crouch,
+    /// Stop streaming. Position servos then hold the last setpoint they got (what
+    /// joint_trajectory_controller does at the end of a trajectory); they are not unpowered.
+    Limp,
+}
+
+impl FallResponse {
+    /// Its name in the params file.
+    pub fn name(self) -> &'static str {
+        match self {
+            FallResponse::Crouch => "crouch",
+            FallResponse::Limp => "limp",
+        }
+    }
 }
 
 impl Default for NodeParams {
@@ -662,6 +774,11 @@ impl Default for NodeParams {
             optimize_timeout_s: 60.0,
             shutdown_timeout_s: 3.0,
             gait_cache_dir: String::new(),
+            imu_topic: "imu".into(),
+            imu_timeout_s: 0.1,
+            imu_max_rate_rad_s: 20.0,
+            imu_recover_s: 1.0,
+            fall: FallParams::default(),
         }
     }
 }
@@ -669,7 +786,8 @@ impl Default for NodeParams {
 impl NodeParams {
     /// Check every bound.
     fn validate(&self) -> Result<(), ParamError> {
-        check_all(&self.rules())
+        check_all(&self.rules())?;
+        self.fall.validate()
     }
 
     /// The bounds of the `node` section.
@@ -704,7 +822,22 @@ impl NodeParams {
                 Bound::closed("node.shutdown_timeout_s", 0.1, 30.0, "s"),
                 self.shutdown_timeout_s,
             ),
+            Real(
+                Bound::closed("node.imu_timeout_s", 0.005, 10.0, "s"),
+                self.imu_timeout_s,
+            ),
+            Real(
+                Bound::closed("node.imu_max_rate_rad_s", 1.0, 1000.0, "rad/s"),
+                self.imu_max_rate_rad_s,
+            ),
+            Real(
+                Bound::closed("node.imu_recover_s", 0.0, 60.0, "s"),
+                self.imu_recover_s,
+            ),
         ]
+        .into_iter()
+        .chain(self.fall.rules())
+        .collect()
     }
 }
 
@@ -726,6 +859,10 @@ pub struct Params {
     pub optimizer: OptimizerParams,
     /// The node's own settings (servo rate, look-ahead, service mapping, recording).
     pub node: NodeParams,
+    /// The ROS 2 convention's `use_sim_time` (`-p use_sim_time:=true`): the servo loop ticks on
+    /// the simulated time of `/clock` (`rosgraph_msgs/Clock`) instead of the monotonic clock, and
+    /// stamps with it; until a `/clock` arrives nothing is streamed. Default false.
+    pub use_sim_time: bool,
     /// The robot's roles: the legs' joints, the mirror pairs, the sole frames and the sole
     /// rectangle. Absent: the names of the checked-in URDFs ([`RobotRoles::conventional`]); a
     /// section's missing keys take `urdf/robo_erectus.urdf`'s names ([`RobotRoles::default`]).
@@ -1173,6 +1310,75 @@ mod tests {
         ] {
             assert!(msg.contains(field) && msg.contains('['), "{msg}");
         }
+    }
+
+    #[test]
+    fn fall_bounds_name_the_field() {
+        let with_node = |f: fn(&mut NodeParams)| {
+            let mut p = Params::default();
+            f(&mut p.node);
+            p.validate().expect_err("out of range").to_string()
+        };
+        let with = |f: fn(&mut FallParams)| {
+            let mut p = Params::default();
+            f(&mut p.node.fall);
+            p.validate().expect_err("out of range").to_string()
+        };
+        for (msg, field, bound) in [
+            (
+                with(|f| f.tilt_rad = 2.0),
+                "node.fall.tilt_rad",
+                "[0.05, 1.5]",
+            ),
+            (
+                with(|f| f.rate_rad_s = 0.0),
+                "node.fall.rate_rad_s",
+                "[0.1, 50]",
+            ),
+            (
+                with(|f| f.upright_rad = 0.6),
+                "node.fall.upright_rad",
+                "below node.fall.tilt_rad = 0.5",
+            ),
+            (
+                with(|f| f.crouch_drop_m = -0.01),
+                "node.fall.crouch_drop_m",
+                "[0, 0.15]",
+            ),
+        ] {
+            assert!(msg.contains(field) && msg.contains(bound), "{msg}");
+        }
+        let p = parse(
+            "re_gait:\n  ros__parameters:\n    node:\n      imu_topic: /torso/imu\n      \
+             fall: {response: limp, tilt_rad: 0.7}\n",
+        )
+        .expect("valid");
+        assert_eq!(p.node.fall.response, FallResponse::Limp);
+        assert_eq!(p.node.fall.tilt_rad, 0.7);
+        for (msg, field, bound) in [
+            (
+                with_node(|n| n.imu_timeout_s = 0.0),
+                "node.imu_timeout_s",
+                "[0.005, 10]",
+            ),
+            (
+                with_node(|n| n.imu_max_rate_rad_s = 0.5),
+                "node.imu_max_rate_rad_s",
+                "[1, 1000]",
+            ),
+            (
+                with_node(|n| n.imu_recover_s = -1.0),
+                "node.imu_recover_s",
+                "[0, 60]",
+            ),
+        ] {
+            assert!(msg.contains(field) && msg.contains(bound), "{msg}");
+        }
+        assert_eq!(p.node.imu_topic, "/torso/imu");
+        assert!(
+            parse("re_gait:\n  ros__parameters:\n    node:\n      fall: {response: flop}\n")
+                .is_err()
+        );
     }
 
     #[test]

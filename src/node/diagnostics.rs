@@ -36,6 +36,91 @@ pub(crate) struct Snapshot {
     pub(crate) state: WalkState,
     /// The faults so far.
     pub(crate) faults: Faults,
+    /// The `/clock` readings so far (with `use_sim_time`).
+    pub(crate) clock: ClockCounts,
+    /// Falls and the IMU.
+    pub(crate) fall: FallCounts,
+}
+
+/// What the servo loop counted of the IMU and of falls at one moment.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub(crate) struct FallCounts {
+    /// IMU readings received.
+    pub(crate) imu_readings: u64,
+    /// IMU messages that could not be read.
+    pub(crate) bad_imu: u64,
+    /// Falls detected.
+    pub(crate) falls: u64,
+    /// Down now.
+    pub(crate) fallen: bool,
+    /// The last fall's cause.
+    pub(crate) cause: String,
+    /// The last tilt, rad (NaN: no reading).
+    pub(crate) tilt_rad: f64,
+    /// The IMU's readings are trusted.
+    pub(crate) loop_closed: bool,
+    /// Why the loop is open or closed.
+    pub(crate) loop_reason: String,
+    /// Times the readings went wrong.
+    pub(crate) sensor_faults: u64,
+    /// The last time they did, in words.
+    pub(crate) sensor_fault: String,
+}
+
+impl FallCounts {
+    fn take(stats: &ServoStats) -> FallCounts {
+        FallCounts {
+            imu_readings: stats.imu_readings.load(Ordering::Relaxed),
+            bad_imu: stats.bad_imu.load(Ordering::Relaxed),
+            falls: stats.falls.load(Ordering::Relaxed),
+            fallen: stats.fallen.load(Ordering::Relaxed),
+            cause: stats
+                .fall_cause
+                .lock()
+                .map(|c| c.clone())
+                .unwrap_or_default(),
+            tilt_rad: f64::from_bits(stats.tilt_bits.load(Ordering::Relaxed)),
+            loop_closed: stats.loop_closed.load(Ordering::Relaxed),
+            loop_reason: stats
+                .loop_reason
+                .lock()
+                .map(|c| c.clone())
+                .unwrap_or_default(),
+            sensor_faults: stats.sensor_faults.load(Ordering::Relaxed),
+            sensor_fault: stats
+                .sensor_fault
+                .lock()
+                .map(|c| c.clone())
+                .unwrap_or_default(),
+        }
+    }
+}
+
+/// What the servo loop counted of `/clock` at one moment.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub(crate) struct ClockCounts {
+    /// Readings taken.
+    pub(crate) readings: u64,
+    /// The last reading, ns.
+    pub(crate) ns: i64,
+    /// Times the clock went back.
+    pub(crate) resets: u64,
+    /// The reading before the last time it went back, ns.
+    pub(crate) reset_from_ns: i64,
+    /// Messages that could not be read.
+    pub(crate) bad: u64,
+}
+
+impl ClockCounts {
+    fn take(stats: &ServoStats) -> ClockCounts {
+        ClockCounts {
+            readings: stats.clocks.load(Ordering::Relaxed),
+            ns: stats.clock_ns.load(Ordering::Relaxed),
+            resets: stats.clock_resets.load(Ordering::Relaxed),
+            reset_from_ns: stats.reset_from_ns.load(Ordering::Relaxed),
+            bad: stats.bad_clocks.load(Ordering::Relaxed),
+        }
+    }
 }
 
 /// The servo loop's fault counters at one moment.
@@ -82,6 +167,8 @@ impl Snapshot {
             margin_m: stats.margin(),
             state: stats.state(),
             faults: Faults::take(stats),
+            clock: ClockCounts::take(stats),
+            fall: FallCounts::take(stats),
         }
     }
 }
@@ -99,6 +186,8 @@ pub(crate) struct Context {
     pub(crate) hardware_id: String,
     /// The servo thread runs at real-time priority.
     pub(crate) realtime: bool,
+    /// The loop ticks on `/clock` (`use_sim_time`).
+    pub(crate) sim_time: bool,
 }
 
 /// Achieved rate over a window, Hz.
@@ -114,6 +203,8 @@ pub(crate) fn achieved_rate_hz(prev: &Snapshot, now: &Snapshot) -> f64 {
 /// The status for the window from `prev` to `now`.
 pub(crate) fn status(prev: &Snapshot, now: &Snapshot, ctx: &Context) -> DiagnosticStatus {
     let rate = achieved_rate_hz(prev, now);
+    // A status sent early (at a fall) covers too short a window to judge the rate by.
+    let short = now.at.saturating_duration_since(prev.at).as_secs_f64() < 0.5;
     let missed_now = now.missed.saturating_sub(prev.missed);
     let failed_now = now.publish_failures.saturating_sub(prev.publish_failures);
     let mut problems: Vec<String> = Vec::new();
@@ -130,7 +221,13 @@ pub(crate) fn status(prev: &Snapshot, now: &Snapshot, ctx: &Context) -> Diagnost
         level = DiagnosticStatus::ERROR;
         problems.push(format!("the servo thread panicked ({p}); the node exits"));
     }
-    if f.holding {
+    if now.fall.fallen {
+        level = DiagnosticStatus::ERROR;
+        problems.push(format!(
+            "the robot fell ({}): /walk is refused until it stands and /reset is called",
+            now.fall.cause
+        ));
+    } else if f.holding {
         level = DiagnosticStatus::ERROR;
         problems.push(f.last.clone());
     }
@@ -144,6 +241,15 @@ pub(crate) fn status(prev: &Snapshot, now: &Snapshot, ctx: &Context) -> Diagnost
     if f.restart_failures > prev.faults.restart_failures {
         warn(f.last.clone());
     }
+    let fl = &now.fall;
+    if !fl.loop_closed && fl.sensor_faults > 0 {
+        warn(format!("open loop: {}", fl.loop_reason));
+    } else if fl.sensor_faults > prev.fall.sensor_faults {
+        warn(format!(
+            "the IMU's readings went wrong ({}) and are trusted again",
+            fl.sensor_fault
+        ));
+    }
     let expired_now = f.expired.saturating_sub(prev.faults.expired);
     if expired_now > 0 {
         warn(format!(
@@ -156,7 +262,10 @@ pub(crate) fn status(prev: &Snapshot, now: &Snapshot, ctx: &Context) -> Diagnost
     if failed_now > 0 {
         warn(format!("{failed_now} publishes refused (send window full)"));
     }
-    if (rate - ctx.rate_hz).abs() > 0.01 * ctx.rate_hz {
+    if ctx.sim_time {
+        // The rate follows the simulation, whatever its speed.
+        clock_problems(prev, now).into_iter().for_each(&mut warn);
+    } else if (rate - ctx.rate_hz).abs() > 0.01 * ctx.rate_hz && !now.fall.fallen && !short {
         warn(format!("rate {rate:.1} Hz of {:.1} Hz", ctx.rate_hz));
     }
     if now.margin_m < 0.0 {
@@ -177,34 +286,111 @@ pub(crate) fn status(prev: &Snapshot, now: &Snapshot, ctx: &Context) -> Diagnost
         key: k.into(),
         value: v,
     };
+    let mut values = vec![
+        kv("state", now.state.name().into()),
+        kv("optimising", ctx.optimising.to_string()),
+        kv("servo_rate_hz", format!("{:.3}", ctx.rate_hz)),
+        kv("achieved_rate_hz", format!("{rate:.3}")),
+        kv("missed_ticks", now.missed.to_string()),
+        kv("publish_failures", now.publish_failures.to_string()),
+        kv("limit_holds", now.clamped.to_string()),
+        kv("guard_trips", f.guard_trips.to_string()),
+        kv("holding", f.holding.to_string()),
+        kv("restart_failures", f.restart_failures.to_string()),
+        kv("expired_commands", f.expired.to_string()),
+        kv("max_wake_late_ms", format!("{:.3}", now.max_late_s * 1e3)),
+        kv("max_tick_ms", format!("{:.3}", now.max_tick_s * 1e3)),
+        kv("realtime", ctx.realtime.to_string()),
+        kv("zmp_margin_m", format!("{:.5}", now.margin_m)),
+        kv(
+            "last_cost",
+            ctx.last_cost
+                .map_or_else(|| "none".into(), |c| format!("{c:.6}")),
+        ),
+    ];
+    values.extend(clock_values(prev, now, ctx));
+    values.extend([
+        kv(
+            "loop",
+            if fl.loop_closed { "closed" } else { "open" }.into(),
+        ),
+        kv("loop_reason", fl.loop_reason.clone()),
+        kv("sensor_faults", fl.sensor_faults.to_string()),
+        kv("fallen", fl.fallen.to_string()),
+        kv("falls", fl.falls.to_string()),
+        kv("imu_readings", fl.imu_readings.to_string()),
+        kv(
+            "torso_tilt_rad",
+            if fl.tilt_rad.is_finite() {
+                format!("{:.4}", fl.tilt_rad)
+            } else {
+                "none".into()
+            },
+        ),
+    ]);
     DiagnosticStatus {
         level,
         name: "re_gait: servo".into(),
         message,
         hardware_id: ctx.hardware_id.clone(),
-        values: vec![
-            kv("state", now.state.name().into()),
-            kv("optimising", ctx.optimising.to_string()),
-            kv("servo_rate_hz", format!("{:.3}", ctx.rate_hz)),
-            kv("achieved_rate_hz", format!("{rate:.3}")),
-            kv("missed_ticks", now.missed.to_string()),
-            kv("publish_failures", now.publish_failures.to_string()),
-            kv("limit_holds", now.clamped.to_string()),
-            kv("guard_trips", f.guard_trips.to_string()),
-            kv("holding", f.holding.to_string()),
-            kv("restart_failures", f.restart_failures.to_string()),
-            kv("expired_commands", f.expired.to_string()),
-            kv("max_wake_late_ms", format!("{:.3}", now.max_late_s * 1e3)),
-            kv("max_tick_ms", format!("{:.3}", now.max_tick_s * 1e3)),
-            kv("realtime", ctx.realtime.to_string()),
-            kv("zmp_margin_m", format!("{:.5}", now.margin_m)),
-            kv(
-                "last_cost",
-                ctx.last_cost
-                    .map_or_else(|| "none".into(), |c| format!("{c:.6}")),
-            ),
-        ],
+        values,
     }
+}
+
+/// What is wrong with `/clock` in the window from `prev` to `now` (with `use_sim_time`).
+fn clock_problems(prev: &Snapshot, now: &Snapshot) -> Vec<String> {
+    let (was, is) = (&prev.clock, &now.clock);
+    let mut out = Vec::new();
+    if is.readings == was.readings {
+        out.push(if is.readings == 0 {
+            "use_sim_time: waiting for the first /clock; nothing is streamed".to_string()
+        } else {
+            format!(
+                "use_sim_time: no /clock for {:.1} s (the last at {:.3} s); nothing is streamed",
+                now.at.saturating_duration_since(prev.at).as_secs_f64(),
+                is.ns as f64 * 1e-9
+            )
+        });
+    }
+    if is.resets > was.resets {
+        out.push(format!(
+            "the clock went back from {:.3} s (a simulation reset): the stream restarted at the \
+             stand",
+            is.reset_from_ns as f64 * 1e-9
+        ));
+    }
+    if is.bad > was.bad {
+        out.push(format!(
+            "{} /clock messages could not be read",
+            is.bad - was.bad
+        ));
+    }
+    out
+}
+
+/// The time source, and with `use_sim_time` the simulated time and its speed.
+fn clock_values(prev: &Snapshot, now: &Snapshot, ctx: &Context) -> Vec<KeyValue> {
+    let kv = |k: &str, v: String| KeyValue {
+        key: k.into(),
+        value: v,
+    };
+    if !ctx.sim_time {
+        return vec![kv("time_source", "system".into())];
+    }
+    let wall = now.at.saturating_duration_since(prev.at).as_secs_f64();
+    let sim = (now.clock.ns - prev.clock.ns) as f64 * 1e-9;
+    let factor = if wall > 0.0 && prev.clock.readings > 0 {
+        format!("{:.3}", sim / wall)
+    } else {
+        "none".into()
+    };
+    vec![
+        kv("time_source", "sim (/clock)".into()),
+        kv("sim_time_s", format!("{:.3}", now.clock.ns as f64 * 1e-9)),
+        kv("clock_readings", now.clock.readings.to_string()),
+        kv("real_time_factor", factor),
+        kv("clock_resets", now.clock.resets.to_string()),
+    ]
 }
 
 /// Add the recorder's state to `status` (when the node records): `recording` is `ok`, or, once a
@@ -274,6 +460,8 @@ mod tests {
             margin_m: 0.02,
             state: WalkState::Standing,
             faults: Faults::default(),
+            clock: ClockCounts::default(),
+            fall: FallCounts::default(),
         }
     }
 
@@ -284,6 +472,7 @@ mod tests {
             last_cost: None,
             hardware_id: "robo_erectus".into(),
             realtime: true,
+            sim_time: false,
         }
     }
 
@@ -411,5 +600,131 @@ mod tests {
         let s = status(&snap(t0, 0), &now, &ctx());
         assert_eq!(s.level, DiagnosticStatus::ERROR);
         assert!(s.message.contains("panicked (boom)"), "{}", s.message);
+    }
+
+    fn sim_snap(at: Instant, ticks: u64, readings: u64, ns: i64) -> Snapshot {
+        let mut s = snap(at, ticks);
+        s.clock.readings = readings;
+        s.clock.ns = ns;
+        s
+    }
+
+    fn sim_ctx() -> Context {
+        Context {
+            sim_time: true,
+            ..ctx()
+        }
+    }
+
+    #[test]
+    fn on_sim_time_the_rate_follows_the_clock_and_no_clock_warns() {
+        let t0 = Instant::now();
+        let t1 = t0 + Duration::from_secs(1);
+        // Half real time: 50 ticks in a wall second is right, not a slow rate.
+        let s = status(
+            &sim_snap(t0, 0, 1, 0),
+            &sim_snap(t1, 50, 51, 500_000_000),
+            &sim_ctx(),
+        );
+        assert_eq!(s.level, DiagnosticStatus::OK, "{}", s.message);
+        assert_eq!(value(&s, "time_source"), "sim (/clock)");
+        assert_eq!(value(&s, "real_time_factor"), "0.500");
+        assert_eq!(value(&s, "sim_time_s"), "0.500");
+        // The same window on the system clock warns about the rate.
+        let s = status(&snap(t0, 0), &snap(t1, 50), &ctx());
+        assert_eq!(s.level, DiagnosticStatus::WARN);
+        assert_eq!(value(&s, "time_source"), "system");
+        // No reading yet, then none for a window.
+        let s = status(&sim_snap(t0, 0, 0, 0), &sim_snap(t1, 0, 0, 0), &sim_ctx());
+        assert_eq!(s.level, DiagnosticStatus::WARN);
+        assert!(
+            s.message.contains("waiting for the first /clock"),
+            "{}",
+            s.message
+        );
+        let s = status(
+            &sim_snap(t0, 7, 7, 70_000_000),
+            &sim_snap(t1, 7, 7, 70_000_000),
+            &sim_ctx(),
+        );
+        assert_eq!(s.level, DiagnosticStatus::WARN);
+        assert!(
+            s.message
+                .contains("no /clock for 1.0 s (the last at 0.070 s)"),
+            "{}",
+            s.message
+        );
+    }
+
+    #[test]
+    fn a_clock_going_back_warns_once() {
+        let t0 = Instant::now();
+        let prev = sim_snap(t0, 100, 100, 1_000_000_000);
+        let mut now = sim_snap(t0 + Duration::from_secs(1), 120, 120, 100_000_000);
+        now.clock.resets = 1;
+        now.clock.reset_from_ns = 1_100_000_000;
+        let s = status(&prev, &now, &sim_ctx());
+        assert_eq!(s.level, DiagnosticStatus::WARN);
+        assert!(
+            s.message.contains("the clock went back from 1.100 s"),
+            "{}",
+            s.message
+        );
+        assert_eq!(value(&s, "clock_resets"), "1");
+        let mut later = sim_snap(t0 + Duration::from_secs(2), 220, 220, 1_100_000_000);
+        later.clock.resets = 1;
+        assert_eq!(status(&now, &later, &sim_ctx()).level, DiagnosticStatus::OK);
+    }
+
+    #[test]
+    fn an_untrusted_imu_warns_while_the_loop_is_open_and_no_imu_is_fine() {
+        let t0 = Instant::now();
+        let t1 = t0 + Duration::from_secs(1);
+        let prev = snap(t0, 0);
+        let mut now = snap(t1, 100);
+        now.fall.loop_reason = "no IMU reading".into();
+        let s = status(&prev, &now, &ctx());
+        assert_eq!(s.level, DiagnosticStatus::OK, "{}", s.message);
+        assert_eq!(value(&s, "loop"), "open");
+        assert_eq!(value(&s, "loop_reason"), "no IMU reading");
+        now.fall.sensor_faults = 1;
+        now.fall.sensor_fault = "the IMU reported NaN or infinity".into();
+        now.fall.loop_reason = now.fall.sensor_fault.clone();
+        let s = status(&prev, &now, &ctx());
+        assert_eq!(s.level, DiagnosticStatus::WARN);
+        assert!(
+            s.message
+                .contains("open loop: the IMU reported NaN or infinity"),
+            "{}",
+            s.message
+        );
+        // Closed again within the window: still said once; the next window is OK.
+        now.fall.loop_closed = true;
+        now.fall.loop_reason = "the IMU's readings are trusted".into();
+        let s = status(&prev, &now, &ctx());
+        assert_eq!(s.level, DiagnosticStatus::WARN);
+        assert!(s.message.contains("went wrong"), "{}", s.message);
+        assert_eq!(value(&s, "loop"), "closed");
+        let mut later = snap(t1 + Duration::from_secs(1), 200);
+        later.fall = now.fall.clone();
+        assert_eq!(status(&now, &later, &ctx()).level, DiagnosticStatus::OK);
+    }
+
+    #[test]
+    fn a_fall_is_an_error_and_an_early_status_does_not_judge_the_rate() {
+        let t0 = Instant::now();
+        let mut now = snap(t0 + Duration::from_millis(200), 5);
+        now.fall.fallen = true;
+        now.fall.falls = 1;
+        now.fall.cause = "torso tilt 0.510 rad past node.fall.tilt_rad = 0.5 rad".into();
+        let s = status(&snap(t0, 0), &now, &ctx());
+        assert_eq!(s.level, DiagnosticStatus::ERROR);
+        assert!(
+            s.message.contains("the robot fell (torso tilt 0.510"),
+            "{}",
+            s.message
+        );
+        assert!(!s.message.contains(" Hz of "), "{}", s.message);
+        assert_eq!(value(&s, "fallen"), "true");
     }
 }

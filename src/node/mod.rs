@@ -2,20 +2,25 @@
 //! threads:
 //!
 //! - **servo** ([`servo`]): the fixed-rate stream of `/joint_trajectory` and `/zmp`;
+//! - **clock** ([`clock`], with `use_sim_time` only): hands the `/clock` readings to the servo
+//!   loop, which then ticks on simulated time;
 //! - **optimiser** ([`services::Worker`]): runs `/optimize_gait` requests and the goals of the
 //!   `/optimize_gait` action ([`action`]), one at a time;
 //! - **spinner**: ros2-client's background work (graph discovery, `/clock`);
 //! - **parameters** ([`parameters`]): the ROS 2 parameter services, the params tree as parameters;
-//! - **the caller's thread**: answers `/walk`, `/optimize_gait` (the service and the action's
-//!   goals, cancels, results and feedback) and publishes `/diagnostics`
+//! - **the caller's thread**: answers `/walk`, `/reset`, `/optimize_gait` (the service and the
+//!   action's goals, cancels, results and feedback) and publishes `/diagnostics`
 //!   ([`diagnostics`]), waiting on a mio poll, until [`Shutdown::request`].
 //!
 //! Nothing here is computed: the walker ([`crate::gait::Walker`]) says what to stream and the
 //! supplied [`GaitOptimiser`] what to optimise.
 
 mod action;
+mod clock;
 pub mod config;
 pub(crate) mod diagnostics;
+mod fall;
+mod feed;
 mod guard;
 mod parameters;
 mod recording;
@@ -29,10 +34,12 @@ pub use servo::WalkerChange;
 
 use crate::app::params::{SharedParams, StreamReliability};
 use crate::exec;
+use crate::gait::fall::FallLimits;
 use crate::gait::{GaitPlan, WalkState, Walker};
 use crate::msgs::{
-    DiagnosticArray, JointTrajectory, OptimizeGait, OptimizeGaitRequest, OptimizeGaitResponse,
-    RosMessage, RosService, SetBool, SetBoolRequest, SetBoolResponse, Time, ZmpState,
+    Clock, DiagnosticArray, Imu, JointTrajectory, OptimizeGait, OptimizeGaitRequest,
+    OptimizeGaitResponse, RosMessage, RosService, SetBool, SetBoolRequest, SetBoolResponse, Time,
+    Trigger, TriggerRequest, TriggerResponse, ZmpState,
 };
 use ros2_client::dds::rustdds::mio1::{Events, Interest, Poll, Token, Waker};
 use ros2_client::qos::{Durability, History, WhenFull};
@@ -57,6 +64,7 @@ const MALFORMED_PER_WAKE: u32 = 100;
 const WALK: Token = Token(1);
 const OPTIMIZE: Token = Token(2);
 const WAKE: Token = Token(3);
+const RESET: Token = Token(4);
 
 /// Why the node could not run.
 #[derive(Debug, thiserror::Error)]
@@ -268,6 +276,11 @@ pub struct NodeSetup {
     pub notes: Vec<String>,
     /// Its name, namespace and remaps.
     pub names: RosNames,
+    /// Tick on `/clock` (the `use_sim_time` parameter).
+    pub use_sim_time: bool,
+    /// The safe crouch a fall streams (`node.fall.response: crouch`), in URDF joint order;
+    /// `None`: the stand.
+    pub crouch: Option<Vec<f64>>,
     /// A gait like the ones the node will stream (e.g. the optimiser's starting one), to time a
     /// walking tick before the stream starts; `None`: no check.
     pub timing_gait: Option<Arc<GaitPlan>>,
@@ -412,6 +425,54 @@ fn log_reliability(log: &Log, choice: StreamReliability, rate: f64) {
 /// Keep-last depth of the streams' writers.
 pub(crate) const STREAM_DEPTH: usize = 10;
 
+/// A sensor reader on `topic` (resolved like every name): best-effort (the ROS 2 sensor-data
+/// convention, which matches any writer), keep-last 10, volatile.
+fn sensor_subscription<M: RosMessage + serde::de::DeserializeOwned + 'static>(
+    node: &mut Node,
+    names: &RosNames,
+    topic: &str,
+) -> Result<ros2_client::Subscription<M>, NodeError> {
+    let qos = QosProfile::subscription_default()
+        .reliability_best_effort()
+        .durability(Durability::Volatile)
+        .history(History::KeepLast { depth: 10 });
+    let ty = M::DEFINITION;
+    let t = node
+        .create_topic(
+            &names.name(topic)?,
+            MessageTypeName::new(ty.package, ty.name),
+            &qos,
+        )
+        .map_err(dds("a topic"))?;
+    node.create_subscription::<M>(&t, Some(qos))
+        .map_err(dds("a subscription"))
+}
+
+/// Keep-last depth of the `/clock` reader: a burst of readings waits for the feed.
+const CLOCK_DEPTH: usize = 100;
+
+/// The `/clock` reader: best-effort (rclcpp's clock QoS), so that it matches a simulator's
+/// writer whether that is reliable or best-effort; keep-last [`CLOCK_DEPTH`], volatile.
+fn clock_subscription(
+    node: &mut Node,
+    names: &RosNames,
+) -> Result<ros2_client::Subscription<Clock>, NodeError> {
+    let qos = QosProfile::subscription_default()
+        .reliability_best_effort()
+        .durability(Durability::Volatile)
+        .history(History::KeepLast { depth: CLOCK_DEPTH });
+    let ty = Clock::DEFINITION;
+    let t = node
+        .create_topic(
+            &names.name("clock")?,
+            MessageTypeName::new(ty.package, ty.name),
+            &qos,
+        )
+        .map_err(dds("a topic"))?;
+    node.create_subscription::<Clock>(&t, Some(qos))
+        .map_err(dds("a subscription"))
+}
+
 /// QoS of the services (the rmw default: reliable, volatile, keep-last 10).
 pub fn service_qos() -> QosProfile {
     QosProfile::publisher_default()
@@ -505,12 +566,22 @@ pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
     // Once a period: a reliable window of 8192 lasts hours.
     let diag =
         publisher::<DiagnosticArray, DiagnosticArray>(&mut node, names, "diagnostics", true)?;
+    // Before the spinner, whose own `/clock` reader then shares this topic's type.
+    let clock_sub = match setup.use_sim_time {
+        true => Some(clock_subscription(&mut node, names)?),
+        false => None,
+    };
     let mut walk_srv = server::<SetBool>(&mut node, names, "walk", setup.mapping)?;
     let mut opt_srv = server::<OptimizeGait>(&mut node, names, "optimize_gait", setup.mapping)?;
     let mut poll = Poll::new().map_err(dds("the poll"))?;
     let waker = Arc::new(Waker::new(poll.registry(), WAKE).map_err(dds("the waker"))?);
     let mut goals =
         action::GoalServer::create(&mut node, names, setup.mapping, Arc::clone(&waker))?;
+    let mut reset_srv = server::<Trigger>(&mut node, names, "reset", setup.mapping)?;
+    let imu_sub = match setup.params.imu_topic.as_str() {
+        "" => None,
+        topic => Some(sensor_subscription::<Imu>(&mut node, names, topic)?),
+    };
     let spinner = node.spinner().map_err(dds("the spinner"))?;
     std::thread::Builder::new()
         .name("re_gait spinner".into())
@@ -528,16 +599,24 @@ pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
     reg.register(&mut opt_srv, OPTIMIZE, Interest::READABLE)
         .map_err(dds("polling /optimize_gait"))?;
     goals.register(reg)?;
+    reg.register(&mut reset_srv, RESET, Interest::READABLE)
+        .map_err(dds("polling /reset"))?;
     let mut worker = services::Worker::spawn(setup.optimiser, Arc::clone(&waker))
         .map_err(dds("the optimiser thread"))?;
 
     let robot = Arc::clone(setup.walker.robot());
+    let crouch = setup
+        .crouch
+        .clone()
+        .unwrap_or_else(|| setup.walker.stand().q.clone());
+    let imu_slot = Arc::new(fall::ImuSlot::default());
     let (recorder, servo_tap, diag_tap) = recording::start(&setup.params, reliable)?;
     let (commands, command_rx) = mpsc::channel();
     let stats = Arc::new(ServoStats::default());
     let servo = servo::Servo {
         walker: setup.walker,
         rate_hz: setup.params.servo_rate_hz,
+        use_sim_time: setup.use_sim_time,
         priority: setup.params.servo_priority,
         lookahead_points: setup.params.lookahead_points as usize,
         joint_names: robot.joint_names(),
@@ -548,6 +627,27 @@ pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
         commands: command_rx,
         record: servo_tap,
         inject,
+        fall: fall::FallWatch::new(
+            FallLimits {
+                tilt_rad: setup.params.fall.tilt_rad,
+                rate_rad_s: setup.params.fall.rate_rad_s,
+                upright_rad: setup.params.fall.upright_rad,
+            },
+            fall::ImuLimits {
+                timeout_s: setup.params.imu_timeout_s,
+                max_rate_rad_s: setup.params.imu_max_rate_rad_s,
+                recover_s: setup.params.imu_recover_s,
+            },
+            setup.params.fall.response,
+            crouch,
+            imu_sub.as_ref().map(|_| Arc::clone(&imu_slot)),
+        ),
+        on_fall: {
+            let w = Arc::clone(&waker);
+            Box::new(move || {
+                let _ = w.wake();
+            })
+        },
         // The node's thread learns at once that the loop has ended (it polls for the panic).
         on_exit: Box::new(move |_| {
             let _ = waker.wake();
@@ -556,6 +656,19 @@ pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
     .spawn()
     .map_err(dds("the servo thread"))?;
     let (servo, realtime) = servo;
+    let imu_feed = match imu_sub {
+        Some(sub) => {
+            Some(fall::feed(sub, imu_slot, Arc::clone(&stats)).map_err(dds("the IMU thread"))?)
+        }
+        None => None,
+    };
+    let clock_feed = match clock_sub {
+        Some(sub) => Some(
+            clock::feed(sub, commands.clone(), Arc::clone(&stats))
+                .map_err(dds("the clock thread"))?,
+        ),
+        None => None,
+    };
     log.info(&format!(
         "streaming {} joints of {} at {} Hz ({} points per message) on ROS_DOMAIN_ID {}, \
          service mapping {}",
@@ -568,6 +681,14 @@ pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
     ));
     for n in &setup.notes {
         log.warn(n);
+    }
+    if setup.use_sim_time {
+        log.info(&format!(
+            "use_sim_time: the servo loop ticks on {} (one tick per {:.3} ms of simulated time); \
+             nothing is streamed until it comes",
+            names.resolve("clock"),
+            1e3 / rate
+        ));
     }
     log_reliability(&log, setup.params.stream_reliability, rate);
     if let Some(r) = &recorder {
@@ -593,6 +714,8 @@ pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
 
     let mut shell = Shell {
         walk_srv,
+        reset_srv,
+        falls_seen: 0,
         opt_srv,
         goals,
         diag,
@@ -604,6 +727,7 @@ pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
             last_cost: None,
             hardware_id: robot.name().to_string(),
             realtime: realtime.is_ok() && setup.params.servo_priority > 0,
+            sim_time: setup.use_sim_time,
         },
         prev: diagnostics::Snapshot::take(&stats),
         stats,
@@ -629,6 +753,7 @@ pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
         for ev in events.iter() {
             match ev.token() {
                 WALK => shell.serve_walk(),
+                RESET => shell.serve_reset(),
                 OPTIMIZE => shell.serve_optimize(&mut worker),
                 action::GOAL => {
                     let stops = shell.stats.stops.load(Ordering::Relaxed);
@@ -642,7 +767,9 @@ pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
         shell.goals.pump_feedback();
         shell.finish_optimisations(&mut worker);
         let now = Instant::now();
-        if now >= next_diag {
+        // A fall is reported at once, not at the next period.
+        let fell = shell.new_fall();
+        if now >= next_diag || fell {
             shell.publish_diagnostics(worker.busy());
             next_diag = (next_diag + period).max(now);
         }
@@ -671,6 +798,13 @@ pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
         record,
         ..
     } = shell;
+    // The feed holds a sender too: it goes first, so the loop sees the channel close.
+    if let Some(f) = clock_feed {
+        f.stop();
+    }
+    if let Some(f) = imu_feed {
+        f.stop();
+    }
     drop(commands);
     drop(record);
     if let Some(t) = param_thread {
@@ -701,6 +835,9 @@ pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
 /// The node-thread side: servers, diagnostics, and the line to the servo loop.
 struct Shell {
     walk_srv: Server<SetBoolRequest, SetBoolResponse>,
+    reset_srv: Server<TriggerRequest, TriggerResponse>,
+    /// Falls reported so far.
+    falls_seen: u64,
     opt_srv: Server<OptimizeGaitRequest, OptimizeGaitResponse>,
     goals: action::GoalServer,
     diag: Publisher<DiagnosticArray>,
@@ -799,6 +936,47 @@ impl Shell {
         }
     }
 
+    fn serve_reset(&mut self) {
+        let mut malformed = 0;
+        while let Some((id, _)) = next_request(
+            &self.log,
+            "/reset",
+            || self.reset_srv.receive_request(),
+            &mut malformed,
+        ) {
+            let resp = fall::reset(&self.commands);
+            self.log.info(&format!(
+                "/reset: {} ({})",
+                if resp.success { "accepted" } else { "refused" },
+                resp.message
+            ));
+            if let Err(e) = self.reset_srv.send_response(id, resp) {
+                self.log
+                    .warn(&format!("/reset: cannot send the answer: {e}"));
+            }
+        }
+    }
+
+    /// Whether the servo loop detected a fall since the last call; logs it as an ERROR.
+    fn new_fall(&mut self) -> bool {
+        let falls = self.stats.falls.load(Ordering::Relaxed);
+        if falls == self.falls_seen {
+            return false;
+        }
+        self.falls_seen = falls;
+        let cause = self
+            .stats
+            .fall_cause
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .clone();
+        self.log.error(&format!(
+            "the robot fell ({cause}): walking stopped; /walk is refused until it stands and \
+             /reset is called"
+        ));
+        true
+    }
+
     fn serve_optimize(&mut self, worker: &mut services::Worker) {
         let mut malformed = 0;
         while let Some((id, req)) = next_request(
@@ -870,6 +1048,15 @@ impl Shell {
             self.log
                 .info("the stream is back at the stand after the fault; /walk is accepted again");
         }
+        if now.fall.sensor_faults > self.prev.fall.sensor_faults {
+            self.log.warn(&format!(
+                "open loop: {}; the node streams the plan without feedback until the IMU's \
+                 readings are trusted again",
+                now.fall.sensor_fault
+            ));
+        } else if now.fall.loop_closed && !self.prev.fall.loop_closed {
+            self.log.info("closed loop: the IMU's readings are trusted");
+        }
         if is.expired > was.expired {
             self.log.warn(&format!(
                 "{} servo commands dropped: their askers had stopped waiting",
@@ -893,7 +1080,12 @@ impl Shell {
             diagnostics::add_recording(&mut status, failure, counts);
         }
         self.prev = now;
-        let msg = diagnostics::array(Time::now(), status);
+        // With use_sim_time the node's time is the last /clock (0 before the first), as rclcpp's.
+        let stamp = match self.diag_ctx.sim_time {
+            true => Time::from_nanos(self.prev.clock.ns),
+            false => Time::now(),
+        };
+        let msg = diagnostics::array(stamp, status);
         if let Some(tap) = self.record.as_mut() {
             let ns = msg.header.stamp.to_nanos().max(0) as u64;
             tap.record(recording::DIAGNOSTICS, ns, &msg);

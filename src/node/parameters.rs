@@ -1,7 +1,7 @@
 //! The node's ROS 2 parameters: the params tree ([`crate::app::params`]) flattened with dots
 //! (`gait.step_length_m`, `optimizer.iterations`, `node.servo_rate_hz`, ...), read from the
 //! validated parameters themselves ([`Params::leaves`]), so that a field added to the schema is
-//! a parameter with no code here; and `use_sim_time`, as every ROS 2 node has it. They are served
+//! a parameter with no code here (`use_sim_time`, which every ROS 2 node has, among them). They are served
 //! as rcl_interfaces' six parameter services under the node's name (`/re_gait/list_parameters`,
 //! ...), with the node's own service mapping, on a thread of their own:
 //!

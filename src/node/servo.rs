@@ -12,6 +12,7 @@
 //! tries); it never logs. A panic on the thread is caught and handed to the node, which reports
 //! it and exits non-zero.
 
+use super::clock::{Due, Schedule};
 use super::guard::{Guard, Mode as GuardMode};
 use crate::gait::walk::Walk;
 use crate::gait::walker::{TickSamples, shift_duration};
@@ -23,7 +24,7 @@ use crate::msgs::{
 use ros2_client::Publisher;
 use serde::{Serialize, Serializer};
 use std::panic::{AssertUnwindSafe, catch_unwind};
-use std::sync::atomic::{AtomicBool, AtomicU8, AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicI64, AtomicU8, AtomicU64, Ordering};
 use std::sync::mpsc::{Receiver, RecvTimeoutError, SyncSender, TryRecvError};
 use std::sync::{Arc, Mutex, PoisonError};
 use std::thread::JoinHandle;
@@ -72,6 +73,15 @@ pub(crate) enum ServoCommand {
         /// Its outcome: whether the robot walks with the new gait.
         reply: SyncSender<Result<bool, String>>,
     },
+    /// `/reset`: leave the fallen state if the robot stands again.
+    Reset {
+        /// Carry it out only before this.
+        deadline: Instant,
+        /// What follows, or why not.
+        reply: SyncSender<Result<String, String>>,
+    },
+    /// A `/clock` reading, ns of simulated time (with `use_sim_time`; see [`super::clock`]).
+    Clock(i64),
 }
 
 /// What the loop reports, readable at any time from any thread.
@@ -107,6 +117,36 @@ pub(crate) struct ServoStats {
     pub(crate) fault: Mutex<String>,
     /// Set when the servo thread panicked: the panic's message.
     pub(crate) panic: Mutex<Option<String>>,
+    /// `/clock` readings taken (with `use_sim_time`).
+    pub(crate) clocks: AtomicU64,
+    /// The last `/clock` reading, ns.
+    pub(crate) clock_ns: AtomicI64,
+    /// Times the clock went back and the stream restarted.
+    pub(crate) clock_resets: AtomicU64,
+    /// The reading before the last time the clock went back, ns.
+    pub(crate) reset_from_ns: AtomicI64,
+    /// `/clock` messages that could not be read.
+    pub(crate) bad_clocks: AtomicU64,
+    /// IMU readings received.
+    pub(crate) imu_readings: AtomicU64,
+    /// IMU messages that could not be read.
+    pub(crate) bad_imu: AtomicU64,
+    /// Falls detected.
+    pub(crate) falls: AtomicU64,
+    /// The robot is down (fallen, not yet reset).
+    pub(crate) fallen: AtomicBool,
+    /// The last fall's cause, in words.
+    pub(crate) fall_cause: Mutex<String>,
+    /// The torso's tilt at the last tick, rad (f64 bits; NaN without an IMU reading).
+    pub(crate) tilt_bits: AtomicU64,
+    /// The IMU's readings are trusted: closed loop.
+    pub(crate) loop_closed: AtomicBool,
+    /// Times the IMU's readings went wrong (stopped, jumped, NaN).
+    pub(crate) sensor_faults: AtomicU64,
+    /// Why the loop is open or closed, in words.
+    pub(crate) loop_reason: Mutex<String>,
+    /// The last sensor fault, in words.
+    pub(crate) sensor_fault: Mutex<String>,
 }
 
 impl ServoStats {
@@ -228,6 +268,8 @@ pub(crate) struct Servo {
     pub(crate) walker: Walker,
     /// Tick rate, Hz.
     pub(crate) rate_hz: f64,
+    /// Tick on the `/clock` readings sent as [`ServoCommand::Clock`], not the monotonic clock.
+    pub(crate) use_sim_time: bool,
     /// SCHED_FIFO priority to ask for (0: normal scheduling).
     pub(crate) priority: u32,
     /// Points per trajectory message.
@@ -249,6 +291,11 @@ pub(crate) struct Servo {
     pub(crate) record: Option<crate::bag::Tap>,
     /// Faults to make happen (tests only).
     pub(crate) inject: Injection,
+    /// Falls: the IMU's slot, the thresholds and the safe pose.
+    pub(crate) fall: super::fall::FallWatch,
+    /// Called on the servo thread when a fall is detected (wakes the node's thread, which
+    /// reports it at once).
+    pub(crate) on_fall: Box<dyn Fn() + Send>,
     /// Called once when the thread ends: with the panic's message if it panicked.
     pub(crate) on_exit: Box<dyn FnOnce(Option<String>) + Send>,
 }
@@ -313,10 +360,11 @@ pub(crate) const TICK_BUDGET_SHARE: f64 = 0.5;
 
 /// The time a walking tick of `points` look-ahead points takes to sample on this machine, for
 /// `plan`, when none of its samples are held from the tick before (the first tick after the
-/// motion changed: [`TickSamples`] evaluates `points + 3` ticks then, one in a steady walk): the fastest of ticks spread across a start and two steps. The fastest, because it is
-/// the work itself: on a busy machine the others also hold the time spent waiting for a core,
-/// which says how busy the machine was at start, not whether the configuration fits. `None` when
-/// the plan cannot be walked.
+/// motion changed: [`TickSamples`] evaluates `points + 3` ticks then, one in a steady walk): the
+/// fastest of ticks spread across a start and two steps. The fastest, because it is the work
+/// itself: on a busy machine the others also hold the time spent waiting for a core, which says
+/// how busy the machine was at start, not whether the configuration fits. `None` when the plan
+/// cannot be walked.
 pub(crate) fn walking_tick_time(
     walker: &Walker,
     plan: &Arc<GaitPlan>,
@@ -435,6 +483,9 @@ impl Loop {
     }
 
     fn run(mut self) {
+        if self.s.use_sim_time {
+            return self.run_on_clock();
+        }
         // One mapping from the monotonic clock to ROS time, taken once: the stamps are exactly
         // periodic, whatever the wake-ups do.
         self.start = Instant::now();
@@ -466,6 +517,61 @@ impl Loop {
             self.s.stats.max_tick_ns.fetch_max(took, Ordering::Relaxed);
             k += 1;
         }
+    }
+
+    /// The loop with `use_sim_time`: wait for commands and `/clock` readings (never for a
+    /// deadline: without a clock nothing is streamed, and commands are still served at once),
+    /// and make the ticks each reading makes due ([`super::clock::Schedule`]).
+    fn run_on_clock(mut self) {
+        let mut schedule = Schedule::new(self.period_ns);
+        while let Ok(cmd) = self.s.commands.recv() {
+            let ServoCommand::Clock(ns) = cmd else {
+                self.serve(cmd, schedule.now_s());
+                continue;
+            };
+            let st = &self.s.stats;
+            st.clock_ns.store(ns, Ordering::Relaxed);
+            st.clocks.fetch_add(1, Ordering::Relaxed);
+            let (first, last) = match schedule.on_clock(ns) {
+                Due::Nothing => continue,
+                Due::Ticks {
+                    first,
+                    last,
+                    skipped,
+                } => {
+                    st.missed.fetch_add(skipped, Ordering::Relaxed);
+                    (first, last)
+                }
+                Due::Restart { from_ns, .. } => {
+                    st.reset_from_ns.store(from_ns, Ordering::Relaxed);
+                    st.clock_resets.fetch_add(1, Ordering::Relaxed);
+                    self.restart();
+                    (0, 0)
+                }
+            };
+            self.start_ns = schedule.start_ns().unwrap_or(ns);
+            for k in first..=last {
+                let began = Instant::now();
+                self.tick(k);
+                let took = began.elapsed().as_nanos() as u64;
+                self.s.stats.max_tick_ns.fetch_max(took, Ordering::Relaxed);
+            }
+        }
+    }
+
+    /// Start the stream over at the stand, as at start: the walk and any fault are forgotten
+    /// (the simulated robot was put back).
+    fn restart(&mut self) {
+        self.s.walker.reset();
+        let mut first = Setpoint::new(self.s.walker.dof());
+        if !self.s.walker.sample(0.0, &mut first) {
+            first.positions.clone_from(&self.s.walker.stand().q);
+        }
+        self.guard = Guard::new(&self.s.limits, &first.positions, 0.0);
+        self.walk_began = None;
+        self.s.fall.forget();
+        self.s.stats.holding.store(false, Ordering::Relaxed);
+        self.s.stats.fallen.store(false, Ordering::Relaxed);
     }
 
     fn now_s(&self) -> f64 {
@@ -512,14 +618,18 @@ impl Loop {
         let held = self.guard.mode() != GuardMode::Pass;
         let stats = &self.s.stats;
         match cmd {
-            ServoCommand::Walk { deadline, .. } | ServoCommand::Change { deadline, .. }
+            ServoCommand::Walk { deadline, .. }
+            | ServoCommand::Change { deadline, .. }
+            | ServoCommand::Reset { deadline, .. }
                 if Instant::now() > deadline =>
             {
                 // Its asker has been told it timed out: carrying it out now would surprise them.
                 stats.expired.fetch_add(1, Ordering::Relaxed);
             }
             ServoCommand::Walk { walk, reply, .. } => {
-                let r = if walk && held {
+                let r = if let (true, Some(why)) = (walk, self.s.fall.refusal()) {
+                    Err(why)
+                } else if walk && held {
                     Err(HELD.to_string())
                 } else {
                     self.s
@@ -533,13 +643,28 @@ impl Loop {
                 // The asker may have given up; then there is no one to tell.
                 let _ = reply.try_send((r, self.s.walker.state()));
             }
+            // Only the clock-driven loop takes readings.
+            ServoCommand::Clock(_) => {}
+            ServoCommand::Reset { reply, .. } => {
+                let was = self.s.fall.fallen().is_some();
+                let r = self.s.fall.reset(t);
+                if was && r.is_ok() {
+                    // Back to the stand from the safe pose, through the guard.
+                    self.guard.start_return();
+                    stats.holding.store(true, Ordering::Relaxed);
+                    stats.fallen.store(false, Ordering::Relaxed);
+                }
+                let _ = reply.try_send(r);
+            }
             ServoCommand::Change {
                 change,
                 stops_before,
                 reply,
                 ..
             } => {
-                let r = if held {
+                let r = if let Some(why) = self.s.fall.refusal() {
+                    Err(why)
+                } else if held {
                     Err(HELD.to_string())
                 } else {
                     let walk = stats.stops.load(Ordering::Relaxed) == stops_before;
@@ -590,6 +715,10 @@ impl Loop {
             self.s.inject.freeze_at = None;
             std::thread::sleep(Duration::from_secs(2));
         }
+        if self.s.fall.tick(t, &self.s.stats) {
+            self.s.walker.halt();
+            (self.s.on_fall)();
+        }
         let ik = self.injected(self.s.inject.ik_at, t);
         let jump = self.injected(self.s.inject.jump_at, t);
         let stamp = self.stamp(k);
@@ -608,7 +737,21 @@ impl Loop {
         let t0 = t + self.period_s;
         let mut clamped = 0;
         let mode = self.guard.mode();
-        if mode == GuardMode::Pass {
+        let down = self.s.fall.fallen().is_some();
+        if down {
+            let Some(pose) = self.s.fall.safe_pose() else {
+                // Limp: nothing is streamed; the servos hold their last setpoint.
+                self.s
+                    .stats
+                    .state
+                    .store(state_code(walker.state()), Ordering::Relaxed);
+                return;
+            };
+            for p in traj.points.iter_mut() {
+                p.positions.copy_from_slice(pose);
+            }
+            self.guard.fill_return(&mut traj.points, t0, self.period_s);
+        } else if mode == GuardMode::Pass {
             let mut trouble = (!sampled).then(|| format!("no setpoint at {t:.3} s"));
             for (i, point) in (k + 1..).zip(traj.points.iter_mut()) {
                 if trouble.is_some() {

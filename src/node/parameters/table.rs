@@ -10,13 +10,6 @@ use std::collections::BTreeMap;
 /// The documented params file, whose comments describe the parameters.
 const PARAMS_FILE: &str = include_str!("../../../params/robo_erectus.yaml");
 
-/// The parameter every ROS 2 node has; here always false.
-const USE_SIM_TIME: &str = "use_sim_time";
-
-/// Why `use_sim_time` cannot be set.
-const USE_SIM_TIME_FIXED: &str = "use_sim_time is read-only: the node stamps its streams with \
-                                  the system clock (simulated time from /clock is not supported)";
-
 /// The parameters' meaning: descriptions and bounds, by dotted name.
 struct Catalogue {
     descriptions: BTreeMap<String, String>,
@@ -35,15 +28,10 @@ impl Catalogue {
     }
 
     fn describe(&self, name: &str, value: &ParameterValue) -> raw::ParameterDescriptor {
-        let fixed = if name == USE_SIM_TIME {
-            Some(USE_SIM_TIME_FIXED.to_string())
-        } else {
-            fixed_at_start(name)
-        };
-        let description = match (name, self.descriptions.get(name)) {
-            (USE_SIM_TIME, _) => "always false: the node runs on the system clock".into(),
-            (_, Some(d)) => d.clone(),
-            (_, None) => "(not described in params/robo_erectus.yaml)".into(),
+        let fixed = fixed_at_start(name);
+        let description = match self.descriptions.get(name) {
+            Some(d) => d.clone(),
+            None => "(not described in params/robo_erectus.yaml)".into(),
         };
         let bound = self.bounds.get(name);
         let mut constraints = Vec::new();
@@ -257,16 +245,13 @@ impl Table {
 
     /// Every parameter and its value now, by name.
     pub(super) fn values(&self) -> BTreeMap<String, ParameterValue> {
-        let mut out: BTreeMap<String, ParameterValue> = self
-            .params
+        self.params
             .get()
             .leaves()
             .unwrap_or_default()
             .iter()
             .map(|(name, v)| (name.clone(), to_ros(v)))
-            .collect();
-        out.insert(USE_SIM_TIME.into(), ParameterValue::Boolean(false));
-        out
+            .collect()
     }
 
     /// The names under `prefixes` (all without any) within `depth` further levels (0: any), as
@@ -335,9 +320,6 @@ impl Table {
         p: &raw::Parameter,
         values: &BTreeMap<String, ParameterValue>,
     ) -> Result<(String, Yaml), String> {
-        if p.name == USE_SIM_TIME {
-            return Err(USE_SIM_TIME_FIXED.into());
-        }
         let Some(current) = values.get(&p.name) else {
             return Err(ParamError::Unknown {
                 name: p.name.clone(),
@@ -432,8 +414,8 @@ mod tests {
         );
         assert_eq!(v["node.record_fsync"], ParameterValue::Boolean(true));
         assert_eq!(v["node.servo_rate_hz"], ParameterValue::Double(100.0));
-        assert_eq!(v[USE_SIM_TIME], ParameterValue::Boolean(false));
-        assert_eq!(v.len(), d.leaves().expect("leaves").len() + 1);
+        assert_eq!(v["use_sim_time"], ParameterValue::Boolean(false));
+        assert_eq!(v.len(), d.leaves().expect("leaves").len());
     }
 
     #[test]
@@ -463,7 +445,7 @@ mod tests {
         let missing: Vec<String> = t
             .values()
             .into_keys()
-            .filter(|n| n != USE_SIM_TIME && !d.contains_key(n))
+            .filter(|n| !d.contains_key(n))
             .collect();
         assert!(
             missing.is_empty(),
@@ -535,7 +517,11 @@ mod tests {
         let e = r[3].as_ref().expect_err("a string");
         assert!(e.contains("must be of type double, not string"), "{e}");
         assert_eq!(r[4], Ok(()), "an integer for a double");
-        assert!(r[5].as_ref().expect_err("sim time").contains("read-only"));
+        assert!(
+            r[5].as_ref()
+                .expect_err("sim time")
+                .contains("fixed at start")
+        );
         assert!(
             r[6].as_ref()
                 .expect_err("unknown")
