@@ -10,8 +10,8 @@
 mod common;
 
 use common::{
-    BIN, NO_GAIT, Proc, RCLPY_DOMAINS, TempDir, free_domain, node_params, peer_json, rclpy_peer,
-    serial, urdf_joint_names, with_timeout,
+    BIN, NO_GAIT, Proc, RCLPY_DOMAINS, TempDir, free_domain, network_address, node_params,
+    peer_json, rclpy_peer, rclpy_peer_over, serial, urdf_joint_names, with_timeout,
 };
 use serde_json::{Value, json};
 use std::collections::BTreeSet;
@@ -499,6 +499,58 @@ fn optimize_gait_answers_then_apply_walks_and_walk_false_stands() {
             states(&s, 7)
         );
         check_streams(&s, 5, 100.0, 4);
+        assert!(!node.stderr().contains("panicked"), "{}", node.stderr());
+    });
+}
+
+/// `/optimize_gait` answered to an rclpy client that reaches the node over the machine's network
+/// interface only (Fast DDS on UDP over that address: no loopback, no shared memory), as a laptop
+/// beside the robot does. RustDDS sizes its datagrams by the path's MTU there (1,400 bytes on
+/// this machine's eth0) and its fragments do not reach Fast DDS, so every answer must fit one
+/// datagram: a cold answer and the same request again, answered from the gait cache with a long
+/// message, both arrive whole.
+#[test]
+#[ignore = "needs the peers: bash tests/run_all.sh"]
+fn optimize_gait_answers_reach_a_client_over_the_network() {
+    let _one = serial();
+    let address = network_address().expect(
+        "this test needs an IPv4 interface other than loopback (the robot's network): none found",
+    );
+    with_timeout(Duration::from_secs(120), move || {
+        let dir = TempDir::new("network");
+        let (node, domain) = optimizing_node(&dir, "");
+        let request = json!({"iterations": 3, "seed": 5});
+        let script = json!([
+            {"optimize_gait": request, "timeout": 30},
+            {"optimize_gait": request, "timeout": 30},
+        ]);
+        let script_path = dir.file("network.json", &script.to_string());
+        let mut cmd = rclpy_peer_over("rclpy_session.py", domain, address, &dir);
+        cmd.arg("--script")
+            .arg(&script_path)
+            .arg("--stream")
+            .arg(dir.join("network.jsonl"))
+            .args(["--discovery", "40"]);
+        let mut p = Proc::spawn(cmd, &dir, "network");
+        let s = finish_session(
+            &mut p,
+            &dir,
+            "network",
+            Some(&node),
+            Duration::from_secs(110),
+        );
+        let fail = |what: &str, r: &Value| format!("{what}: {r}\nnode stderr: {}", node.stderr());
+
+        let cold = s.response(0);
+        assert_eq!(cold["success"], true, "{}", fail("cold", cold));
+        assert_eq!(cold["cached"], false, "{cold}");
+        let again = s.response(1);
+        assert_eq!(again["success"], true, "{}", fail("again", again));
+        assert_eq!(again["cached"], true, "{again}");
+        assert_eq!(again["key_poses"], cold["key_poses"], "{again}");
+        assert_eq!(again["cost"], cold["cost"], "{again}");
+        let names = again["joint_names"].as_array().map_or(0, Vec::len);
+        assert_eq!(names, urdf_joint_names().len(), "{again}");
         assert!(!node.stderr().contains("panicked"), "{}", node.stderr());
     });
 }

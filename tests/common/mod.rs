@@ -327,6 +327,54 @@ pub fn robot_sim(domain: u16, args: &[&str]) -> Command {
     cmd
 }
 
+/// This machine's address on its default route (no packet is sent: connecting a UDP socket only
+/// picks the interface), when it has one other than loopback.
+pub fn network_address() -> Option<std::net::Ipv4Addr> {
+    let s = UdpSocket::bind(("0.0.0.0", 0)).ok()?;
+    s.connect(("192.0.2.200", 9)).ok()?;
+    match s.local_addr().ok()?.ip() {
+        std::net::IpAddr::V4(a) if !a.is_loopback() && !a.is_unspecified() => Some(a),
+        _ => None,
+    }
+}
+
+/// [`rclpy_peer`] with Fast DDS on UDP over the interface of `address` only (no loopback, no
+/// shared memory), through a profile written into `dir`: what a client on another machine of
+/// the robot's network sees.
+pub fn rclpy_peer_over(
+    script: &str,
+    domain: u16,
+    address: std::net::Ipv4Addr,
+    dir: &TempDir,
+) -> Command {
+    let profile = dir.file(
+        "fastdds_network.xml",
+        &format!(
+            r#"<?xml version="1.0" encoding="UTF-8"?>
+<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <transport_descriptors>
+    <transport_descriptor>
+      <transport_id>udp_network</transport_id>
+      <type>UDPv4</type>
+      <interfaceWhiteList><address>{address}</address></interfaceWhiteList>
+    </transport_descriptor>
+  </transport_descriptors>
+  <participant profile_name="network" is_default_profile="true">
+    <rtps>
+      <userTransports><transport_id>udp_network</transport_id></userTransports>
+      <useBuiltinTransports>false</useBuiltinTransports>
+    </rtps>
+  </participant>
+</profiles>
+"#
+        ),
+    );
+    let mut cmd = rclpy_peer(script, domain);
+    cmd.env("FASTRTPS_DEFAULT_PROFILES_FILE", &profile)
+        .env("FASTDDS_DEFAULT_PROFILES_FILE", &profile);
+    cmd
+}
+
 /// A Python script under ROS 2's python on `domain`, rclpy over Fast DDS restricted to loopback
 /// (`tests/peers/fastdds_lo.xml`), run from the repository root.
 fn rclpy_script(script: &Path, domain: u16) -> Command {
