@@ -53,6 +53,7 @@ re_gait:
       servo_stall_error_rad: 0.0523599  # [0, 0.35] servo angle error at stall torque (3 deg); 0: no servo model
       rotor_inertia_kg_m2: 0.01  # [0, 1] servo rotor inertia reflected to each joint
       max_pelvis_tilt_rad: 0.174533  # [0.01, pi] pelvis (and torso) kept within 10 deg of upright
+      max_effort_fraction: 1.0   # [0.3, 1] torque reserve: planned torque within this share of the URDF effort
     optimizer:
       algorithm: eda             # eda (the default: full-covariance Gaussian EDA) | pbilc (the paper's)
       population: 20             # [3, 10000] P; eda: even (mirrored pairs)
@@ -88,3 +89,17 @@ re_gait:
         upright_rad: 0.15        # [0.01, tilt_rad) standing again under this: /reset is accepted
         response: crouch         # crouch (stream a crouch, rate-limited) | limp (stop streaming)
         crouch_drop_m: 0.06      # [0, 0.15] the crouch: the pelvis this much below the stand
+      stabiliser:                # the torso's attitude (IMU against the plan) fed back at the ankles and hips
+        enabled: true            # false: open loop even with a trusted IMU
+        pitch:
+          ankle_p: 1.0           # [0, 5] rad of ankle pitch per rad of pitch error
+          ankle_d: 0.05          # [0, 1] rad per rad/s of pitch rate error
+          hip_p: 0.3             # [0, 5] rad of hip pitch per rad of pitch error
+          hip_d: 0.0             # [0, 1] rad per rad/s
+        roll:
+          ankle_p: 1.0           # [0, 5] rad of ankle roll per rad of roll error
+          ankle_d: 0.05          # [0, 1] rad per rad/s of roll rate error
+          hip_p: 0.3             # [0, 5] rad of hip roll per rad of roll error
+          hip_d: 0.0             # [0, 1] rad per rad/s
+        max_correction_rad: 0.1  # [0, 0.5] largest correction of one joint
+        max_rate_rad_s: 1.0      # [0.01, 5] fastest change of a correction

@@ -126,6 +126,9 @@ def args_parser():
     d.add_argument("--push", action="append", default=[], metavar="F,DIR,START,DUR",
                    help="a push on the torso: force N, direction (deg from +x towards +y, or "
                    "forward|backward|left|right), start s, duration s; repeatable")
+    d.add_argument("--push-from", choices=("placement", "walk"), default="placement",
+                   help="what a push's start counts from: the placement (default) or the walk's "
+                   "start, as /zmp's gait_time tells it (no push before the walk starts)")
     d.add_argument("--floor-steps", type=float, default=0.0, metavar="H",
                    help="a floor of tiles at random heights in [-H, +H], m (e.g. 0.005); 0: flat")
     d.add_argument("--floor-tile", type=float, default=0.1, help="tile size of --floor-steps, m (default 0.1)")
@@ -312,11 +315,24 @@ class Sim:
     def t_s(self):
         return self.k * DT
 
+    def walk_start_s(self):
+        """When the node's walk began (from /zmp's gait_time), s of simulated time; None: not
+        heard."""
+        with self.lock:
+            w = self.walk_start_ns
+        return None if w is None or self.t0_ns is None else (w - self.t0_ns) * 1e-9
+
+    def push_origin_s(self):
+        """What the pushes' start times count from, s of simulated time (None: not yet known)."""
+        return 0.0 if self.a.push_from == "placement" else self.walk_start_s()
+
     def apply_pushes(self):
         t = self.t_s()
         f = np.zeros(3)
-        for p in self.a.pushes:
-            if p["start_s"] <= t < p["start_s"] + p["duration_s"]:
+        origin = self.push_origin_s()
+        for p in self.a.pushes if origin is not None else []:
+            start = p["start_s"] + origin
+            if start <= t < start + p["duration_s"]:
                 ang = p["direction_deg"] * DEG
                 f += p["force_N"] * np.array([math.cos(ang), math.sin(ang), 0.0])
         self.data.xfrc_applied[self.torso, :3] = f
@@ -358,10 +374,13 @@ class Sim:
         self.anchor = {}
         self.last_setpoint = None
         self._hull_cache = None
+        self.walk_start_ns = None
 
-    def add_planned_phase(self, stamp_ns, phase):
-        """A /zmp message's stamp and phase (from the ROS thread)."""
+    def add_planned_phase(self, stamp_ns, phase, gait_time=0.0):
+        """A /zmp message's stamp, phase and gait time (from the ROS thread)."""
         with self.lock:
+            if self.walk_start_ns is None and gait_time > 0.0:
+                self.walk_start_ns = stamp_ns - int(round(gait_time * 1e9))
             if self.phase_stamps and stamp_ns <= self.phase_stamps[-1]:
                 return  # out of order or repeated: keep the stamps increasing
             self.phase_stamps.append(stamp_ns)
@@ -484,18 +503,21 @@ class Sim:
         ms = np.array(self.margins)
         survived = None
         pushes = []
+        origin = self.push_origin_s()
         for p in self.a.pushes:
-            end = p["start_s"] + p["duration_s"]
-            applied = self.t_s() > p["start_s"]
+            start = p["start_s"] + (origin if origin is not None else math.inf)
+            end = start + p["duration_s"]
+            applied = self.t_s() > start
             ok = None
             if applied:
-                if self.fell and self.fall_t >= p["start_s"]:
+                if self.fell and self.fall_t >= start:
                     ok = False
                 elif self.fell:
                     ok = None  # fell before it
                 elif self.t_s() >= end + 1.0:
                     ok = True
-            pushes.append({**p, "applied": applied, "survived": ok})
+            pushes.append({**p, "at_s": start if origin is not None else None, "applied": applied,
+                           "survived": ok})
             if ok and (survived is None or p["impulse_Ns"] > survived):
                 survived = p["impulse_Ns"]
         return {
@@ -533,6 +555,7 @@ class Sim:
             "max_stance_slip_m": self.max_slip,
             "pushes": pushes,
             "largest_push_survived_Ns": survived,
+            "walk_start_s": self.walk_start_s(),
             "trajectories": {"accepted": self.follower.accepted, "rejected": self.follower.rejected,
                              "last_error": self.follower.last_error},
         }
@@ -624,7 +647,7 @@ class Peer:
 
     def on_zmp(self, msg):
         stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-        self.sim.add_planned_phase(stamp, int(msg.phase))
+        self.sim.add_planned_phase(stamp, int(msg.phase), float(msg.gait_time))
 
     def wait(self, pred, timeout):
         with self.cond:

@@ -506,3 +506,91 @@ fn imu_faults_fall_back_to_open_loop_with_a_warning_and_no_jump() {
         );
     });
 }
+
+/// The stabiliser, standing (both legs on the floor): the IMU reads the torso pitched
+/// 0.04 rad, reached at 0.1 rad/s, against the stand's level plan. Every leg's ankle and hip
+/// pitch commands move by the gains times the error (`node.stabiliser.pitch`: 1 and 0.3, so
+/// 0.04 and 0.012 rad), in the sense of their URDF axes (all +y here: +1; `gait::stabilise`'s
+/// tests check with the kinematics that this turns the pelvis back), never faster than
+/// `max_rate_rad_s` (1 rad/s: 0.01 rad a tick); the roll joints and every other joint stay at
+/// the stand. A NaN opens the loop, and the commands return to the stand at the same rate.
+/// With `node.stabiliser.enabled: false` nothing moves.
+#[test]
+#[ignore = "needs the peers: bash tests/run_all.sh"]
+fn the_stabiliser_turns_the_ankles_and_hips_against_the_torso_pitch() {
+    let _one = serial();
+    with_timeout(Duration::from_secs(120), || {
+        let names = common::urdf_joint_names();
+        let at = |n: &str| names.iter().position(|x| x == n).expect(n);
+        let script = json!([
+            {"imu": {"tilt_rad": 0.0}},
+            {"record": 1.0},
+            {"imu": {"tilt_rad": 0.04, "over_s": 0.4}},
+            {"record": 2.0},
+            {"imu": {"nan": true}},
+            {"record": 1.0},
+        ]);
+        let per_tick = 1.0 / RATE;
+        for enabled in [true, false] {
+            let dir = TempDir::new(if enabled { "stab_on" } else { "stab_off" });
+            let extra = if enabled {
+                ""
+            } else {
+                "      stabiliser:\n        enabled: false\n"
+            };
+            let (node, domain) = imu_node(&dir, extra);
+            let r = imu_session(domain, &script, &node, &dir);
+            let stand = poses(&r, 1).last().cloned().expect("standing poses");
+            let tilted = poses(&r, 3).last().cloned().expect("tilted poses");
+            let back = poses(&r, 5).last().cloned().expect("poses after the NaN");
+            for (j, n) in names.iter().enumerate() {
+                let want = match (enabled, n.as_str()) {
+                    (true, "left_ankle_pitch" | "right_ankle_pitch") => 1.0 * 0.04,
+                    (true, "left_hip_pitch" | "right_hip_pitch") => 0.3 * 0.04,
+                    _ => 0.0,
+                };
+                let moved = tilted[j] - stand[j];
+                assert!(
+                    (moved - want).abs() < 1e-6,
+                    "enabled {enabled}: {n} moved {moved} rad, want {want}"
+                );
+                assert!(
+                    (back[j] - stand[j]).abs() < 1e-9,
+                    "enabled {enabled}: {n} not back at the stand after the NaN: {} against {}",
+                    back[j],
+                    stand[j]
+                );
+            }
+            // Never faster than the rate limit, the ramp in and the return alike.
+            let all: Vec<Vec<f64>> = (1..=5).flat_map(|i| poses(&r, i)).collect();
+            let ankle = at("left_ankle_pitch");
+            let fastest = all
+                .windows(2)
+                .map(|w| (w[1][ankle] - w[0][ankle]).abs())
+                .fold(0.0, f64::max);
+            assert!(
+                fastest <= per_tick + 1e-9,
+                "the left ankle moved {fastest} rad in a tick"
+            );
+            if enabled {
+                assert!(fastest > 0.5 * per_tick, "no ramp seen: {fastest}");
+            }
+            let diag = diags_during(&r, 3, 3);
+            let said = diag
+                .last()
+                .map(|d| d["values"]["stabiliser"].as_str().unwrap_or("").to_string())
+                .expect("a status while tilted");
+            if enabled {
+                assert_eq!(said, "on", "{diag:?}");
+                let c: f64 = diag.last().expect("status")["values"]["stabiliser_correction_rad"]
+                    .as_str()
+                    .and_then(|v| v.parse().ok())
+                    .expect("stabiliser_correction_rad");
+                assert!((c - 0.04).abs() < 1e-3, "{diag:?}");
+            } else {
+                assert!(said.starts_with("off"), "{diag:?}");
+            }
+            assert!(!node.stderr().contains("panicked"), "{}", node.stderr());
+        }
+    });
+}

@@ -153,6 +153,7 @@ fn documented(kind: &str) -> Vec<Value> {
                 "/re_gait/set_parameters_atomically",
                 "rcl_interfaces/srv/SetParametersAtomically",
             ),
+            ("/reset", "std_srvs/srv/Trigger"),
             ("/walk", "std_srvs/srv/SetBool"),
         ],
         _ => unreachable!(),

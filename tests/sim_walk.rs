@@ -13,6 +13,9 @@
 //!   give the same footsteps to the bit, and a node that stops answering makes the simulator exit
 //!   3 with the time it waited for.
 //!
+//! * Lock-step with the node itself (`use_sim_time`), servos 30 % softer than the model: open
+//!   loop the centre of pressure leaves the planned support, with the stabiliser it stays in at
+//!   >= 99 % of the time and the 12 steps are made.
 //! * `sim/test_trajectory.py`: the trajectory following's known answers (no ROS).
 //!
 //! Needs the ROS 2 venv: `RE_GAIT_ROS_PYTHON=$(bash tests/peers/setup_ros.sh | tail -n1) cargo
@@ -147,6 +150,21 @@ fn figures(s: &Value) -> String {
     )
 }
 
+/// `re-gait call optimize --step-length 0.04 --iterations 50 --apply` to the node on `domain`
+/// (50 iterations, a quarter of the default, keep the tests short; their gait walks the offline
+/// replay as the default's does).
+fn apply_gait(domain: u16) {
+    output_ok(
+        Command::new(BIN)
+            .args(["call", "optimize", "--step-length"])
+            .arg(STEP_M.to_string())
+            .args(["--iterations", "50", "--apply", "--timeout-s", "100"])
+            .env("ROS_DOMAIN_ID", domain.to_string())
+            .env_remove("RMW_IMPLEMENTATION"),
+        "re-gait call optimize --apply",
+    );
+}
+
 /// The simulated robot in real time with the node: stand on the node's stream, then walk the
 /// gait `/optimize_gait` applies. `sim_args` are extra options (disturbances).
 fn real_time_walk(dir: &TempDir, sim_args: &[&str]) -> Value {
@@ -166,15 +184,7 @@ fn real_time_walk(dir: &TempDir, sim_args: &[&str]) -> Value {
     args.extend_from_slice(sim_args);
     let mut sim = Proc::spawn(robot_sim(domain, &args), dir, "sim");
     await_stderr(&sim, "placed the robot", Duration::from_secs(30));
-    output_ok(
-        Command::new(BIN)
-            .args(["call", "optimize", "--step-length"])
-            .arg(STEP_M.to_string())
-            .args(["--iterations", "50", "--apply", "--timeout-s", "100"])
-            .env("ROS_DOMAIN_ID", domain.to_string())
-            .env_remove("RMW_IMPLEMENTATION"),
-        "re-gait call optimize --apply",
-    );
+    apply_gait(domain);
     // 12 steps of 0.6 s after the weight shift: well within 30 s.
     sim.json(Duration::from_secs(30), Some(&node))
 }
@@ -197,6 +207,87 @@ fn robot_walks_twelve_steps_open_loop_with_the_node_in_real_time() {
             "not a walk: {}\n{}",
             failures.join("; "),
             figures(&s)
+        );
+    });
+}
+
+/// The simulated robot lock-stepped with the node on `/clock` (`use_sim_time`): the node gets
+/// the 0.04 m gait by `re-gait call optimize --iterations 50 --apply` (from the gait cache in
+/// `dir` when an earlier run of the same test found it: the same gait for every run), with
+/// `node_args` after `--ros-args`, the robot `sim_args`; the walk's summary at the 12th
+/// touchdown or the fall.
+fn lockstep_node_walk(dir: &TempDir, tag: &str, node_args: &[&str], sim_args: &[&str]) -> Value {
+    let params = dir.file("params.yaml", &node_params("      servo_rate_hz: 100\n"));
+    let domain = free_domain(RCLPY_DOMAINS);
+    let mut cmd = node_command(domain, &params);
+    cmd.args(["--ros-args", "-p", "use_sim_time:=true"])
+        .args(node_args.iter().flat_map(|a| ["-p", a]));
+    let node = Proc::spawn(cmd, dir, &format!("node_{tag}"));
+    let steps = STEPS.to_string();
+    let mut args = vec![
+        "--lockstep",
+        "--quiet",
+        "--max-steps",
+        &steps,
+        "--duration",
+        "300",
+    ];
+    args.extend_from_slice(sim_args);
+    let mut sim = Proc::spawn(robot_sim(domain, &args), dir, &format!("sim_{tag}"));
+    apply_gait(domain);
+    let code = sim.wait_exit(Duration::from_secs(150));
+    let out = sim.stdout();
+    let v = serde_json::from_str::<Value>(out.trim()).unwrap_or_else(|e| {
+        panic!(
+            "sim {tag} ({code:?}): {e}\nstdout: {out}\nstderr: {}\nnode stderr: {}",
+            sim.stderr(),
+            node.stderr()
+        )
+    });
+    assert!(!node.stderr().contains("panicked"), "{}", node.stderr());
+    v
+}
+
+/// Servos 30 % softer than the node's servo model assumes: open loop (the stabiliser off) the
+/// centre of pressure leaves the planned support; closed loop it stays inside at >= 99 % of the
+/// milliseconds and the robot makes its 12 steps. The same gait, the same robot, lock-stepped.
+#[test]
+#[ignore = "needs the peers: bash tests/run_all.sh"]
+fn the_stabiliser_keeps_a_robot_with_soft_servos_walking() {
+    ros_python();
+    let _one = serial();
+    with_timeout(Duration::from_secs(400), || {
+        let dir = TempDir::new("stabiliser");
+        let soft = ["--stiffness", "0.7"];
+        let open = lockstep_node_walk(&dir, "open", &["node.stabiliser.enabled:=false"], &soft);
+        println!(
+            "lock-step with the node, stiffness 0.7, open loop: {}",
+            figures(&open)
+        );
+        let closed = lockstep_node_walk(&dir, "closed", &[], &soft);
+        println!(
+            "lock-step with the node, stiffness 0.7, closed loop: {}",
+            figures(&closed)
+        );
+        assert_eq!(closed["mode"], "lockstep", "{closed}");
+        let failures = walk_failures(&closed, STEPS, STEP_M);
+        assert!(
+            failures.is_empty(),
+            "closed loop, not a walk: {}\n{}",
+            failures.join("; "),
+            figures(&closed)
+        );
+        let inside = |s: &Value| f(s, &["cop", "inside_planned_fraction"]);
+        assert!(
+            !walk_failures(&open, STEPS, STEP_M).is_empty(),
+            "open loop walked as well: the disturbance shows nothing\n{}",
+            figures(&open)
+        );
+        assert!(
+            inside(&closed) > inside(&open),
+            "closed {} against open {}",
+            inside(&closed),
+            inside(&open)
         );
     });
 }

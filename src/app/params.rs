@@ -261,6 +261,10 @@ fn cost_rules(c: &CostSettings) -> Vec<Rule> {
             c.max_pelvis_tilt_rad,
         ),
         Real(
+            Bound::closed("cost.max_effort_fraction", 0.3, 1.0, ""),
+            c.max_effort_fraction,
+        ),
+        Real(
             Bound::closed("cost.rotor_inertia_kg_m2", 0.0, 1.0, "kg m^2"),
             c.rotor_inertia_kg_m2,
         ),
@@ -659,6 +663,120 @@ pub struct NodeParams {
     pub imu_recover_s: f64,
     /// What a fall is and what the node does then.
     pub fall: FallParams,
+    /// The stabiliser: the torso's attitude from the IMU fed back through the ankles and hips.
+    pub stabiliser: StabiliserParams,
+}
+
+/// The stabiliser's settings (see [`crate::gait::stabilise`]): gains per axis and place,
+/// the largest correction and its fastest change.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct StabiliserParams {
+    /// Feed the IMU back (while the loop is closed); false: open loop always. Default true.
+    pub enabled: bool,
+    /// Pitch gains.
+    pub pitch: AxisGains,
+    /// Roll gains.
+    pub roll: AxisGains,
+    /// Largest correction of one joint, rad. Default 0.1, bounds [0, 0.5].
+    pub max_correction_rad: f64,
+    /// Fastest change of a correction, rad/s. Default 1, bounds [0.01, 5].
+    pub max_rate_rad_s: f64,
+}
+
+/// The gains of one axis: rad of joint correction per rad of attitude error (`_p`) and per
+/// rad/s of rate error (`_d`), at the ankles and at the hips. Bounds [0, 5] and [0, 1].
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct AxisGains {
+    /// Ankle, per rad.
+    pub ankle_p: f64,
+    /// Ankle, per rad/s.
+    pub ankle_d: f64,
+    /// Hip, per rad.
+    pub hip_p: f64,
+    /// Hip, per rad/s.
+    pub hip_d: f64,
+}
+
+impl Default for AxisGains {
+    fn default() -> Self {
+        AxisGains {
+            ankle_p: 1.0,
+            ankle_d: 0.05,
+            hip_p: 0.3,
+            hip_d: 0.0,
+        }
+    }
+}
+
+impl Default for StabiliserParams {
+    fn default() -> Self {
+        StabiliserParams {
+            enabled: true,
+            pitch: AxisGains::default(),
+            roll: AxisGains::default(),
+            max_correction_rad: 0.1,
+            max_rate_rad_s: 1.0,
+        }
+    }
+}
+
+impl StabiliserParams {
+    /// The bounds of `node.stabiliser`.
+    fn rules(&self) -> Vec<Rule> {
+        use Rule::Real;
+        let mut v = vec![
+            Real(
+                Bound::closed("node.stabiliser.max_correction_rad", 0.0, 0.5, "rad"),
+                self.max_correction_rad,
+            ),
+            Real(
+                Bound::closed("node.stabiliser.max_rate_rad_s", 0.01, 5.0, "rad/s"),
+                self.max_rate_rad_s,
+            ),
+        ];
+        for (names, g) in [
+            (
+                [
+                    "node.stabiliser.pitch.ankle_p",
+                    "node.stabiliser.pitch.ankle_d",
+                    "node.stabiliser.pitch.hip_p",
+                    "node.stabiliser.pitch.hip_d",
+                ],
+                self.pitch,
+            ),
+            (
+                [
+                    "node.stabiliser.roll.ankle_p",
+                    "node.stabiliser.roll.ankle_d",
+                    "node.stabiliser.roll.hip_p",
+                    "node.stabiliser.roll.hip_d",
+                ],
+                self.roll,
+            ),
+        ] {
+            v.push(Real(Bound::closed(names[0], 0.0, 5.0, ""), g.ankle_p));
+            v.push(Real(Bound::closed(names[1], 0.0, 1.0, "s"), g.ankle_d));
+            v.push(Real(Bound::closed(names[2], 0.0, 5.0, ""), g.hip_p));
+            v.push(Real(Bound::closed(names[3], 0.0, 1.0, "s"), g.hip_d));
+        }
+        v
+    }
+
+    /// The stabiliser's settings.
+    pub fn settings(&self) -> crate::gait::stabilise::StabiliserSettings {
+        use crate::gait::stabilise::Gains;
+        let g = |p, d| Gains { p, d };
+        crate::gait::stabilise::StabiliserSettings {
+            pitch_ankle: g(self.pitch.ankle_p, self.pitch.ankle_d),
+            pitch_hip: g(self.pitch.hip_p, self.pitch.hip_d),
+            roll_ankle: g(self.roll.ankle_p, self.roll.ankle_d),
+            roll_hip: g(self.roll.hip_p, self.roll.hip_d),
+            max_correction_rad: self.max_correction_rad,
+            max_rate_rad_s: self.max_rate_rad_s,
+        }
+    }
 }
 
 /// What the node does when the robot falls: how it tells (the IMU's tilt and tilting rate) and
@@ -779,6 +897,7 @@ impl Default for NodeParams {
             imu_max_rate_rad_s: 20.0,
             imu_recover_s: 1.0,
             fall: FallParams::default(),
+            stabiliser: StabiliserParams::default(),
         }
     }
 }
@@ -837,6 +956,7 @@ impl NodeParams {
         ]
         .into_iter()
         .chain(self.fall.rules())
+        .chain(self.stabiliser.rules())
         .collect()
     }
 }

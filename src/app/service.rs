@@ -326,8 +326,8 @@ impl GaitService {
         if out.stopped {
             response.success = false;
             response.message = format!(
-                "stopped at the caller's request after {} of {} iterations: the best so far \
-                 (feasible: its cycle; its walk not checked), not applied",
+                "not applied: stopped at the caller's request after {} of {} iterations, the \
+                 best so far (feasible: its cycle; its walk not checked)",
                 out.file.optimizer.iterations, p.optimizer.iterations
             );
             return ServiceOutcome {
@@ -338,11 +338,11 @@ impl GaitService {
         if !feasible {
             let why = if e.feasible {
                 format!(
-                    "the gait is feasible but its start or stop is not ({:?}); not applied",
+                    "not applied: the gait is feasible but its start or stop is not ({:?})",
                     walk.map(|w| w.violations).unwrap_or_default()
                 )
             } else {
-                format!("no feasible gait found ({:?}); not applied", e.violations)
+                format!("not applied: no feasible gait found ({:?})", e.violations)
             };
             notes.insert(0, why);
             if !budget_note.is_empty() {

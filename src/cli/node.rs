@@ -12,6 +12,7 @@ use re_gait::app::problem::GaitProblem;
 use re_gait::app::service::{DEFAULT_PRIORITY, GaitService};
 use re_gait::exec::Priority;
 use re_gait::gait::mirror::Mirror;
+use re_gait::gait::stabilise::Stabiliser;
 use re_gait::gait::{StandPose, Walker};
 use re_gait::node::{self, GaitOptimiser, LogLevel, NodeSetup, Shutdown, config};
 use re_gait::optim::Problem;
@@ -304,6 +305,10 @@ pub fn run(args: NodeArgs, ros: RosArgs) -> Result<()> {
     let crouch = StandPose::compute(&robot, &roles, &nominal, drop)
         .with_context(|| format!("the crouch (node.fall.crouch_drop_m, pelvis {drop} m down)"))?
         .q;
+    let stabiliser = params
+        .stabiliser
+        .enabled
+        .then(|| Stabiliser::new(&robot, &roles, &stand.q, params.stabiliser.settings()));
     let mut walker = Walker::standing(Arc::new(robot), &roles, stand);
     walker.set_settings(all.cost);
     let ctx = walker.context().cloned().context(
@@ -332,6 +337,7 @@ pub fn run(args: NodeArgs, ros: RosArgs) -> Result<()> {
         names,
         use_sim_time,
         crouch: Some(crouch),
+        stabiliser,
         timing_gait,
         parameters,
         log_level,

@@ -110,6 +110,10 @@ pub struct CostSettings {
     /// Largest tilt of the pelvis (the URDF root) from upright, rad, in [0.01, pi]: the angle
     /// between its z axis and the vertical (the torso sits on the pelvis).
     pub max_pelvis_tilt_rad: f64,
+    /// Torque reserve: the planned actuator torque of every joint stays within this share of its
+    /// URDF effort, in [0.3, 1], leaving the rest to feedback (the node's stabiliser). 1: the
+    /// whole effort may be planned.
+    pub max_effort_fraction: f64,
     /// Keep this fraction inside the torque, speed and tilt bounds (and `fraction x 10 mm` more
     /// ZMP margin), in [0, 0.1): the optimiser's setting, so that the whole walk, checked at
     /// 1 kHz against the bounds themselves, passes where the search sampled more coarsely. Not a
@@ -131,6 +135,7 @@ impl Default for CostSettings {
             servo_stall_error_rad: servo.stall_error_rad,
             rotor_inertia_kg_m2: servo.rotor_inertia_kg_m2,
             max_pelvis_tilt_rad: 10f64.to_radians(),
+            max_effort_fraction: 1.0,
             constraint_margin: 0.0,
         }
     }
@@ -515,7 +520,7 @@ fn evaluate_sample(
             .max(l.lower - cmd)
             .max(0.0);
         let over_v = (qd.abs() - l.velocity * keep).max(0.0);
-        let over_t = (tau.abs() - l.effort * keep).max(0.0);
+        let over_t = (tau.abs() - l.effort * settings.max_effort_fraction * keep).max(0.0);
         if over_q > 0.0 || over_v > 0.0 || over_t > 0.0 {
             bad = true;
         }
@@ -740,17 +745,22 @@ mod tests {
         }
     }
 
-    /// With the bounds wide open a gait passes; a NaN in one sample must still make it infeasible
-    /// (a NaN torque compared with its limit, or maxed with 0, would otherwise pass).
-    #[test]
-    fn a_non_finite_sample_is_never_feasible() {
-        let settings = CostSettings {
+    /// Every bound but the joints' and the torques' wide open, no servo model.
+    fn wide_open() -> CostSettings {
+        CostSettings {
             min_zmp_margin_m: -1.0,
             max_pelvis_tilt_rad: std::f64::consts::PI,
             servo_stall_error_rad: 0.0,
             rotor_inertia_kg_m2: 0.0,
             ..CostSettings::default()
-        };
+        }
+    }
+
+    /// With the bounds wide open a gait passes; a NaN in one sample must still make it infeasible
+    /// (a NaN torque compared with its limit, or maxed with 0, would otherwise pass).
+    #[test]
+    fn a_non_finite_sample_is_never_feasible() {
+        let settings = wide_open();
         let wide = plan();
         let (clean, _) = record(&wide, &settings, 0.0, 50, 0.01);
         assert!(clean.feasible, "{:?}", clean.violations);
@@ -762,5 +772,43 @@ mod tests {
         assert!(!e.feasible, "a NaN desired ZMP passed: {e:?}");
         assert_eq!(e.violations.non_finite_samples, 25, "{:?}", e.violations);
         assert!(e.cost.is_finite() && e.cost > PENALTY, "{}", e.cost);
+    }
+
+    /// The torque reserve: with every other bound wide open, the plan is feasible with the
+    /// whole effort (294 N m here) and with a share above its largest torque; a share that
+    /// puts the bound at half its largest torque makes it infeasible, the excess counted as
+    /// the torque violation and nothing else.
+    #[test]
+    fn the_effort_fraction_bounds_the_planned_torque() {
+        let wide = plan();
+        let settings = wide_open();
+        let mut scratch = EvalScratch::new(&wide);
+        let full = evaluate(&wide, &settings, &mut scratch, None);
+        assert!(full.feasible, "{:?}", full.violations);
+        let peak = full.max_torque_nm;
+        assert!(peak > 0.5 && peak < 294.0, "{peak}");
+        let with = |fraction: f64| {
+            let s = CostSettings {
+                max_effort_fraction: fraction,
+                ..settings
+            };
+            evaluate(&wide, &s, &mut EvalScratch::new(&wide), None)
+        };
+        let above = with(1.01 * peak / 294.0);
+        assert!(above.feasible, "{:?}", above.violations);
+        let half = with(0.5 * peak / 294.0);
+        assert!(!half.feasible);
+        assert!(half.violations.torque_nm > 0.0, "{:?}", half.violations);
+        let others = Violations {
+            torque_nm: 0.0,
+            bad_samples: 0,
+            ..half.violations
+        };
+        assert_eq!(
+            others,
+            Violations::default(),
+            "only the torque: {:?}",
+            half.violations
+        );
     }
 }

@@ -15,6 +15,7 @@ pub mod sampling;
 pub mod setpoint;
 pub mod spec;
 pub mod spline;
+pub mod stabilise;
 pub mod stand;
 pub mod walk;
 pub mod walker;

@@ -37,6 +37,10 @@ pub struct Setpoint {
     pub phase: Phase,
     /// Time since the streamed gait started, s (0 while standing).
     pub gait_time: f64,
+    /// The planned attitude of the base link: roll and pitch (rad, z-y-x convention) and their
+    /// rates (the base's angular velocity about its own x and y, rad/s); what the stabiliser
+    /// compares the IMU with ([`super::stabilise`]).
+    pub base_attitude: super::stabilise::Attitude,
 }
 
 impl Setpoint {
@@ -52,6 +56,7 @@ impl Setpoint {
             margin: 0.0,
             phase: Phase::DoubleStance,
             gait_time: 0.0,
+            base_attitude: super::stabilise::Attitude::default(),
         }
     }
 }

@@ -14,6 +14,7 @@ use super::evaluate::{CostSettings, EvalScratch, Evaluation, Sampler, diagnose, 
 use super::plan::GaitPlan;
 use super::sampling::{GaitSample, SampleScratch};
 use super::setpoint::{Phase, Setpoint};
+use super::stabilise::Attitude;
 use super::stand::StandPose;
 use super::walk::{Stage, Walk};
 use crate::model::{Feet, JointState, Robot, RobotRoles, Side, zmp_from_wrench};
@@ -162,6 +163,7 @@ impl Walker {
                 min_zmp_margin_m: 0.0,
                 balance: super::evaluate::Balance::Full,
                 max_pelvis_tilt_rad: std::f64::consts::PI,
+                max_effort_fraction: 1.0,
                 constraint_margin: 0.0,
                 servo_stall_error_rad: 0.0,
                 rotor_inertia_kg_m2: 0.0,
@@ -487,6 +489,8 @@ impl Walker {
         out.margin = d.margin;
         out.phase = smp.phase;
         out.gait_time = u.max(0.0);
+        let w = smp.base.twist.angular;
+        out.base_attitude = Attitude::of_rotation(&smp.base.pose.rot, [w.x, w.y]);
         true
     }
 
@@ -711,5 +715,6 @@ fn static_sample(robot: &Robot, roles: &RobotRoles, stand: &StandPose) -> Setpoi
         s.margin = poly.signed_distance(&zmp);
     }
     s.phase = Phase::DoubleStance;
+    s.base_attitude = Attitude::of_rotation(&stand.base.rot, [0.0; 2]);
     s
 }

@@ -373,7 +373,7 @@ impl GoalServer {
                 // The cancel came after the last iteration: the whole run's result, unapplied.
                 response.success = false;
                 response.message =
-                    "canceled after the last iteration: the result of the whole run, not applied"
+                    "not applied: canceled after the last iteration (the result of the whole run)"
                         .into();
             }
             (GoalStatusEnum::Canceled, response)

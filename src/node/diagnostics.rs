@@ -65,6 +65,10 @@ pub(crate) struct FallCounts {
     pub(crate) sensor_faults: u64,
     /// The last time they did, in words.
     pub(crate) sensor_fault: String,
+    /// The stabiliser's largest joint correction now, rad.
+    pub(crate) correction_rad: f64,
+    /// Its largest since the start, rad.
+    pub(crate) max_correction_rad: f64,
 }
 
 impl FallCounts {
@@ -92,6 +96,8 @@ impl FallCounts {
                 .lock()
                 .map(|c| c.clone())
                 .unwrap_or_default(),
+            correction_rad: f64::from_bits(stats.correction_bits.load(Ordering::Relaxed)),
+            max_correction_rad: f64::from_bits(stats.max_correction_bits.load(Ordering::Relaxed)),
         }
     }
 }
@@ -188,6 +194,8 @@ pub(crate) struct Context {
     pub(crate) realtime: bool,
     /// The loop ticks on `/clock` (`use_sim_time`).
     pub(crate) sim_time: bool,
+    /// The stabiliser is enabled (`node.stabiliser.enabled`).
+    pub(crate) stabiliser: bool,
 }
 
 /// Achieved rate over a window, Hz.
@@ -315,6 +323,23 @@ pub(crate) fn status(prev: &Snapshot, now: &Snapshot, ctx: &Context) -> Diagnost
             if fl.loop_closed { "closed" } else { "open" }.into(),
         ),
         kv("loop_reason", fl.loop_reason.clone()),
+        kv(
+            "stabiliser",
+            match (ctx.stabiliser, fl.loop_closed) {
+                (false, _) => "off (node.stabiliser.enabled false)",
+                (true, true) => "on",
+                (true, false) => "on, idle while the loop is open",
+            }
+            .into(),
+        ),
+        kv(
+            "stabiliser_correction_rad",
+            format!("{:.4}", fl.correction_rad),
+        ),
+        kv(
+            "stabiliser_max_correction_rad",
+            format!("{:.4}", fl.max_correction_rad),
+        ),
         kv("sensor_faults", fl.sensor_faults.to_string()),
         kv("fallen", fl.fallen.to_string()),
         kv("falls", fl.falls.to_string()),
@@ -473,6 +498,7 @@ mod tests {
             hardware_id: "robo_erectus".into(),
             realtime: true,
             sim_time: false,
+            stabiliser: true,
         }
     }
 

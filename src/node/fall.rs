@@ -301,6 +301,16 @@ impl FallWatch {
         }
     }
 
+    /// The latest reading, when the loop is closed and the robot up: what the stabiliser feeds
+    /// back.
+    pub(crate) fn feedback(&self) -> Option<ImuReading> {
+        if self.open.is_none() && self.fallen.is_none() {
+            self.last
+        } else {
+            None
+        }
+    }
+
     /// The latest trusted tilt, rad (NaN without one).
     pub(crate) fn tilt_rad(&self) -> f64 {
         self.last.map_or(f64::NAN, |r| tilt_rad(r.orientation))

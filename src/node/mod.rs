@@ -281,6 +281,8 @@ pub struct NodeSetup {
     /// The safe crouch a fall streams (`node.fall.response: crouch`), in URDF joint order;
     /// `None`: the stand.
     pub crouch: Option<Vec<f64>>,
+    /// The stabiliser (`None`: open loop always, `node.stabiliser.enabled` false).
+    pub stabiliser: Option<crate::gait::stabilise::Stabiliser>,
     /// A gait like the ones the node will stream (e.g. the optimiser's starting one), to time a
     /// walking tick before the stream starts; `None`: no check.
     pub timing_gait: Option<Arc<GaitPlan>>,
@@ -642,6 +644,7 @@ pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
             crouch,
             imu_sub.as_ref().map(|_| Arc::clone(&imu_slot)),
         ),
+        stabiliser: setup.stabiliser,
         on_fall: {
             let w = Arc::clone(&waker);
             Box::new(move || {
@@ -728,6 +731,7 @@ pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
             hardware_id: robot.name().to_string(),
             realtime: realtime.is_ok() && setup.params.servo_priority > 0,
             sim_time: setup.use_sim_time,
+            stabiliser: setup.params.stabiliser.enabled,
         },
         prev: diagnostics::Snapshot::take(&stats),
         stats,

@@ -14,6 +14,7 @@
 
 use super::clock::{Due, Schedule};
 use super::guard::{Guard, Mode as GuardMode};
+use crate::gait::stabilise::Attitude;
 use crate::gait::walk::Walk;
 use crate::gait::walker::{TickSamples, shift_duration};
 use crate::gait::{GaitPlan, Setpoint, WalkState, Walker};
@@ -147,6 +148,10 @@ pub(crate) struct ServoStats {
     pub(crate) loop_reason: Mutex<String>,
     /// The last sensor fault, in words.
     pub(crate) sensor_fault: Mutex<String>,
+    /// The stabiliser's largest joint correction at the last tick, rad (f64 bits).
+    pub(crate) correction_bits: AtomicU64,
+    /// Its largest since the start, rad (f64 bits).
+    pub(crate) max_correction_bits: AtomicU64,
 }
 
 impl ServoStats {
@@ -293,6 +298,8 @@ pub(crate) struct Servo {
     pub(crate) inject: Injection,
     /// Falls: the IMU's slot, the thresholds and the safe pose.
     pub(crate) fall: super::fall::FallWatch,
+    /// The stabiliser (`None`: `node.stabiliser.enabled` false, open loop always).
+    pub(crate) stabiliser: Option<crate::gait::stabilise::Stabiliser>,
     /// Called on the servo thread when a fall is detected (wakes the node's thread, which
     /// reports it at once).
     pub(crate) on_fall: Box<dyn Fn() + Send>,
@@ -569,6 +576,9 @@ impl Loop {
         }
         self.guard = Guard::new(&self.s.limits, &first.positions, 0.0);
         self.walk_began = None;
+        if let Some(st) = self.s.stabiliser.as_mut() {
+            st.reset();
+        }
         self.s.fall.forget();
         self.s.stats.holding.store(false, Ordering::Relaxed);
         self.s.stats.fallen.store(false, Ordering::Relaxed);
@@ -753,6 +763,17 @@ impl Loop {
             self.guard.fill_return(&mut traj.points, t0, self.period_s);
         } else if mode == GuardMode::Pass {
             let mut trouble = (!sampled).then(|| format!("no setpoint at {t:.3} s"));
+            if let Some(st) = self.s.stabiliser.as_mut() {
+                let reading = self.s.fall.feedback().filter(|_| sampled).map(|r| {
+                    let measured = Attitude::of_quaternion(r.orientation, [r.rate[0], r.rate[1]]);
+                    (
+                        measured,
+                        self.now_sample.base_attitude,
+                        self.now_sample.phase,
+                    )
+                });
+                st.step(reading, self.period_s);
+            }
             for (i, point) in (k + 1..).zip(traj.points.iter_mut()) {
                 if trouble.is_some() {
                     break;
@@ -766,6 +787,9 @@ impl Loop {
                 }
                 if jump {
                     self.ahead_sample.positions[self.jump.0] += self.jump.1;
+                }
+                if let Some(st) = self.s.stabiliser.as_ref() {
+                    st.apply(&mut self.ahead_sample.positions);
                 }
                 clamped += fill_point(point, &self.ahead_sample, &self.s.limits);
             }
@@ -807,6 +831,22 @@ impl Loop {
             } else {
                 self.guard.fill_hold(&mut traj.points, t0);
             }
+        }
+        if down || self.guard.mode() != GuardMode::Pass {
+            // The hold, the return and the safe pose stream no correction; after them the
+            // corrections start again from none.
+            if let Some(st) = self.s.stabiliser.as_mut() {
+                st.reset();
+            }
+        }
+        if let Some(st) = self.s.stabiliser.as_ref() {
+            // Non-negative floats order as their bits do.
+            let c = st.largest().to_bits();
+            self.s.stats.correction_bits.store(c, Ordering::Relaxed);
+            self.s
+                .stats
+                .max_correction_bits
+                .fetch_max(c, Ordering::Relaxed);
         }
         if let Some(z) = Arc::get_mut(&mut self.zmp) {
             fill_zmp(z, &self.now_sample, stamp);

@@ -1,0 +1,432 @@
+//! The stabiliser: closes the loop on the torso's attitude. The IMU measures the base link's
+//! roll and pitch; the gait planned them (the base that keeps the stance sole still). Their
+//! difference, with the difference of the measured and planned roll and pitch rates, gives a
+//! correction (proportional and derivative gains per axis, one pair for the ankles and one for
+//! the hips) that is added to the ankle and hip roll and pitch commands of every leg on the
+//! floor: both in double support and while standing, the stance leg in single support. The
+//! swing leg gets none (its foot would be turned against the floor it is about to land on).
+//!
+//! The sign of each joint's share follows from its axis: with the sole fixed on the floor, a
+//! leg joint turned by `d` about its axis `a` (in the base frame) turns the base by `-d a`, so a
+//! base attitude error `e` is taken back by `d = u / a_k`, `u` the correction about the base's
+//! x (roll) or y (pitch) axis and `a_k` the axis's component there, read from the URDF at the
+//! stand. A joint whose axis lies mostly elsewhere (`|a_k| < 0.5`) is not used.
+//!
+//! Every correction is bounded (`max_correction_rad`) and rate-limited (`max_rate_rad_s`): a
+//! change of target (the loop opening on a sensor fault, a foot lifting off, a noisy reading)
+//! moves the commands at most that fast, so the stream never jumps. Pure: the node supplies the
+//! readings and the plan, and applies the result through its last guard like every setpoint.
+
+use super::setpoint::Phase;
+use crate::model::roles::RobotRoles;
+use crate::model::{Robot, Side};
+use nalgebra::Matrix3;
+
+/// Index of the hip pitch joint in a leg's slots ([`crate::model::roles::LEG_SLOTS`]).
+const HIP_PITCH: usize = 2;
+/// Index of the ankle pitch joint.
+const ANKLE_PITCH: usize = 4;
+/// Index of the ankle roll joint.
+const ANKLE_ROLL: usize = 5;
+
+/// Proportional and derivative gains of one axis at one place, rad of correction per rad of
+/// attitude error and per rad/s of rate error.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Gains {
+    /// Per rad of attitude error.
+    pub p: f64,
+    /// Per rad/s of rate error.
+    pub d: f64,
+}
+
+/// The stabiliser's settings.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StabiliserSettings {
+    /// Pitch corrections at the ankles and the hips.
+    pub pitch_ankle: Gains,
+    /// Pitch at the hips.
+    pub pitch_hip: Gains,
+    /// Roll at the ankles.
+    pub roll_ankle: Gains,
+    /// Roll at the hips.
+    pub roll_hip: Gains,
+    /// Largest correction of one joint, rad.
+    pub max_correction_rad: f64,
+    /// Fastest change of a correction, rad/s.
+    pub max_rate_rad_s: f64,
+}
+
+/// Roll and pitch of the base and their rates.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Attitude {
+    /// Roll about the world's x after yaw, rad.
+    pub roll: f64,
+    /// Pitch, rad.
+    pub pitch: f64,
+    /// Roll rate (the body's x angular velocity), rad/s.
+    pub roll_rate: f64,
+    /// Pitch rate (the body's y angular velocity), rad/s.
+    pub pitch_rate: f64,
+}
+
+impl Attitude {
+    /// Roll and pitch of the rotation `r` (body to world) in the z-y-x convention, with body
+    /// rates `rate` (x, y).
+    pub fn of_rotation(r: &Matrix3<f64>, rate: [f64; 2]) -> Attitude {
+        Attitude {
+            roll: r[(2, 1)].atan2(r[(2, 2)]),
+            pitch: (-r[(2, 0)]).clamp(-1.0, 1.0).asin(),
+            roll_rate: rate[0],
+            pitch_rate: rate[1],
+        }
+    }
+
+    /// The same from a unit quaternion `[x, y, z, w]` (body to world).
+    pub fn of_quaternion(q: [f64; 4], rate: [f64; 2]) -> Attitude {
+        let [x, y, z, w] = q;
+        let n = (x * x + y * y + z * z + w * w).sqrt();
+        let (x, y, z, w) = (x / n, y / n, z / n, w / n);
+        let r20 = 2.0 * (x * z - w * y);
+        let r21 = 2.0 * (y * z + w * x);
+        let r22 = 1.0 - 2.0 * (x * x + y * y);
+        Attitude {
+            roll: r21.atan2(r22),
+            pitch: (-r20).clamp(-1.0, 1.0).asin(),
+            roll_rate: rate[0],
+            pitch_rate: rate[1],
+        }
+    }
+}
+
+/// Which axis a joint corrects.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Axis {
+    Roll,
+    Pitch,
+}
+
+/// One joint the stabiliser moves.
+#[derive(Clone, Debug, PartialEq)]
+struct Entry {
+    joint: usize,
+    side: Side,
+    axis: Axis,
+    hip: bool,
+    /// `1 / a_k`: the joint's turn per rad of base correction.
+    factor: f64,
+}
+
+/// The stabiliser's state: which joints it moves and their corrections now.
+#[derive(Clone, Debug)]
+pub struct Stabiliser {
+    settings: StabiliserSettings,
+    entries: Vec<Entry>,
+    /// The correction of each entry, rad.
+    offsets: Vec<f64>,
+}
+
+impl Stabiliser {
+    /// The stabiliser of `robot` with `roles`, its joint axes read at the stand `stand_q`. Legs
+    /// without ankle or hip roll or pitch joints simply have fewer entries.
+    pub fn new(
+        robot: &Robot,
+        roles: &RobotRoles,
+        stand_q: &[f64],
+        settings: StabiliserSettings,
+    ) -> Stabiliser {
+        let mut entries = Vec::new();
+        for side in Side::BOTH {
+            for (slot, axis, hip) in [
+                (crate::model::roles::HIP_ROLL, Axis::Roll, true),
+                (HIP_PITCH, Axis::Pitch, true),
+                (ANKLE_PITCH, Axis::Pitch, false),
+                (ANKLE_ROLL, Axis::Roll, false),
+            ] {
+                let Some(joint) = roles.leg_joint(robot, side, slot) else {
+                    continue;
+                };
+                let Some(a) = axis_in_root(robot, joint, stand_q) else {
+                    continue;
+                };
+                let k = match axis {
+                    Axis::Roll => a[0],
+                    Axis::Pitch => a[1],
+                };
+                if k.abs() >= 0.5 {
+                    entries.push(Entry {
+                        joint,
+                        side,
+                        axis,
+                        hip,
+                        factor: 1.0 / k,
+                    });
+                }
+            }
+        }
+        let n = entries.len();
+        Stabiliser {
+            settings,
+            entries,
+            offsets: vec![0.0; n],
+        }
+    }
+
+    /// The joints it moves (URDF indices), for the diagnostics.
+    pub fn joints(&self) -> impl Iterator<Item = usize> + '_ {
+        self.entries.iter().map(|e| e.joint)
+    }
+
+    /// One tick of `dt` s: with `reading` (measured and planned attitude, the planned support
+    /// phase) move the corrections towards the feedback's; without one (the loop is open)
+    /// towards none. Either way at most `max_rate_rad_s` and within `max_correction_rad`.
+    pub fn step(&mut self, reading: Option<(Attitude, Attitude, Phase)>, dt: f64) {
+        let s = self.settings;
+        let step = s.max_rate_rad_s * dt.max(0.0);
+        for (e, off) in self.entries.iter().zip(self.offsets.iter_mut()) {
+            let target = match reading {
+                Some((measured, planned, phase)) if on_floor(e.side, phase) => {
+                    let (err, rate) = match e.axis {
+                        Axis::Pitch => (
+                            measured.pitch - planned.pitch,
+                            measured.pitch_rate - planned.pitch_rate,
+                        ),
+                        Axis::Roll => (
+                            measured.roll - planned.roll,
+                            measured.roll_rate - planned.roll_rate,
+                        ),
+                    };
+                    let g = match (e.axis, e.hip) {
+                        (Axis::Pitch, false) => s.pitch_ankle,
+                        (Axis::Pitch, true) => s.pitch_hip,
+                        (Axis::Roll, false) => s.roll_ankle,
+                        (Axis::Roll, true) => s.roll_hip,
+                    };
+                    let u = g.p * err + g.d * rate;
+                    (u * e.factor).clamp(-s.max_correction_rad, s.max_correction_rad)
+                }
+                _ => 0.0,
+            };
+            // A non-finite target (never from trusted readings) is no target.
+            let target = if target.is_finite() { target } else { 0.0 };
+            *off += (target - *off).clamp(-step, step);
+        }
+    }
+
+    /// Add the corrections to joint commands `q` (URDF order).
+    pub fn apply(&self, q: &mut [f64]) {
+        for (e, off) in self.entries.iter().zip(&self.offsets) {
+            q[e.joint] += off;
+        }
+    }
+
+    /// The largest correction now, rad.
+    pub fn largest(&self) -> f64 {
+        self.offsets.iter().fold(0.0, |m, o| m.max(o.abs()))
+    }
+
+    /// Whether every correction is back to zero.
+    pub fn is_idle(&self) -> bool {
+        self.offsets.iter().all(|o| *o == 0.0)
+    }
+
+    /// Drop every correction at once (the stream restarts at the stand).
+    pub fn reset(&mut self) {
+        self.offsets.fill(0.0);
+    }
+}
+
+/// Whether the leg of `side` is on the floor in `phase`.
+fn on_floor(side: Side, phase: Phase) -> bool {
+    match phase {
+        Phase::DoubleStance => true,
+        Phase::LeftStance => side == Side::Left,
+        Phase::RightStance => side == Side::Right,
+    }
+}
+
+/// The axis of actuated joint `joint`, in the root link's frame at joint positions `q`.
+fn axis_in_root(robot: &Robot, joint: usize, q: &[f64]) -> Option<nalgebra::Vector3<f64>> {
+    let (link, lj) = robot.links().iter().enumerate().find_map(|(i, l)| {
+        l.joint
+            .as_ref()
+            .filter(|j| j.index() == Some(joint))
+            .map(|j| (i, j))
+    })?;
+    Some(robot.pose_in_root(link, q).rot * lj.axis)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::gait::StandPose;
+    use crate::model::Placement;
+
+    const SETTINGS: StabiliserSettings = StabiliserSettings {
+        pitch_ankle: Gains { p: 0.5, d: 0.05 },
+        pitch_hip: Gains { p: 0.25, d: 0.0 },
+        roll_ankle: Gains { p: 0.5, d: 0.05 },
+        roll_hip: Gains { p: 0.25, d: 0.0 },
+        max_correction_rad: 0.1,
+        max_rate_rad_s: 1.0,
+    };
+
+    /// The checked-in robot, its roles and its stand (the pelvis 0.03 m down, the params' default).
+    fn robot() -> (Robot, RobotRoles, Vec<f64>) {
+        let robot = Robot::from_urdf_str(include_str!("../../urdf/robo_erectus.urdf"))
+            .expect("the checked-in URDF");
+        let roles = RobotRoles::default();
+        let zero = vec![0.0; robot.dof()];
+        let stand = StandPose::compute(&robot, &roles, &zero, 0.03).expect("the stand");
+        (robot, roles, stand.q)
+    }
+
+    /// The base's rotation in the world with the sole of `side` fixed where it is at `q0`,
+    /// for joint positions `q`.
+    fn base_with_sole_fixed(
+        robot: &Robot,
+        roles: &RobotRoles,
+        side: Side,
+        q: &[f64],
+    ) -> Matrix3<f64> {
+        let sole = roles.sole_link(robot, side).expect("sole");
+        let sole_in_base: Placement = robot.pose_in_root(sole, q);
+        // World = the sole's frame: the base is the sole's pose inverted.
+        sole_in_base.rot.transpose()
+    }
+
+    /// With the sole on the floor, the correction turns the base against its error: the sign of
+    /// every joint's share, checked by the kinematics (the base's attitude with that leg's sole
+    /// held still, before and after the correction), for both legs, both axes, ankle and hip.
+    #[test]
+    fn each_correction_turns_the_base_back_with_the_sole_fixed() {
+        let (robot, roles, stand) = robot();
+        for (axis, err) in [
+            (Axis::Pitch, 0.04),
+            (Axis::Pitch, -0.04),
+            (Axis::Roll, 0.04),
+            (Axis::Roll, -0.04),
+        ] {
+            for side in Side::BOTH {
+                for hip in [false, true] {
+                    let mut st = Stabiliser::new(&robot, &roles, &stand, SETTINGS);
+                    assert_eq!(st.entries.len(), 8, "four joints a leg");
+                    st.entries
+                        .retain(|e| e.side == side && e.hip == hip && e.axis == axis);
+                    assert_eq!(st.entries.len(), 1);
+                    st.offsets = vec![0.0];
+                    let measured = match axis {
+                        Axis::Pitch => Attitude {
+                            pitch: err,
+                            ..Attitude::default()
+                        },
+                        Axis::Roll => Attitude {
+                            roll: err,
+                            ..Attitude::default()
+                        },
+                    };
+                    let phase = match side {
+                        Side::Left => Phase::LeftStance,
+                        Side::Right => Phase::RightStance,
+                    };
+                    for _ in 0..100 {
+                        st.step(Some((measured, Attitude::default(), phase)), 0.01);
+                    }
+                    let mut q = stand.clone();
+                    st.apply(&mut q);
+                    let before = Attitude::of_rotation(
+                        &base_with_sole_fixed(&robot, &roles, side, &stand),
+                        [0.0; 2],
+                    );
+                    let after = Attitude::of_rotation(
+                        &base_with_sole_fixed(&robot, &roles, side, &q),
+                        [0.0; 2],
+                    );
+                    let (b, a) = match axis {
+                        Axis::Pitch => (before.pitch, after.pitch),
+                        Axis::Roll => (before.roll, after.roll),
+                    };
+                    let turn = a - b;
+                    let gain = if hip {
+                        SETTINGS.pitch_hip.p
+                    } else {
+                        SETTINGS.pitch_ankle.p
+                    };
+                    // The base turns by minus the correction (gain x error), first order.
+                    assert!(
+                        (turn + gain * err).abs() < 0.1 * gain * err.abs(),
+                        "{side:?} {axis:?} hip {hip}: error {err} turned the base by {turn}"
+                    );
+                }
+            }
+        }
+    }
+
+    /// Bounded, rate-limited, only on legs on the floor, and back to none when the loop opens.
+    #[test]
+    fn corrections_are_bounded_rate_limited_and_fade_when_the_loop_opens() {
+        let (robot, roles, stand) = robot();
+        let mut st = Stabiliser::new(&robot, &roles, &stand, SETTINGS);
+        let tilted = Attitude {
+            pitch: 1.0,
+            roll: -1.0,
+            ..Attitude::default()
+        };
+        st.step(Some((tilted, Attitude::default(), Phase::LeftStance)), 0.01);
+        assert!(
+            (st.largest() - 0.01).abs() < 1e-15,
+            "one tick at 1 rad/s: {}",
+            st.largest()
+        );
+        for (e, o) in st.entries.iter().zip(&st.offsets) {
+            assert_eq!(*o == 0.0, e.side == Side::Right, "{e:?} {o}");
+        }
+        for _ in 0..50 {
+            st.step(Some((tilted, Attitude::default(), Phase::LeftStance)), 0.01);
+        }
+        assert!(
+            (st.largest() - 0.1).abs() < 1e-12,
+            "bounded: {}",
+            st.largest()
+        );
+        let mut prev = st.offsets.clone();
+        let mut ticks = 0;
+        while !st.is_idle() {
+            st.step(None, 0.01);
+            for (o, p) in st.offsets.iter().zip(&prev) {
+                assert!((o - p).abs() <= 0.01 + 1e-15);
+            }
+            prev = st.offsets.clone();
+            ticks += 1;
+            assert!(
+                ticks <= 11,
+                "0.1 rad at 1 rad/s is 10 ticks (and one for rounding)"
+            );
+        }
+        assert!(ticks >= 10, "faster than the rate limit: {ticks} ticks");
+        // A NaN reading moves nothing but towards zero.
+        let nan = Attitude {
+            pitch: f64::NAN,
+            ..Attitude::default()
+        };
+        st.step(Some((nan, Attitude::default(), Phase::DoubleStance)), 0.01);
+        assert!(st.is_idle());
+    }
+
+    #[test]
+    fn attitude_of_a_quaternion_is_that_of_its_rotation() {
+        for (roll, pitch, yaw) in [(0.1, -0.2, 0.7), (-0.3, 0.05, -2.0), (0.0, 0.0, 0.0)] {
+            let r = nalgebra::Rotation3::from_euler_angles(roll, pitch, yaw);
+            let q = nalgebra::UnitQuaternion::from_rotation_matrix(&r);
+            let a = Attitude::of_quaternion([q.i, q.j, q.k, q.w], [0.0; 2]);
+            let b = Attitude::of_rotation(r.matrix(), [0.0; 2]);
+            assert!(
+                (a.roll - roll).abs() < 1e-12 && (a.pitch - pitch).abs() < 1e-12,
+                "{a:?}"
+            );
+            assert!(
+                (b.roll - roll).abs() < 1e-12 && (b.pitch - pitch).abs() < 1e-12,
+                "{b:?}"
+            );
+        }
+    }
+}
