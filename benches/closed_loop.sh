@@ -5,8 +5,9 @@
 # loop (the params' stabiliser), and for each push direction a series of pushes of growing
 # impulse on the torso at the start of a left single support (walk-relative 3.6 s, then every
 # 2.4 s: 5, 10, ... 40 N for 0.1 s) until the robot falls: the largest impulse survived. Each
-# walk's gait comes from `re-gait call optimize --iterations 50 --apply` and is kept in one gait
-# cache for the whole run, so open and closed loop walk the same gait. Prints a Markdown table.
+# walk's gait comes from `re-gait call optimize --iterations 50 --seed SEED --apply` (SEED=1) and
+# is kept in one gait cache for the whole run, so open and closed loop walk the same gait. Prints
+# a Markdown table.
 #
 #   bash benches/closed_loop.sh                        # everything (about 30 min here)
 #   STEPS_M="0.04" STIFFNESS="0.7" CONDITIONS="" PUSHES="" bash benches/closed_loop.sh
@@ -27,6 +28,7 @@ stiffness="${STIFFNESS:-0.7 1.0 1.4}"
 pushes="${PUSHES-forward backward left}"
 node_args="${NODE_ARGS:-}"
 modes="${MODES:-open closed}"
+seed="${SEED:-1}"
 if [[ -n "${KEEP:-}" ]]; then
     work="$KEEP"
     mkdir -p "$work"
@@ -55,7 +57,7 @@ walk() {
         "$@" >/dev/null 2>"$work/$tag.sim.log" &
     local sim=$!
     env -u RMW_IMPLEMENTATION "$bin" call optimize --step-length "$step" --iterations 50 \
-        --apply --timeout-s 200 >"$work/$tag.optimize.log" 2>&1 ||
+        --seed "$seed" --apply --timeout-s 200 >"$work/$tag.optimize.log" 2>&1 ||
         echo "$tag: re-gait call optimize failed (see $work/$tag.optimize.log)" >&2
     wait "$sim" || true
     kill -INT "$node" 2>/dev/null || true

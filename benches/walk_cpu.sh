@@ -1,8 +1,11 @@
 #!/usr/bin/env bash
 # CPU of the node standing and walking, at the servo rates given (default 100 and 1000 Hz): starts
 # `re-gait node`, reads its CPU time (utime + stime, /proc/PID/stat fields 14 and 15) over a window
-# while it stands, asks it for the default gait (`re-gait call optimize --seed 1 --apply`), makes
-# it walk (`re-gait call walk true`) and reads the CPU time over the same window while it walks.
+# while it stands, asks it for the default gait (`re-gait call optimize --seed SEED --apply`,
+# SEED=3: the seed 1 and 2 optima are refused at 1 kHz, their commands moving a knee faster than
+# its velocity limit), makes it walk (`re-gait call walk true`), reads the CPU time over the same
+# window while it walks, and checks that it still walks at the end (`re-gait call walk false`
+# answers `stopping`; a walk the guard stopped would answer `standing`, and its figure says so).
 # The optimisation itself runs between the two windows and is not counted. With BEFORE_BIN set,
 # each rate is measured with that binary too, right before this one, for a side-by-side ratio.
 #
@@ -43,11 +46,14 @@ YAML
     sleep 3
     a=$(ticks); sleep "$window"; b=$(ticks)
     stand=$(awk -v d=$((b - a)) -v t="$tck" -v w="$window" 'BEGIN { printf "%.2f", 100 * d / t / w }')
-    "$bin" call optimize --seed 1 --apply >"$work/optimize.log" 2>&1
+    "$bin" call optimize --seed "${SEED:-3}" --apply >"$work/optimize.log" 2>&1
     "$bin" call walk true >"$work/walk.log" 2>&1
     sleep 3
     a=$(ticks); sleep "$window"; b=$(ticks)
     walk=$(awk -v d=$((b - a)) -v t="$tck" -v w="$window" 'BEGIN { printf "%.2f", 100 * d / t / w }')
+    if ! "$bin" call walk false 2>&1 | grep -q stopping; then
+        walk="$walk (NOT WALKING at the end: $(grep -m1 message "$work/optimize.log"))"
+    fi
     kill -INT "$pid"
     wait "$pid" 2>/dev/null || true
     echo "$rate Hz, $label ($bin): standing $stand % of a core, walking $walk % (walk: $(tail -n 1 "$work/walk.log"))"

@@ -103,3 +103,4 @@ re_gait:
           hip_d: 0.0             # [0, 1] rad per rad/s
         max_correction_rad: 0.1  # [0, 0.5] largest correction of one joint
         max_rate_rad_s: 1.0      # [0.01, 5] fastest change of a correction
+        deadband_rad: 0.02       # [0, 0.2] attitude errors within this are left uncorrected

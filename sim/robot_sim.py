@@ -510,11 +510,14 @@ class Sim:
             applied = self.t_s() > start
             ok = None
             if applied:
-                if self.fell and self.fall_t >= start:
+                # Survived: still up 1 s after it ended (a later push may topple it); not
+                # survived: fell from its start to 1 s after its end; None: fell before it, or
+                # the run ended too soon to tell.
+                if self.fell and start <= self.fall_t < end + 1.0:
                     ok = False
-                elif self.fell:
-                    ok = None  # fell before it
-                elif self.t_s() >= end + 1.0:
+                elif self.fell and self.fall_t < start:
+                    ok = None
+                elif (self.fall_t if self.fell else self.t_s()) >= end + 1.0:
                     ok = True
             pushes.append({**p, "at_s": start if origin is not None else None, "applied": applied,
                            "survived": ok})

@@ -508,13 +508,14 @@ fn imu_faults_fall_back_to_open_loop_with_a_warning_and_no_jump() {
 }
 
 /// The stabiliser, standing (both legs on the floor): the IMU reads the torso pitched
-/// 0.04 rad, reached at 0.1 rad/s, against the stand's level plan. Every leg's ankle and hip
-/// pitch commands move by the gains times the error (`node.stabiliser.pitch`: 1 and 0.3, so
-/// 0.04 and 0.012 rad), in the sense of their URDF axes (all +y here: +1; `gait::stabilise`'s
-/// tests check with the kinematics that this turns the pelvis back), never faster than
-/// `max_rate_rad_s` (1 rad/s: 0.01 rad a tick); the roll joints and every other joint stay at
-/// the stand. A NaN opens the loop, and the commands return to the stand at the same rate.
-/// With `node.stabiliser.enabled: false` nothing moves.
+/// 0.04 rad (a step, within `node.imu_max_rate_rad_s`; its rates zero, so the gyro bias learnt
+/// while standing stays zero), against the stand's level plan. Every leg's ankle and hip pitch
+/// commands move by the gains times the error beyond the deadband (`node.stabiliser.pitch`: 1
+/// and 0.3, `deadband_rad` 0.02: 0.02 and 0.006 rad), in the sense of their URDF axes (all +y
+/// here: +1; `gait::stabilise`'s tests check with the kinematics that this turns the pelvis
+/// back), never faster than `max_rate_rad_s` (1 rad/s: 0.01 rad a tick); the roll joints and
+/// every other joint stay at the stand. A NaN opens the loop, and the commands return to the
+/// stand at the same rate. With `node.stabiliser.enabled: false` nothing moves.
 #[test]
 #[ignore = "needs the peers: bash tests/run_all.sh"]
 fn the_stabiliser_turns_the_ankles_and_hips_against_the_torso_pitch() {
@@ -525,7 +526,7 @@ fn the_stabiliser_turns_the_ankles_and_hips_against_the_torso_pitch() {
         let script = json!([
             {"imu": {"tilt_rad": 0.0}},
             {"record": 1.0},
-            {"imu": {"tilt_rad": 0.04, "over_s": 0.4}},
+            {"imu": {"tilt_rad": 0.04}},
             {"record": 2.0},
             {"imu": {"nan": true}},
             {"record": 1.0},
@@ -545,8 +546,8 @@ fn the_stabiliser_turns_the_ankles_and_hips_against_the_torso_pitch() {
             let back = poses(&r, 5).last().cloned().expect("poses after the NaN");
             for (j, n) in names.iter().enumerate() {
                 let want = match (enabled, n.as_str()) {
-                    (true, "left_ankle_pitch" | "right_ankle_pitch") => 1.0 * 0.04,
-                    (true, "left_hip_pitch" | "right_hip_pitch") => 0.3 * 0.04,
+                    (true, "left_ankle_pitch" | "right_ankle_pitch") => 1.0 * (0.04 - 0.02),
+                    (true, "left_hip_pitch" | "right_hip_pitch") => 0.3 * (0.04 - 0.02),
                     _ => 0.0,
                 };
                 let moved = tilted[j] - stand[j];
@@ -586,7 +587,7 @@ fn the_stabiliser_turns_the_ankles_and_hips_against_the_torso_pitch() {
                     .as_str()
                     .and_then(|v| v.parse().ok())
                     .expect("stabiliser_correction_rad");
-                assert!((c - 0.04).abs() < 1e-3, "{diag:?}");
+                assert!((c - 0.02).abs() < 1e-3, "{diag:?}");
             } else {
                 assert!(said.starts_with("off"), "{diag:?}");
             }

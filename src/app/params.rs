@@ -682,6 +682,9 @@ pub struct StabiliserParams {
     pub max_correction_rad: f64,
     /// Fastest change of a correction, rad/s. Default 1, bounds [0.01, 5].
     pub max_rate_rad_s: f64,
+    /// Attitude errors within this are not corrected (the excess of a larger one is), rad.
+    /// Default 0.02, bounds [0, 0.2].
+    pub deadband_rad: f64,
 }
 
 /// The gains of one axis: rad of joint correction per rad of attitude error (`_p`) and per
@@ -718,6 +721,7 @@ impl Default for StabiliserParams {
             roll: AxisGains::default(),
             max_correction_rad: 0.1,
             max_rate_rad_s: 1.0,
+            deadband_rad: 0.02,
         }
     }
 }
@@ -734,6 +738,10 @@ impl StabiliserParams {
             Real(
                 Bound::closed("node.stabiliser.max_rate_rad_s", 0.01, 5.0, "rad/s"),
                 self.max_rate_rad_s,
+            ),
+            Real(
+                Bound::closed("node.stabiliser.deadband_rad", 0.0, 0.2, "rad"),
+                self.deadband_rad,
             ),
         ];
         for (names, g) in [
@@ -775,6 +783,7 @@ impl StabiliserParams {
             roll_hip: g(self.roll.hip_p, self.roll.hip_d),
             max_correction_rad: self.max_correction_rad,
             max_rate_rad_s: self.max_rate_rad_s,
+            deadband_rad: self.deadband_rad,
         }
     }
 }

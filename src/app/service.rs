@@ -14,7 +14,7 @@ use super::pipeline::optimize_within;
 use super::problem::GaitProblem;
 use crate::exec::{self, Priority};
 use crate::gait::evaluate::{EvalScratch, evaluate};
-use crate::gait::walker::check_walk_stops;
+use crate::gait::walker::{check_walk_stops, command_rate_violation};
 use crate::gait::{GaitContext, GaitPlan, KeyPoses};
 use crate::msgs::{OptimizeGaitRequest, OptimizeGaitResponse};
 use crate::optim::{Observer, Silent};
@@ -294,7 +294,12 @@ impl GaitService {
         let e = &out.file.evaluation;
         // A stopped run is never applied: its walk is not checked, so that the stop is quick.
         let walk = (!out.stopped).then(|| check_walk_stops(&plan, &p.cost));
-        let feasible = e.feasible && walk.as_ref().is_none_or(|w| w.feasible);
+        let walk_ok = e.feasible && walk.as_ref().is_none_or(|w| w.feasible);
+        // Streamed at the node's rate, the commands must keep to the last guard's rule too.
+        let rate = (walk_ok && !out.stopped)
+            .then(|| command_rate_violation(&plan, &p.cost, 1.0 / p.node.servo_rate_hz))
+            .flatten();
+        let feasible = walk_ok && rate.is_none();
         let budget_note = if out.timed_out {
             format!(
                 "stopped at the time budget node.optimize_timeout_s = {} s after {} of {} \
@@ -336,7 +341,9 @@ impl GaitService {
             };
         }
         if !feasible {
-            let why = if e.feasible {
+            let why = if let Some(r) = &rate {
+                format!("not applied: {r}")
+            } else if e.feasible {
                 format!(
                     "not applied: the gait is feasible but its start or stop is not ({:?})",
                     walk.map(|w| w.violations).unwrap_or_default()
@@ -400,6 +407,9 @@ impl GaitService {
                 "its start or stop no longer checks ({:?})",
                 walk.violations
             ));
+        }
+        if let Some(why) = command_rate_violation(&plan, &p.cost, 1.0 / p.node.servo_rate_hz) {
+            return Err(why);
         }
         let o = &hit.file.optimizer;
         let response = OptimizeGaitResponse {

@@ -54,6 +54,9 @@ pub struct StabiliserSettings {
     pub max_correction_rad: f64,
     /// Fastest change of a correction, rad/s.
     pub max_rate_rad_s: f64,
+    /// Attitude errors within this are not corrected (the rest of a larger one is), rad: the
+    /// plan and the robot always differ a little, and a walk that is going well is left alone.
+    pub deadband_rad: f64,
 }
 
 /// Roll and pitch of the base and their rates.
@@ -123,7 +126,27 @@ pub struct Stabiliser {
     entries: Vec<Entry>,
     /// The correction of each entry, rad.
     offsets: Vec<f64>,
+    /// The gyro's roll and pitch bias, rad/s.
+    gyro_bias: [f64; 2],
 }
+
+/// What one tick feeds back.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Reading {
+    /// The IMU's attitude.
+    pub measured: Attitude,
+    /// The plan's for the base at this tick.
+    pub planned: Attitude,
+    /// The planned support phase.
+    pub phase: Phase,
+    /// The robot stands still (the walker stands): the gyro's bias is learnt.
+    pub standing: bool,
+}
+
+/// Time constant of the gyro bias estimate while standing, s: a standing robot's rates are
+/// zero, so what the gyro reads then is its bias (an uncalibrated MPU-6050's is up to 20 deg/s,
+/// which the rate gain would otherwise turn into a steady correction).
+pub const GYRO_BIAS_TIME_S: f64 = 1.0;
 
 impl Stabiliser {
     /// The stabiliser of `robot` with `roles`, its joint axes read at the stand `stand_q`. Legs
@@ -168,6 +191,7 @@ impl Stabiliser {
             settings,
             entries,
             offsets: vec![0.0; n],
+            gyro_bias: [0.0; 2],
         }
     }
 
@@ -176,23 +200,39 @@ impl Stabiliser {
         self.entries.iter().map(|e| e.joint)
     }
 
-    /// One tick of `dt` s: with `reading` (measured and planned attitude, the planned support
-    /// phase) move the corrections towards the feedback's; without one (the loop is open)
-    /// towards none. Either way at most `max_rate_rad_s` and within `max_correction_rad`.
-    pub fn step(&mut self, reading: Option<(Attitude, Attitude, Phase)>, dt: f64) {
+    /// One tick of `dt` s: with `reading` move the corrections towards the feedback's;
+    /// without one (the loop is open) towards none. Either way at most `max_rate_rad_s` and
+    /// within `max_correction_rad`.
+    pub fn step(&mut self, reading: Option<Reading>, dt: f64) {
         let s = self.settings;
         let step = s.max_rate_rad_s * dt.max(0.0);
+        // The gyro's bias, learnt while the robot stands still (its rates are then the plan's,
+        // zero), kept while it walks.
+        if let Some(r) = reading.filter(|r| r.standing) {
+            let k = (dt / GYRO_BIAS_TIME_S).clamp(0.0, 1.0);
+            let seen = [
+                r.measured.roll_rate - r.planned.roll_rate,
+                r.measured.pitch_rate - r.planned.pitch_rate,
+            ];
+            for (b, x) in self.gyro_bias.iter_mut().zip(seen) {
+                if x.is_finite() {
+                    *b += k * (x - *b);
+                }
+            }
+        }
+        let band = |x: f64| x.signum() * (x.abs() - s.deadband_rad).max(0.0);
         for (e, off) in self.entries.iter().zip(self.offsets.iter_mut()) {
             let target = match reading {
-                Some((measured, planned, phase)) if on_floor(e.side, phase) => {
+                Some(r) if on_floor(e.side, r.phase) => {
+                    let (m, p) = (r.measured, r.planned);
                     let (err, rate) = match e.axis {
-                        Axis::Pitch => (
-                            measured.pitch - planned.pitch,
-                            measured.pitch_rate - planned.pitch_rate,
-                        ),
                         Axis::Roll => (
-                            measured.roll - planned.roll,
-                            measured.roll_rate - planned.roll_rate,
+                            m.roll - p.roll,
+                            m.roll_rate - self.gyro_bias[0] - p.roll_rate,
+                        ),
+                        Axis::Pitch => (
+                            m.pitch - p.pitch,
+                            m.pitch_rate - self.gyro_bias[1] - p.pitch_rate,
                         ),
                     };
                     let g = match (e.axis, e.hip) {
@@ -201,7 +241,7 @@ impl Stabiliser {
                         (Axis::Roll, false) => s.roll_ankle,
                         (Axis::Roll, true) => s.roll_hip,
                     };
-                    let u = g.p * err + g.d * rate;
+                    let u = g.p * band(err) + g.d * rate;
                     (u * e.factor).clamp(-s.max_correction_rad, s.max_correction_rad)
                 }
                 _ => 0.0,
@@ -210,6 +250,11 @@ impl Stabiliser {
             let target = if target.is_finite() { target } else { 0.0 };
             *off += (target - *off).clamp(-step, step);
         }
+    }
+
+    /// The gyro's roll and pitch bias learnt so far, rad/s.
+    pub fn gyro_bias(&self) -> [f64; 2] {
+        self.gyro_bias
     }
 
     /// Add the corrections to joint commands `q` (URDF order).
@@ -229,7 +274,8 @@ impl Stabiliser {
         self.offsets.iter().all(|o| *o == 0.0)
     }
 
-    /// Drop every correction at once (the stream restarts at the stand).
+    /// Drop every correction at once (the stream restarts at the stand); the gyro bias
+    /// learnt is kept.
     pub fn reset(&mut self) {
         self.offsets.fill(0.0);
     }
@@ -268,7 +314,17 @@ mod tests {
         roll_hip: Gains { p: 0.25, d: 0.0 },
         max_correction_rad: 0.1,
         max_rate_rad_s: 1.0,
+        deadband_rad: 0.0,
     };
+
+    fn reading(measured: Attitude, phase: Phase) -> Option<Reading> {
+        Some(Reading {
+            measured,
+            planned: Attitude::default(),
+            phase,
+            standing: false,
+        })
+    }
 
     /// The checked-in robot, its roles and its stand (the pelvis 0.03 m down, the params' default).
     fn robot() -> (Robot, RobotRoles, Vec<f64>) {
@@ -329,7 +385,7 @@ mod tests {
                         Side::Right => Phase::RightStance,
                     };
                     for _ in 0..100 {
-                        st.step(Some((measured, Attitude::default(), phase)), 0.01);
+                        st.step(reading(measured, phase), 0.01);
                     }
                     let mut q = stand.clone();
                     st.apply(&mut q);
@@ -371,7 +427,7 @@ mod tests {
             roll: -1.0,
             ..Attitude::default()
         };
-        st.step(Some((tilted, Attitude::default(), Phase::LeftStance)), 0.01);
+        st.step(reading(tilted, Phase::LeftStance), 0.01);
         assert!(
             (st.largest() - 0.01).abs() < 1e-15,
             "one tick at 1 rad/s: {}",
@@ -381,7 +437,7 @@ mod tests {
             assert_eq!(*o == 0.0, e.side == Side::Right, "{e:?} {o}");
         }
         for _ in 0..50 {
-            st.step(Some((tilted, Attitude::default(), Phase::LeftStance)), 0.01);
+            st.step(reading(tilted, Phase::LeftStance), 0.01);
         }
         assert!(
             (st.largest() - 0.1).abs() < 1e-12,
@@ -408,8 +464,66 @@ mod tests {
             pitch: f64::NAN,
             ..Attitude::default()
         };
-        st.step(Some((nan, Attitude::default(), Phase::DoubleStance)), 0.01);
+        st.step(reading(nan, Phase::DoubleStance), 0.01);
         assert!(st.is_idle());
+    }
+
+    /// Within the deadband nothing; beyond it the excess. A gyro bias read while standing is
+    /// learnt (to 1 - 1/e in one time constant) and no longer corrected for.
+    #[test]
+    fn the_deadband_and_the_gyro_bias_are_left_uncorrected() {
+        let (robot, roles, stand) = robot();
+        let banded = StabiliserSettings {
+            deadband_rad: 0.02,
+            ..SETTINGS
+        };
+        let mut st = Stabiliser::new(&robot, &roles, &stand, banded);
+        let pitch = |a: f64| Attitude {
+            pitch: a,
+            ..Attitude::default()
+        };
+        for _ in 0..50 {
+            st.step(reading(pitch(0.015), Phase::DoubleStance), 0.01);
+        }
+        assert!(st.is_idle(), "inside the deadband: {}", st.largest());
+        for _ in 0..50 {
+            st.step(reading(pitch(0.05), Phase::DoubleStance), 0.01);
+        }
+        // The ankle's share of the 0.03 rad beyond the band.
+        assert!(
+            (st.largest() - 0.5 * 0.03).abs() < 1e-12,
+            "{}",
+            st.largest()
+        );
+
+        let mut st = Stabiliser::new(&robot, &roles, &stand, SETTINGS);
+        let spinning = Attitude {
+            pitch_rate: 0.3,
+            ..Attitude::default()
+        };
+        let still = |a| {
+            Some(Reading {
+                measured: a,
+                planned: Attitude::default(),
+                phase: Phase::DoubleStance,
+                standing: true,
+            })
+        };
+        for _ in 0..100 {
+            st.step(still(spinning), 0.01);
+        }
+        let learnt = st.gyro_bias()[1];
+        let want = 0.3 * (1.0 - (1.0 - 0.01_f64).powi(100));
+        assert!((learnt - want).abs() < 1e-12, "{learnt} against {want}");
+        for _ in 0..2000 {
+            st.step(still(spinning), 0.01);
+        }
+        assert!((st.gyro_bias()[1] - 0.3).abs() < 1e-6);
+        // Walking, the biased gyro alone moves nothing.
+        for _ in 0..50 {
+            st.step(reading(spinning, Phase::LeftStance), 0.01);
+        }
+        assert!(st.largest() < 1e-6, "{}", st.largest());
     }
 
     #[test]

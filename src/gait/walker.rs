@@ -84,6 +84,63 @@ pub fn check_walk_stops(plan: &Arc<GaitPlan>, settings: &CostSettings) -> Evalua
     last
 }
 
+/// Where a walk of `plan` (standing, start, the steps of each of [`CHECK_STOPS`], stop),
+/// streamed at one point every `period_s`, would command a joint to move faster than its
+/// velocity limit from one point to the next: the node's last guard's rule
+/// (`node::guard`), which would stop such a walk mid-step. [`check_walk`] bounds the plan's own
+/// joint rates; the commands add the servo give's rate (see [`super::actuator`]), which can take
+/// them past the limit where the plan stays within it, the more so the shorter the period.
+/// `None` when every move is within its limit (or the walk cannot be made: [`check_walk`] says
+/// why).
+pub fn command_rate_violation(
+    plan: &Arc<GaitPlan>,
+    settings: &CostSettings,
+    period_s: f64,
+) -> Option<String> {
+    CHECK_STOPS
+        .iter()
+        .find_map(|&steps| walk_command_rate(plan, settings, period_s, steps))
+}
+
+/// [`command_rate_violation`] for the walk with `steps` steps.
+fn walk_command_rate(
+    plan: &Arc<GaitPlan>,
+    settings: &CostSettings,
+    period_s: f64,
+    steps: i64,
+) -> Option<String> {
+    let m = walk_for(plan, 0.0, steps).ok()?;
+    let end = m.end_time().unwrap_or(0.0);
+    let (_, recs) = record(
+        &m,
+        settings,
+        0.0,
+        (end / period_s).ceil() as usize + 1,
+        period_s,
+    );
+    let joints = plan.context().robot.joints();
+    for w in recs.windows(2) {
+        for (j, joint) in joints.iter().enumerate() {
+            let change = (w[1].command[j] - w[0].command[j]).abs();
+            let bound = joint.limits.velocity * period_s;
+            // The guard's own slack for rounding; NaN is never within.
+            let within = change <= bound * (1.0 + 1e-9) + 1e-12;
+            if !within {
+                return Some(format!(
+                    "streamed at {:.0} Hz, the command of '{}' would move {change:.6} rad in \
+                     {:.2} ms at walk time {:.3} s of a walk of {steps} steps, past its velocity \
+                     limit ({bound:.6} rad): the servo give's rate adds to the plan's",
+                    1.0 / period_s,
+                    joint.name,
+                    period_s * 1e3,
+                    w[1].sample.t
+                ));
+            }
+        }
+    }
+    None
+}
+
 /// Duration of the start and stop weight shifts for a gait, s.
 pub fn shift_duration(plan: &GaitPlan) -> f64 {
     (2.0 * plan.spec().step_period_s).max(1.0)

@@ -14,7 +14,7 @@
 
 use super::clock::{Due, Schedule};
 use super::guard::{Guard, Mode as GuardMode};
-use crate::gait::stabilise::Attitude;
+use crate::gait::stabilise::{Attitude, Reading};
 use crate::gait::walk::Walk;
 use crate::gait::walker::{TickSamples, shift_duration};
 use crate::gait::{GaitPlan, Setpoint, WalkState, Walker};
@@ -764,13 +764,12 @@ impl Loop {
         } else if mode == GuardMode::Pass {
             let mut trouble = (!sampled).then(|| format!("no setpoint at {t:.3} s"));
             if let Some(st) = self.s.stabiliser.as_mut() {
-                let reading = self.s.fall.feedback().filter(|_| sampled).map(|r| {
-                    let measured = Attitude::of_quaternion(r.orientation, [r.rate[0], r.rate[1]]);
-                    (
-                        measured,
-                        self.now_sample.base_attitude,
-                        self.now_sample.phase,
-                    )
+                let standing = walker.state() == WalkState::Standing;
+                let reading = self.s.fall.feedback().filter(|_| sampled).map(|r| Reading {
+                    measured: Attitude::of_quaternion(r.orientation, [r.rate[0], r.rate[1]]),
+                    planned: self.now_sample.base_attitude,
+                    phase: self.now_sample.phase,
+                    standing,
                 });
                 st.step(reading, self.period_s);
             }
