@@ -263,13 +263,15 @@ fn parameters_list_get_describe_and_set_through_rclpy() {
             .iter()
             .map(|e| (e["step"].as_i64().expect("step"), &e["changed"]))
             .collect();
+        // Each event arrives after its set's answer: while the set's step runs or during the
+        // next one (an /optimize_gait the peer spins for).
         assert_eq!(changed.len(), 2, "{events:?}");
-        assert_eq!(changed[0].0, 4, "{events:?}");
+        assert!((4..=5).contains(&changed[0].0), "{events:?}");
         assert_eq!(
             changed[0].1["optimizer.iterations"],
             json!({"type": INTEGER, "value": 3})
         );
-        assert_eq!(changed[1].0, 6, "{events:?}");
+        assert!((6..=7).contains(&changed[1].0), "{events:?}");
         assert_eq!(changed[1].1["optimizer.population"]["value"], 12);
         assert_eq!(changed[1].1["optimizer.iterations"]["value"], 2);
 
