@@ -355,11 +355,14 @@ pub(crate) fn finish(done: Done, servo: &Sender<ServoCommand>) -> OptimizeGaitRe
     match outcome.and_then(|r| r) {
         Ok(true) => {}
         Ok(false) => {
-            response.message = format!(
-                "{}; applied, but standing: /walk false came while it ran (call /walk true to \
-                 walk with it)",
-                response.message
-            );
+            // First, so that a message shortened to fit one datagram keeps it.
+            let rest = std::mem::take(&mut response.message);
+            response.message = "applied, but standing: /walk false came while it ran (call \
+                                /walk true to walk with it)"
+                .into();
+            if !rest.is_empty() {
+                response.message = format!("{}; {rest}", response.message);
+            }
         }
         Err(e) => {
             response.success = false;
