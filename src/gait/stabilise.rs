@@ -195,11 +195,6 @@ impl Stabiliser {
         }
     }
 
-    /// The joints it moves (URDF indices), for the diagnostics.
-    pub fn joints(&self) -> impl Iterator<Item = usize> + '_ {
-        self.entries.iter().map(|e| e.joint)
-    }
-
     /// One tick of `dt` s: with `reading` move the corrections towards the feedback's;
     /// without one (the loop is open) towards none. Either way at most `max_rate_rad_s` and
     /// within `max_correction_rad`.
@@ -292,13 +287,9 @@ fn on_floor(side: Side, phase: Phase) -> bool {
 
 /// The axis of actuated joint `joint`, in the root link's frame at joint positions `q`.
 fn axis_in_root(robot: &Robot, joint: usize, q: &[f64]) -> Option<nalgebra::Vector3<f64>> {
-    let (link, lj) = robot.links().iter().enumerate().find_map(|(i, l)| {
-        l.joint
-            .as_ref()
-            .filter(|j| j.index() == Some(joint))
-            .map(|j| (i, j))
-    })?;
-    Some(robot.pose_in_root(link, q).rot * lj.axis)
+    let link = robot.joints().get(joint)?.link;
+    let axis = robot.links()[link].joint.as_ref()?.axis;
+    Some(robot.pose_in_root(link, q).rot * axis)
 }
 
 #[cfg(test)]
