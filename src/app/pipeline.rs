@@ -316,6 +316,13 @@ pub fn optimize_within(
     let (timed_out, stopped) = (budgeted.hit, budgeted.stopped);
     let elapsed = started.elapsed().as_secs_f64();
     let plan = problem.plan(&result.best.x).ok_or(AppError::Unrepairable)?;
+    // The search may have scored the cycle over one step (a mirror-symmetric robot); the file
+    // keeps the whole cycle's evaluation, as every later check of the gait computes it.
+    let evaluation = if problem.half_cycle() {
+        problem.evaluate_whole(&result.best.x)
+    } else {
+        result.best.eval
+    };
     let ctx = problem.context();
     let file = GaitFile {
         format: FORMAT.into(),
@@ -325,7 +332,7 @@ pub fn optimize_within(
         cost: Some(params.cost),
         joint_names: ctx.robot.joint_names(),
         key_poses: GaitFile::entries(ctx, problem.spec(), plan.key_poses()),
-        evaluation: result.best.eval,
+        evaluation,
         optimizer: OptimizerRecord {
             algorithm: o.algorithm.as_str().into(),
             population: o.population,

@@ -18,6 +18,7 @@
 use super::params::Params;
 use crate::gait::evaluate::{
     CostSettings, EvalScratch, Evaluation, PENALTY, Violations, constraints_at, evaluate,
+    evaluate_step, steps_score_alike,
 };
 use crate::gait::walk::Walk;
 use crate::gait::walker::shift_duration;
@@ -65,6 +66,7 @@ pub struct GaitProblem {
     lower: Vec<f64>,
     upper: Vec<f64>,
     names: Vec<String>,
+    half_cycle: bool,
 }
 
 impl GaitProblem {
@@ -96,6 +98,10 @@ impl GaitProblem {
             constraint_margin: SEARCH_MARGIN,
             ..settings
         };
+        let half_cycle = ctx.mirror.limits_mirrored(&ctx.robot)
+            && GaitPlan::new(ctx.clone(), spec, start.clone()).is_ok_and(|plan| {
+                steps_score_alike(&plan, &settings, &mut EvalScratch::new(&plan))
+            });
         GaitProblem {
             ctx,
             spec,
@@ -105,6 +111,36 @@ impl GaitProblem {
             lower,
             upper,
             names,
+            half_cycle,
+        }
+    }
+
+    /// Whether a candidate's cycle is scored over its first step only: the robot is mirror
+    /// symmetric (its joint limits mirror their partners' and the starting gait's two steps
+    /// score alike, [`steps_score_alike`]), so the second step, the first's mirror image, scores
+    /// the same and is not sampled ([`evaluate_step`]). The answer's and the node's checks still
+    /// sample the whole cycle and walk.
+    pub fn half_cycle(&self) -> bool {
+        self.half_cycle
+    }
+
+    /// The complete evaluation of `x` over the whole cycle (both steps, whatever
+    /// [`GaitProblem::half_cycle`] says) and the walk's transitions.
+    pub fn evaluate_whole(&self, x: &[f64]) -> Evaluation {
+        let Some(plan) = self.plan(x) else {
+            return unrepairable();
+        };
+        let mut s = EvalScratch::new(&plan);
+        let e = evaluate(&plan, &self.settings, &mut s, None);
+        self.with_walk(e, plan, &mut s)
+    }
+
+    /// The cycle's evaluation of `plan` as the search scores it (see [`GaitProblem::half_cycle`]).
+    fn cycle(&self, plan: &GaitPlan, s: &mut EvalScratch) -> Evaluation {
+        if self.half_cycle {
+            evaluate_step(plan, &self.settings, s)
+        } else {
+            evaluate(plan, &self.settings, s, None)
         }
     }
 
@@ -156,8 +192,9 @@ impl GaitProblem {
 
     /// The constraints on the walk's transitions: from the stand through the first step, and
     /// for each of [`STOP_STEPS`] from the closing step's toe-off through the settle, every
-    /// `WALK_CHECK_DT_S` (or the cycle's interval). The first stop that breaks a constraint
-    /// gives the violations; none: no violations.
+    /// `WALK_CHECK_DT_S` (or the cycle's interval); on a mirror-symmetric robot
+    /// ([`GaitProblem::half_cycle`]) the first of them only, whose mirror image the other is.
+    /// The first stop that breaks a constraint gives the violations; none: no violations.
     fn walk_violations(&self, plan: GaitPlan, s: &mut EvalScratch) -> Violations {
         let plan = Arc::new(plan);
         let shift = shift_duration(&plan);
@@ -176,7 +213,15 @@ impl GaitProblem {
             let n = ((b - a) / dt).ceil().max(1.0) as usize;
             (0..=n).map(move |k| a + (b - a) * k as f64 / n as f64)
         };
-        for (k, &n) in STOP_STEPS.iter().enumerate() {
+        // On a mirror-symmetric robot the stop with step 1 is the mirror image of the stop with
+        // step 2 (each starts from the periodic gait at its toe-off and settles into the stand,
+        // itself symmetric), so one of them is every stop.
+        let stops = if self.half_cycle {
+            &STOP_STEPS[..1]
+        } else {
+            &STOP_STEPS[..]
+        };
+        for (k, &n) in stops.iter().enumerate() {
             if m.stop_at(n).is_err() {
                 return ik_failed;
             }
@@ -220,7 +265,7 @@ impl Problem for GaitProblem {
             return unrepairable();
         };
         let s = scratch.0.get_or_insert_with(|| EvalScratch::new(&plan));
-        let e = evaluate(&plan, &self.settings, s, None);
+        let e = self.cycle(&plan, s);
         self.with_walk(e, plan, s)
     }
 
@@ -230,7 +275,7 @@ impl Problem for GaitProblem {
             return unrepairable();
         };
         let s = scratch.0.get_or_insert_with(|| EvalScratch::new(&plan));
-        evaluate(&plan, &self.settings, s, None)
+        self.cycle(&plan, s)
     }
 
     /// The walk's start and stops, for a candidate whose cycle is feasible.
@@ -458,6 +503,140 @@ mod tests {
         let screened = start.screen(&bad, &mut s);
         assert_eq!(screened, whole);
         assert_eq!(start.confirm(&bad, screened, &mut s), whole);
+    }
+
+    /// The embedded robot with the text `from` replaced by `to` in the first place after `after`.
+    fn edited(after: &str, from: &str, to: &str) -> Arc<GaitContext> {
+        let text = embedded_urdf("robo_erectus").expect("embedded");
+        let at = text.find(after).expect("the anchor");
+        let at = at + text[at..].find(from).expect("the text to edit");
+        let urdf = format!("{}{to}{}", &text[..at], &text[at + from.len()..]);
+        let robot = Arc::new(Robot::from_urdf_str(&urdf).expect("the edited URDF"));
+        let params = Params::default();
+        let ctx = GaitContext::standing(
+            robot.clone(),
+            &params.roles(&robot),
+            params.stand.pelvis_drop_m,
+        );
+        Arc::new(ctx.expect("context"))
+    }
+
+    /// The search scores a cycle over its first step exactly when the robot is mirror symmetric,
+    /// and then gives what the whole cycle gives: on the embedded robot, for a feasible gait and
+    /// 20 candidates around it (up to 0.05 rad off in every variable; feasible and not), the
+    /// cost and feasibility equal the whole cycle's to 1e-9, the extremes to 1e-8. A robot with
+    /// one shank heavier, or with one joint's limit not its partner's, is scored over the whole
+    /// cycle.
+    #[test]
+    fn the_cycle_is_scored_over_one_step_only_for_a_mirror_symmetric_robot() {
+        use rand::{RngExt, SeedableRng};
+        let (params, plan) = feasible_gait();
+        let problem = GaitProblem::new(
+            plan.context().clone(),
+            *plan.spec(),
+            params.cost,
+            plan.key_poses().clone(),
+            params.optimizer.search_radius_rad,
+        );
+        assert!(problem.half_cycle());
+        let mut rng = rand::rngs::StdRng::seed_from_u64(11);
+        let mut xs = vec![problem.initial().to_vec()];
+        for k in 0..20 {
+            let spread = 0.05 * f64::from(k + 1) / 20.0;
+            let x = problem
+                .initial()
+                .iter()
+                .map(|&v| v + rng.random_range(-spread..=spread));
+            xs.push(x.collect());
+        }
+        let mut s = problem.scratch();
+        let near = |a: f64, b: f64, tol: f64| (a - b).abs() <= tol * a.abs().max(b.abs()).max(1e-9);
+        let close = |a, b| near(a, b, 1e-9);
+        // The extremes are single samples, whose rounding the second differences of the joint
+        // motion amplify (to about 1e-9 on a wild candidate).
+        let extreme = |a, b| near(a, b, 1e-8);
+        let (mut feasible, mut compared) = (0, 0);
+        for x in &xs {
+            let half = problem.screen(x, &mut s);
+            let Some(plan) = problem.plan(x) else {
+                assert!(!half.feasible);
+                continue;
+            };
+            compared += 1;
+            let whole = evaluate(
+                &plan,
+                problem.settings(),
+                &mut EvalScratch::new(&plan),
+                None,
+            );
+            assert_eq!(half.samples * 2, whole.samples);
+            assert_eq!(half.feasible, whole.feasible, "{half:?}\n{whole:?}");
+            assert!(
+                close(half.cost, whole.cost),
+                "{} vs {}",
+                half.cost,
+                whole.cost
+            );
+            assert!(
+                extreme(half.min_margin_m, whole.min_margin_m),
+                "{half:?}\n{whole:?}"
+            );
+            assert!(extreme(half.max_torque_nm, whole.max_torque_nm));
+            assert!(extreme(half.max_velocity_ratio, whole.max_velocity_ratio));
+            assert_eq!(
+                half.violations.bad_samples * 2,
+                whole.violations.bad_samples
+            );
+            feasible += usize::from(whole.feasible);
+        }
+        assert!(compared >= 15, "only {compared} candidates repairable");
+        assert!(
+            feasible > 0 && feasible < compared,
+            "{feasible} of {compared} feasible: both kinds must be compared"
+        );
+
+        let heavier = edited(
+            "<link name=\"left_shank\">",
+            "<mass value=\"0.16\"/>",
+            "<mass value=\"0.18\"/>",
+        );
+        let p = GaitProblem::from_params(heavier, &params, None).expect("problem");
+        assert!(!p.half_cycle(), "one shank 20 g heavier");
+        let wider = edited(
+            "<joint name=\"left_knee\"",
+            "upper=\"2.3\"",
+            "upper=\"2.4\"",
+        );
+        assert!(!wider.mirror.limits_mirrored(&wider.robot));
+        let p = GaitProblem::from_params(wider, &params, None).expect("problem");
+        assert!(!p.half_cycle(), "one knee's range wider");
+    }
+
+    /// The claim behind checking one stop on a mirror-symmetric robot: the stop with step 1 is
+    /// the stop with step 2 mirrored, sample for sample (angles and torques of mirror partners,
+    /// the ZMP margin, the base's sideways position about the middle of the stand).
+    #[test]
+    fn on_a_symmetric_robot_the_stops_with_steps_1_and_2_are_mirror_images() {
+        let (params, plan) = feasible_gait();
+        let ctx = plan.context().clone();
+        let a = stop_records(&plan, &params.cost, 1);
+        let b = stop_records(&plan, &params.cost, 2);
+        assert_eq!(a.len(), b.len());
+        let mid_y = 0.5 * (ctx.stand.soles[0].pos.y + ctx.stand.soles[1].pos.y);
+        let mut worst: f64 = 0.0;
+        for (x, y) in a.iter().zip(&b) {
+            let (q, tau) = (
+                ctx.mirror.mirrored(&x.sample.q),
+                ctx.mirror.mirrored(&x.tau),
+            );
+            for (u, v) in q.iter().zip(&y.sample.q).chain(tau.iter().zip(&y.tau)) {
+                worst = worst.max((u - v).abs());
+            }
+            worst = worst.max((x.margin - y.margin).abs());
+            let (ya, yb) = (x.sample.base.pose.pos.y, y.sample.base.pose.pos.y);
+            worst = worst.max(((ya - mid_y) + (yb - mid_y)).abs());
+        }
+        assert!(worst < 1e-6, "stop with step 1 vs step 2 mirrored: {worst}");
     }
 
     /// The claim behind [`STOP_STEPS`]: the stops with steps 3 and 4 are those with steps 1 and 2

@@ -331,19 +331,78 @@ pub fn evaluate(
     plan: &GaitPlan,
     settings: &CostSettings,
     scratch: &mut EvalScratch,
-    mut record: Option<&mut Vec<SampleRecord>>,
+    record: Option<&mut Vec<SampleRecord>>,
 ) -> Evaluation {
+    let n = settings.samples_per_step.max(1) as usize;
+    let tot = sum_samples(plan, settings, scratch, 0..2 * n, record);
+    finish(tot, settings)
+}
+
+/// Evaluate `plan` over its first step only (`settings.samples_per_step` samples). For a robot
+/// whose second step is the mirror image of its first in everything the cost and constraints see
+/// ([`steps_score_alike`]), this is [`evaluate`] at half the work: every sample of step 1 scores
+/// as its mirror sample of step 0 does, so the means, the bounds' excesses and the extremes are
+/// those of the whole cycle (to rounding), and only `samples` is halved.
+pub fn evaluate_step(
+    plan: &GaitPlan,
+    settings: &CostSettings,
+    scratch: &mut EvalScratch,
+) -> Evaluation {
+    let n = settings.samples_per_step.max(1) as usize;
+    let tot = sum_samples(plan, settings, scratch, 0..n, None);
+    finish(tot, settings)
+}
+
+/// Whether the two steps of `plan`'s cycle score alike: each step's evaluation on its own
+/// ([`evaluate`]'s sums over its samples) gives the same cost terms, violations, counts and
+/// extremes to a relative `1e-7` (rounding, amplified by the second differences of the joint
+/// motion, leaves about `1e-9`; a 20 g asymmetry of a 4.6 kg robot moves them by `1e-3`). True for a mirror-symmetric robot (masses, inertias, joint
+/// placements, feet and the standing pose mirror images, each joint's limits those of its
+/// mirror partner), whose step 1 is by construction the mirror image of step 0; an asymmetry the
+/// gait moves through shows here.
+pub fn steps_score_alike(
+    plan: &GaitPlan,
+    settings: &CostSettings,
+    scratch: &mut EvalScratch,
+) -> bool {
+    let n = settings.samples_per_step.max(1) as usize;
+    let a = finish(sum_samples(plan, settings, scratch, 0..n, None), settings);
+    let b = finish(
+        sum_samples(plan, settings, scratch, n..2 * n, None),
+        settings,
+    );
+    let close = |x: f64, y: f64| x == y || (x - y).abs() <= 1e-7 * x.abs().max(y.abs()).max(1e-9);
+    let (va, vb) = (&a.violations, &b.violations);
+    close(a.cost, b.cost)
+        && a.feasible == b.feasible
+        && close(a.zmp_cost, b.zmp_cost)
+        && close(a.torque_cost, b.torque_cost)
+        && close(va.normalised(), vb.normalised())
+        && va.bad_samples == vb.bad_samples
+        && close(a.min_margin_m, b.min_margin_m)
+        && close(a.max_torque_nm, b.max_torque_nm)
+        && close(a.max_velocity_ratio, b.max_velocity_ratio)
+}
+
+/// The sums over the cycle's samples `range` (sample `i` at `i T / samples_per_step`).
+fn sum_samples(
+    plan: &GaitPlan,
+    settings: &CostSettings,
+    scratch: &mut EvalScratch,
+    range: std::ops::Range<usize>,
+    mut record: Option<&mut Vec<SampleRecord>>,
+) -> Totals {
     let period = plan.spec().step_period_s;
     let n = settings.samples_per_step.max(1) as usize;
     let mut tot = Totals {
         min_margin: f64::INFINITY,
         ..Default::default()
     };
-    for i in 0..2 * n {
+    for i in range {
         let t = i as f64 * period / n as f64;
         evaluate_sample(plan, settings, scratch, t, &mut tot, record.as_deref_mut());
     }
-    finish(tot, settings)
+    tot
 }
 
 /// Evaluate `plan` at `count` samples `dt` apart from time `t0`, keeping every sample (export).

@@ -51,6 +51,26 @@ impl Mirror {
         Ok(Mirror { partner, sign })
     }
 
+    /// Whether every joint's limits are its mirror partner's, mirrored: the same speed and
+    /// effort, and the same position range, negated and swapped where the mirror negates the
+    /// angle.
+    pub fn limits_mirrored(&self, robot: &Robot) -> bool {
+        let joints = robot.joints();
+        let same = |a: f64, b: f64| a == b || (a - b).abs() <= 1e-12 * a.abs().max(b.abs());
+        (0..joints.len()).all(|i| {
+            let (a, b) = (&joints[i].limits, &joints[self.partner[i]].limits);
+            let (lower, upper) = if self.sign[i] > 0.0 {
+                (a.lower, a.upper)
+            } else {
+                (-a.upper, -a.lower)
+            };
+            same(lower, b.lower)
+                && same(upper, b.upper)
+                && same(a.velocity, b.velocity)
+                && same(a.effort, b.effort)
+        })
+    }
+
     /// `out = mirror(q)`.
     pub fn apply(&self, q: &[f64], out: &mut [f64]) {
         for (i, v) in q.iter().enumerate() {

@@ -15,8 +15,11 @@
 //!   trajectory stay on one branch as the iterative solver's warm start does. The pose it gives
 //!   is checked by forward kinematics; if it misses by more than the tolerance (a target at the
 //!   edge of the workspace), the iterative solver polishes it.
-//! - **Iterative**, for every other chain (the 3-joint planar legs of the sagittal model, a leg
-//!   whose axes do not meet): damped Gauss-Newton on the 6-D pose error with the chain's geometric
+//!   A three-joint planar leg (hip pitch, knee and ankle pitch parallel, as the sagittal
+//!   model's) has one too: the ankle axis goes where the target puts it, which fixes the knee by
+//!   its distance from the hip axis and then the hip; the ankle takes the rest of the rotation.
+//! - **Iterative**, for every other chain (a leg whose axes do not meet, a target the closed
+//!   form misses): damped Gauss-Newton on the 6-D pose error with the chain's geometric
 //!   Jacobian, warm-started from the guess, on fixed-size stack buffers (no allocation).
 
 use super::robot::{JointKind, Robot};
@@ -57,9 +60,34 @@ const MIN_AXIS_SINE: f64 = 1e-3;
 /// Smallest distance (m) of the knee axis from the hip and the ankle points.
 const MIN_KNEE_OFFSET_M: f64 = 1e-4;
 
+/// A closed-form solver, for the chains that have its geometry (see the module docs). One per
+/// leg chain, so the variants' sizes do not matter.
+#[derive(Clone, Debug)]
+#[allow(clippy::large_enum_variant)]
+enum ClosedForm {
+    /// Six joints: a spherical hip, a knee, a two-axis ankle.
+    Spherical(SphericalLeg),
+    /// Three parallel joints: a planar leg.
+    Planar(PlanarLeg),
+}
+
+/// The planar leg's screw axes at the zero pose, all in the root frame: three parallel axes
+/// (hip pitch, knee, ankle pitch), no two on one line.
+#[derive(Clone, Debug)]
+struct PlanarLeg {
+    /// The common unit axis direction.
+    w: Vector3<f64>,
+    /// A point on each joint's axis.
+    r: [Vector3<f64>; 3],
+    /// A unit vector across the axes.
+    across: Vector3<f64>,
+    /// The inverse of the tip pose at the zero pose.
+    home_inv: Placement,
+}
+
 /// The six-joint leg's screw axes at the zero pose, all in the root frame.
 #[derive(Clone, Debug)]
-struct ClosedForm {
+struct SphericalLeg {
     /// Unit axis direction of each joint.
     w: [Vector3<f64>; 6],
     /// A point on each joint's axis.
@@ -183,31 +211,125 @@ fn nearest_turn(angle: f64, near: f64) -> f64 {
     angle + turn * ((near - angle) / turn).round()
 }
 
+/// Axis directions, points on the axes, and the tip pose, at the zero pose.
+type ZeroPoseAxes<const N: usize> = ([Vector3<f64>; N], [Vector3<f64>; N], Placement);
+
+/// The chain's revolute axes at the zero pose in the root frame (direction, a point) and the tip
+/// pose there; None unless the chain's actuated joints are exactly `N` revolute joints.
+fn zero_pose_axes<const N: usize>(
+    robot: &Robot,
+    links: &[usize],
+    joints: &[usize],
+) -> Option<ZeroPoseAxes<N>> {
+    if joints.len() != N {
+        return None;
+    }
+    let mut pose = Placement::identity();
+    let mut w = [Vector3::zeros(); N];
+    let mut r = [Vector3::zeros(); N];
+    let mut n = 0;
+    for &l in links {
+        let Some(joint) = robot.links[l].joint.as_ref() else {
+            continue;
+        };
+        pose = pose.compose(&joint.placement(0.0));
+        if let JointKind::Revolute { .. } = joint.kind {
+            if n == N {
+                return None;
+            }
+            w[n] = (pose.rot * joint.axis).normalize();
+            r[n] = pose.pos;
+            n += 1;
+        }
+    }
+    (n == N).then_some((w, r, pose))
+}
+
 impl ClosedForm {
     /// The closed-form solver of the chain `links` (root side first) with actuated `joints`,
-    /// when it has the geometry (see the module docs).
+    /// when it has the geometry of one (see the module docs).
     fn detect(robot: &Robot, links: &[usize], joints: &[usize]) -> Option<ClosedForm> {
-        if joints.len() != 6 {
-            return None;
-        }
-        let mut pose = Placement::identity();
-        let mut w = [Vector3::zeros(); 6];
-        let mut r = [Vector3::zeros(); 6];
-        let mut n = 0;
-        for &l in links {
-            let Some(joint) = robot.links[l].joint.as_ref() else {
-                continue;
-            };
-            pose = pose.compose(&joint.placement(0.0));
-            if let JointKind::Revolute { .. } = joint.kind {
-                w[n] = (pose.rot * joint.axis).normalize();
-                r[n] = pose.pos;
-                n += 1;
+        SphericalLeg::detect(robot, links, joints)
+            .map(ClosedForm::Spherical)
+            .or_else(|| PlanarLeg::detect(robot, links, joints).map(ClosedForm::Planar))
+    }
+
+    /// The chain's joint angles (chain order, the first `guess.len()` of the array) that put the
+    /// tip at `target`, near `guess`; None when the target is out of reach.
+    fn solve(&self, target: &Placement, guess: &[f64]) -> Option<[f64; 6]> {
+        match self {
+            ClosedForm::Spherical(leg) => leg.solve(target, guess.try_into().ok()?),
+            ClosedForm::Planar(leg) => {
+                let q = leg.solve(target, guess.try_into().ok()?)?;
+                Some([q[0], q[1], q[2], 0.0, 0.0, 0.0])
             }
         }
-        if n != 6 {
+    }
+}
+
+impl PlanarLeg {
+    /// The planar solver of a chain of three revolute joints with parallel axes, no two of them
+    /// on one line.
+    fn detect(robot: &Robot, links: &[usize], joints: &[usize]) -> Option<PlanarLeg> {
+        let (w, r, home) = zero_pose_axes::<3>(robot, links, joints)?;
+        let parallel = w[1..]
+            .iter()
+            .all(|v| w[0].cross(v).norm() < MEET_TOLERANCE_M);
+        let apart = line_distance(&r[1], &r[0], &w[0]) >= MIN_KNEE_OFFSET_M
+            && line_distance(&r[2], &r[1], &w[0]) >= MIN_KNEE_OFFSET_M;
+        if !(parallel && apart) {
             return None;
         }
+        let w0 = w[0];
+        let helper = if w0.x.abs() < 0.9 {
+            Vector3::x()
+        } else {
+            Vector3::y()
+        };
+        Some(PlanarLeg {
+            w: w0,
+            r,
+            across: w0.cross(&helper).normalize(),
+            home_inv: home.inverse(),
+        })
+    }
+
+    /// The angles that put the tip at `target`, near `guess`. With `g` the screw product the
+    /// target asks for: the ankle axis's point goes where `g` takes it, which fixes the knee by
+    /// its distance from the hip axis (two branches, the one nearer the guess kept) and then the
+    /// hip by the direction; the ankle takes what is left of `g`'s rotation about the common axis.
+    /// A target out of the plane is not reached: the caller's check of the pose sends it on to
+    /// the iterative solver.
+    fn solve(&self, target: &Placement, guess: &[f64; 3]) -> Option<[f64; 3]> {
+        let (w, r) = (&self.w, &self.r);
+        let g = target.compose(&self.home_inv);
+        let ankle_to = g.rot * r[2] + g.pos;
+        let d = ankle_to - r[0];
+        let in_plane = d - w * w.dot(&d);
+        let along = w.dot(&(r[2] - r[0]));
+        let reach = (in_plane.norm_squared() + along * along).sqrt();
+        let (knees, nk) = rotations_at_distance(w, &r[1], &r[2], &r[0], reach);
+        let q2 = nearest(&knees[..nk], |&a| {
+            (nearest_turn(a, guess[1]) - guess[1]).abs()
+        })?;
+        let q2 = nearest_turn(q2, guess[1]);
+        let e2 = screw(w, &r[1], q2);
+        let ankle_now = e2.rot * r[2] + e2.pos;
+        let q1 = nearest_turn(rotation_to(w, &r[0], &ankle_now, &ankle_to), guess[0]);
+        let turned = g.rot * self.across;
+        let total = w
+            .dot(&self.across.cross(&turned))
+            .atan2(self.across.dot(&turned));
+        let q3 = nearest_turn(total - q1 - q2, guess[2]);
+        Some([q1, q2, q3])
+    }
+}
+
+impl SphericalLeg {
+    /// The six-joint solver of the chain `links` (root side first) with actuated `joints`,
+    /// when it has the geometry (see the module docs).
+    fn detect(robot: &Robot, links: &[usize], joints: &[usize]) -> Option<SphericalLeg> {
+        let (w, r, pose) = zero_pose_axes::<6>(robot, links, joints)?;
         let (hip, gap) = meeting_point(&r[0], &w[0], &r[1], &w[1])?;
         let hip_ok = gap < MEET_TOLERANCE_M
             && line_distance(&hip, &r[2], &w[2]) < MEET_TOLERANCE_M
@@ -226,7 +348,7 @@ impl ClosedForm {
             Vector3::y()
         };
         let across3 = w[2].cross(&helper).normalize();
-        Some(ClosedForm {
+        Some(SphericalLeg {
             w,
             r,
             hip,
@@ -403,7 +525,7 @@ impl Chain {
             for (g, &j) in guess.iter_mut().zip(&self.joints) {
                 *g = q[j];
             }
-            if let Some(sol) = cf.solve(target, &guess) {
+            if let Some(sol) = cf.solve(target, &guess[..self.joints.len()]) {
                 for (&v, &j) in sol.iter().zip(&self.joints) {
                     q[j] = v;
                 }
@@ -509,25 +631,51 @@ mod tests {
         q
     }
 
-    /// The Robo-Erectus legs have the geometry; the sagittal model's 3-joint legs do not.
+    /// The Robo-Erectus legs have the spherical-hip geometry, the sagittal model's 3-joint legs
+    /// the planar one; a planar leg with its ankle axis turned off parallel has neither.
     #[test]
     fn the_closed_form_is_found_where_the_geometry_is() {
         let re = robot("robo_erectus");
-        assert!(leg(&re, "left").has_closed_form());
-        assert!(leg(&re, "right").has_closed_form());
-        let sagittal = robot("re_sagittal7");
-        assert!(!leg(&sagittal, "left").has_closed_form());
+        for side in ["left", "right"] {
+            let chain = leg(&re, side);
+            assert!(matches!(chain.closed, Some(ClosedForm::Spherical(_))));
+            let chain = leg(&robot("re_sagittal7"), side);
+            assert!(matches!(chain.closed, Some(ClosedForm::Planar(_))));
+        }
+        let path = format!("{}/urdf/re_sagittal7.urdf", env!("CARGO_MANIFEST_DIR"));
+        let text = std::fs::read_to_string(path).expect("the checked-in URDF");
+        let at = text
+            .find("<joint name=\"left_ankle_pitch\"")
+            .expect("joint");
+        let axis = at
+            + text[at..]
+                .find("<axis xyz=\"0.0 1.0 0.0\"/>")
+                .expect("axis");
+        let len = "<axis xyz=\"0.0 1.0 0.0\"/>".len();
+        let edited = format!(
+            "{}<axis xyz=\"0.1 1.0 0.0\"/>{}",
+            &text[..axis],
+            &text[axis + len..]
+        );
+        let skewed = Robot::from_urdf_str(&edited).expect("edited URDF");
+        assert!(!leg(&skewed, "left").has_closed_form());
+        assert!(leg(&skewed, "right").has_closed_form());
     }
 
-    /// On 2,000 random leg poses of each leg, from a guess up to 0.1 rad off in every joint: the
-    /// closed form's own answer (before any polish) reaches the sole pose forward kinematics gave
-    /// within 1e-12, and equals the iterative solver's answer from the same guess within 1e-9
-    /// rad (the same branch).
+    /// On 2,000 random leg poses of each leg of both robots, from a guess up to 0.1 rad off in
+    /// every joint: the closed form's own answer (before any polish) reaches the sole pose
+    /// forward kinematics gave within 1e-12, and equals the iterative solver's answer from the
+    /// same guess within 1e-9 rad (the same branch).
     #[test]
     fn the_closed_form_agrees_with_forward_kinematics_and_the_iterative_solver() {
-        let re = robot("robo_erectus");
-        let mut rng = StdRng::seed_from_u64(14);
-        for side in ["left", "right"] {
+        for (name, side) in [
+            ("robo_erectus", "left"),
+            ("robo_erectus", "right"),
+            ("re_sagittal7", "left"),
+            ("re_sagittal7", "right"),
+        ] {
+            let re = robot(name);
+            let mut rng = StdRng::seed_from_u64(14);
             let chain = leg(&re, side);
             let cf = chain.closed.as_ref().expect("closed form");
             let mut worst_pose: f64 = 0.0;
@@ -539,7 +687,7 @@ mod tests {
                 for &j in &chain.joints {
                     guess[j] += rng.random_range(-0.1..0.1);
                 }
-                let g: [f64; 6] = std::array::from_fn(|k| guess[chain.joints[k]]);
+                let g: Vec<f64> = chain.joints.iter().map(|&j| guess[j]).collect();
                 let sol = cf.solve(&target, &g).expect("reachable");
                 let mut q = guess.clone();
                 for (k, &j) in chain.joints.iter().enumerate() {
@@ -559,11 +707,11 @@ mod tests {
             }
             assert!(
                 worst_pose < 1e-12,
-                "{side}: closed-form pose error {worst_pose:.3e}"
+                "{name} {side}: closed-form pose error {worst_pose:.3e}"
             );
             assert!(
                 worst_gap < 1e-9,
-                "{side}: closed form vs iterative {worst_gap:.3e} rad"
+                "{name} {side}: closed form vs iterative {worst_gap:.3e} rad"
             );
         }
     }

@@ -411,8 +411,8 @@ mod tests {
 
     /// The rule of `evaluate_selected`: after it, the candidates the EDA selects (from the final
     /// scores) and the population's best are all confirmed, some others are not, and the result
-    /// is the same on 1 and 2 threads. An optimiser without a selection rule gets every candidate
-    /// confirmed.
+    /// is the same on 1 and 2 threads. PBILc, which selects none, gets its best confirmed and
+    /// nothing else; an optimiser without a selection rule gets every candidate confirmed.
     #[test]
     fn the_selected_candidates_and_the_best_are_confirmed_and_only_they() {
         let mut opt = eda();
@@ -447,8 +447,32 @@ mod tests {
             &[-1.0, -1.0],
             &[1.0, 1.0],
         );
-        let xs = vec![vec![0.1, 0.2], vec![0.5, 0.1], vec![-0.2, 0.9]];
-        let pop = evaluate_selected(&Refusing, &pbilc, xs, 2);
+        let xs = vec![
+            vec![0.36, 0.3],
+            vec![0.5, 0.1],
+            vec![-0.2, 0.9],
+            vec![0.3, 0.2],
+        ];
+        let pop = evaluate_selected(&Refusing, &pbilc, xs.clone(), 2);
+        let confirmed: Vec<bool> = pop.iter().map(|c| c.eval.confirmed).collect();
+        // The screened best (0.36, 0.3) is refused on confirmation; then (0.3, 0.2) is the best.
+        assert_eq!(confirmed, [true, false, false, true]);
+        assert!(!pop[0].eval.score.feasible && pop[3].eval.score.feasible);
+
+        struct Everything;
+        impl Optimizer for Everything {
+            fn name(&self) -> &'static str {
+                "everything"
+            }
+            fn ask(&mut self, _: &mut StdRng) -> Vec<Vec<f64>> {
+                Vec::new()
+            }
+            fn tell(&mut self, _: &[Candidate]) {}
+            fn model(&self) -> (Vec<f64>, Vec<f64>) {
+                (Vec::new(), Vec::new())
+            }
+        }
+        let pop = evaluate_selected(&Refusing, &Everything, xs, 2);
         assert!(pop.iter().all(|c| c.eval.confirmed));
     }
 

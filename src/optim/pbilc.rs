@@ -4,7 +4,9 @@
 //! - eq. (14): `sigma <- (1 - alpha) sigma + alpha std(Q best)` (population standard deviation).
 //!
 //! Samples are clamped into the variable bounds, and so is the mean (the update
-//! `best + 2nd - worst` can leave them). "Worst" is the worst of the whole population.
+//! `best + 2nd - worst` can leave them). "Worst" is the worst of the whole population. The
+//! update learns from the scores as [`super::evaluate_selected`] leaves them: only the
+//! population's best has its evaluation completed ([`Optimizer::selected`]).
 
 use super::{Candidate, Optimizer};
 use rand::RngExt;
@@ -94,5 +96,14 @@ impl Optimizer for Pbilc {
 
     fn model(&self) -> (Vec<f64>, Vec<f64>) {
         (self.mean.clone(), self.sigma.clone())
+    }
+
+    /// None beyond the population's best, which [`super::evaluate_selected`] always completes:
+    /// PBILc learns from the first part of the evaluation (for the gait, the cycle: the paper's
+    /// problem has no walk's start and stop), and the costlier rest only guards the best so far,
+    /// so that a candidate it refuses never becomes the result.
+    fn selected(&self, population: &[Candidate]) -> Option<Vec<usize>> {
+        let _ = population;
+        Some(Vec::new())
     }
 }
