@@ -10,6 +10,11 @@
 //! seed 0 (any seed) takes the best of its family and settings. A warm start takes the gait of
 //! the same family whose step parameters are nearest (see [`GaitCache::nearest`]).
 //!
+//! A gait is kept with what the node checked (its whole walk at 1 kHz, its commands at the servo
+//! rate) and the code fingerprint of the build that checked it ([`CODE`]); an answer from the
+//! cache evaluates the gait's cycle again (it must give the kept cost) and reruns those checks
+//! only when they were made by other code or at another servo rate.
+//!
 //! The hashes are FNV-1a (64 bits) of a text form: stable across runs and builds, which the
 //! standard library's hasher does not promise. A file that does not read, or reads as another
 //! robot's, is passed over (and named in the answer), never trusted; writes go to a temporary
@@ -20,6 +25,12 @@ use super::params::Params;
 use crate::gait::{GaitContext, GaitSpec};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
+
+/// The fingerprint of this build's code (sources, lock file, compiler; see `build.rs`). A cached
+/// gait whose [`GaitFile::checked`] names it and the node's servo rate passed the node's walk
+/// and command checks in a build that computes them bit for bit as this one does, so its answer
+/// from the cache does not run them again; any other gait file is checked again.
+pub const CODE: &str = env!("RE_GAIT_CODE");
 
 /// How far a cached gait's step parameters may be from a request's for a warm start: the
 /// largest relative difference over the step parameters (length, height, period, double-support

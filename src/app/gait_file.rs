@@ -78,8 +78,25 @@ pub struct GaitFile {
     /// gait's file name).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub started_from: Option<String>,
+    /// The node's checks this gait passed before it was kept in the gait cache (none for a gait
+    /// written offline).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub checked: Option<WalkChecked>,
     /// Convergence history.
     pub history: Vec<IterationReport>,
+}
+
+/// What the node checked of a gait before it kept it: its whole walk at 1 kHz with every stop
+/// ([`crate::gait::walker::check_walk_stops`]) and its commands streamed at `servo_rate_hz`
+/// ([`crate::gait::walker::command_rate_violation`]), all passed, by the build whose code
+/// fingerprint is `code` ([`crate::app::gait_cache::CODE`]).
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WalkChecked {
+    /// The code fingerprint of the build that checked it.
+    pub code: String,
+    /// The servo rate its commands were checked at, Hz.
+    pub servo_rate_hz: f64,
 }
 
 /// Why a gait file was refused.

@@ -346,6 +346,7 @@ pub fn optimize_within(
             zmp_weight: params.cost.zmp_weight,
         },
         started_from: None,
+        checked: None,
         history: result.history,
     };
     Ok(Optimized {

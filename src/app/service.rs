@@ -8,7 +8,8 @@
 //! lowest priority (nice 19 by default, see [`GaitService::with_priority`]), with the
 //! evaluation workers it starts, so that it only takes the CPU the stream leaves.
 
-use super::gait_cache::{Cached, GaitCache, WARM_REACH};
+use super::gait_cache::{CODE, Cached, GaitCache, WARM_REACH};
+use super::gait_file::WalkChecked;
 use super::params::{ParamError, Params, SharedParams};
 use super::pipeline::optimize_within;
 use super::problem::GaitProblem;
@@ -362,6 +363,10 @@ impl GaitService {
         // Only a whole run is kept: a run cut short by the time budget is not what the same
         // request gives.
         if let (Some(cache), false) = (&self.cache, out.timed_out) {
+            out.file.checked = Some(WalkChecked {
+                code: CODE.into(),
+                servo_rate_hz: p.node.servo_rate_hz,
+            });
             match cache.store(&self.ctx, &p, &out.file) {
                 Ok(path) => notes.push(format!("kept in the gait cache as {}", file_name(&path))),
                 Err(e) => notes.push(format!("not kept in the gait cache: {e}")),
@@ -401,27 +406,37 @@ impl GaitService {
                 now.cost, now.feasible, kept.cost, kept.feasible
             ));
         }
-        let walk = check_walk_stops(&plan, &p.cost);
-        if !walk.feasible {
-            return Err(format!(
-                "its start or stop no longer checks ({:?})",
-                walk.violations
-            ));
-        }
-        if let Some(why) = command_rate_violation(&plan, &p.cost, 1.0 / p.node.servo_rate_hz) {
-            return Err(why);
+        let checked_here = hit.file.checked.as_ref().is_some_and(|c| {
+            c.code == CODE && c.servo_rate_hz.to_bits() == p.node.servo_rate_hz.to_bits()
+        });
+        if !checked_here {
+            let walk = check_walk_stops(&plan, &p.cost);
+            if !walk.feasible {
+                return Err(format!(
+                    "its start or stop no longer checks ({:?})",
+                    walk.violations
+                ));
+            }
+            if let Some(why) = command_rate_violation(&plan, &p.cost, 1.0 / p.node.servo_rate_hz) {
+                return Err(why);
+            }
         }
         let o = &hit.file.optimizer;
         let response = OptimizeGaitResponse {
             success: true,
             message: format!(
                 "answered from the gait cache: {} (found by {} in {} iterations, {} evaluations, \
-                 seed {}); ask another seed or start warm to optimise again",
+                 seed {}; {}); ask another seed or start warm to optimise again",
                 file_name(&hit.path),
                 o.algorithm,
                 o.iterations,
                 o.evaluations,
-                o.seed
+                o.seed,
+                if checked_here {
+                    "its walk checks kept from this build"
+                } else {
+                    "its walk checked again"
+                }
             ),
             feasible: true,
             cost: kept.cost,
@@ -455,6 +470,7 @@ fn file_name(p: &std::path::Path) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::app::gait_file::GaitFile;
     use crate::app::pipeline::context_for;
 
     /// The scheduling policy and nice value of each thread of this process whose name is
@@ -795,6 +811,61 @@ mod tests {
             let other = s.optimise(&request(6 + k, "")).response;
             assert!(!other.cached && other.success, "{}", other.message);
             assert_eq!(other.seed, 6 + k);
+        }
+    }
+
+    /// A gait kept by this build carries what it passed (the walk and command checks, this
+    /// build's code fingerprint, the servo rate); answered from the cache, those checks are
+    /// not run again. Kept by other code, or checked at another servo rate, or with no record:
+    /// they are run again, and the answer is the same gait.
+    #[test]
+    fn a_cached_answer_reruns_the_walk_checks_unless_this_build_made_them() {
+        let dir = Scratch::new("cache_checked");
+        let params = small();
+        let ctx = context_for(&params).expect("the embedded robot");
+        let mut service =
+            GaitService::new(params.clone(), ctx).with_cache(Some(GaitCache::new(&dir.0)));
+        let first = service.optimise(&request(5, "cold")).response;
+        assert!(first.success && first.feasible, "{}", first.message);
+        let path = std::fs::read_dir(&dir.0)
+            .expect("the cache")
+            .flatten()
+            .map(|e| e.path())
+            .find(|p| p.extension().is_some_and(|x| x == "yaml"))
+            .expect("a cached gait");
+        let text = std::fs::read_to_string(&path).expect("read");
+        let file = GaitFile::from_yaml(&text).expect("a gait file");
+        let record = WalkChecked {
+            code: CODE.into(),
+            servo_rate_hz: params.node.servo_rate_hz,
+        };
+        assert_eq!(file.checked.as_ref(), Some(&record));
+        let kept = "its walk checks kept from this build";
+        let again = "its walk checked again";
+        let a = service.optimise(&request(5, "")).response;
+        assert!(a.cached && a.message.contains(kept), "{}", a.message);
+        let others = [
+            Some(WalkChecked {
+                code: "0123456789abcdef".into(),
+                ..record.clone()
+            }),
+            Some(WalkChecked {
+                servo_rate_hz: 2.0 * record.servo_rate_hz,
+                ..record.clone()
+            }),
+            None,
+        ];
+        for other in others {
+            let edited = GaitFile {
+                checked: other.clone(),
+                ..file.clone()
+            };
+            std::fs::write(&path, edited.to_yaml().expect("yaml")).expect("write");
+            let b = service.optimise(&request(5, "")).response;
+            assert!(b.cached && b.feasible, "{other:?}: {}", b.message);
+            assert!(b.message.contains(again), "{other:?}: {}", b.message);
+            assert_eq!(b.cost.to_bits(), first.cost.to_bits());
+            assert_eq!(b.key_poses, first.key_poses);
         }
     }
 
