@@ -19,7 +19,7 @@
 
 use super::setpoint::Phase;
 use crate::model::roles::RobotRoles;
-use crate::model::{Robot, Side};
+use crate::model::{JointLimits, Robot, Side};
 use nalgebra::Matrix3;
 
 /// Index of the hip pitch joint in a leg's slots ([`crate::model::roles::LEG_SLOTS`]).
@@ -259,6 +259,22 @@ impl Stabiliser {
         }
     }
 
+    /// [`Stabiliser::apply`], each correction cut to the joint's room to its position limits
+    /// (`limits` in URDF order): a correction never takes a command past a limit the plan keeps,
+    /// so it can never make the last guard hold it there; a plan already past a limit is left
+    /// as it is (the guard deals with it) rather than pulled back. Where a correction is cut,
+    /// the command rests at the limit, so the cut adds no speed to the plan's.
+    pub fn apply_within(&self, q: &mut [f64], limits: &[JointLimits]) {
+        for (e, off) in self.entries.iter().zip(&self.offsets) {
+            let (v, l) = (q[e.joint], &limits[e.joint]);
+            let down = (l.lower - v).min(0.0);
+            let up = (l.upper - v).max(0.0);
+            if off.is_finite() {
+                q[e.joint] = v + off.clamp(down, up);
+            }
+        }
+    }
+
     /// The largest correction now, rad.
     pub fn largest(&self) -> f64 {
         self.offsets.iter().fold(0.0, |m, o| m.max(o.abs()))
@@ -405,6 +421,37 @@ mod tests {
                     );
                 }
             }
+        }
+    }
+
+    /// A correction is cut at the joint's position limits: with the plan 0.01 rad inside its
+    /// upper limit, a +0.05 rad correction ends exactly at the limit and a -0.05 rad one is
+    /// added whole; a plan already past a limit is not pulled back by the cut.
+    #[test]
+    fn a_correction_never_takes_a_command_past_a_limit() {
+        let (robot, roles, stand) = robot();
+        let stab = Stabiliser::new(&robot, &roles, &stand, SETTINGS);
+        let e = stab.entries[0].clone();
+        let limits: Vec<JointLimits> = robot.joints().iter().map(|j| j.limits).collect();
+        let l = limits[e.joint];
+        for (off, plan, want) in [
+            (0.05, l.upper - 0.01, l.upper),
+            (-0.05, l.upper - 0.01, l.upper - 0.06),
+            (-0.05, l.lower + 0.01, l.lower),
+            (0.05, l.upper + 0.02, l.upper + 0.02),
+            (-0.05, l.upper + 0.02, l.upper - 0.03),
+        ] {
+            let mut st = stab.clone();
+            st.offsets.fill(0.0);
+            st.offsets[0] = off;
+            let mut q = vec![0.0; robot.dof()];
+            q[e.joint] = plan;
+            st.apply_within(&mut q, &limits);
+            assert!(
+                (q[e.joint] - want).abs() < 1e-12,
+                "correction {off} on plan {plan}: {} not {want}",
+                q[e.joint]
+            );
         }
     }
 

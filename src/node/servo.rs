@@ -788,7 +788,7 @@ impl Loop {
                     self.ahead_sample.positions[self.jump.0] += self.jump.1;
                 }
                 if let Some(st) = self.s.stabiliser.as_ref() {
-                    st.apply(&mut self.ahead_sample.positions);
+                    st.apply_within(&mut self.ahead_sample.positions, &self.s.limits);
                 }
                 clamped += fill_point(point, &self.ahead_sample, &self.s.limits);
             }
