@@ -259,6 +259,21 @@ impl Stabiliser {
         }
     }
 
+    /// Cut the corrections so that this tick's first command, the plan `plan` (URDF order) plus
+    /// its correction, moves from `last` (the command let through last) by at most `room(j)`
+    /// (joint `j`'s velocity limit times the time between them): the corrections' own rate then
+    /// never makes the last guard trip on a plan that keeps its rate. A plan that moves by more
+    /// than its room on its own keeps its correction (the guard deals with the plan). The cut
+    /// correction is the stabiliser's from now on, so the rate limit counts from it.
+    pub fn fit_change(&mut self, plan: &[f64], last: &[f64], room: impl Fn(usize) -> f64) {
+        for (e, off) in self.entries.iter().zip(self.offsets.iter_mut()) {
+            let (p, l, r) = (plan[e.joint], last[e.joint], room(e.joint));
+            if (p - l).abs() <= r && off.is_finite() {
+                *off = off.clamp(l - r - p, l + r - p);
+            }
+        }
+    }
+
     /// [`Stabiliser::apply`], each correction cut to the joint's room to its position limits
     /// (`limits` in URDF order): a correction never takes a command past a limit the plan keeps,
     /// so it can never make the last guard hold it there; a plan already past a limit is left
@@ -421,6 +436,37 @@ mod tests {
                     );
                 }
             }
+        }
+    }
+
+    /// A correction is cut to what the velocity limit leaves of the plan's own move since the
+    /// last command: with the plan moving 0.9 of its room, a correction stepping 0.02 rad on is
+    /// cut to 0.1 of the room, one stepping back is kept whole, and a plan moving more than its
+    /// room on its own keeps its correction.
+    #[test]
+    fn a_correction_never_adds_more_speed_than_the_velocity_limit_leaves() {
+        let (robot, roles, stand) = robot();
+        let stab = Stabiliser::new(&robot, &roles, &stand, SETTINGS);
+        let j = stab.entries[0].joint;
+        let room = 0.005;
+        let last = vec![0.0; robot.dof()];
+        for (plan, off, want) in [
+            (0.9 * room, 0.02, 0.1 * room),
+            (0.9 * room, -0.002, -0.002),
+            (-0.9 * room, -0.02, -0.1 * room),
+            (1.5 * room, 0.02, 0.02),
+        ] {
+            let mut st = stab.clone();
+            st.offsets.fill(0.0);
+            st.offsets[0] = off;
+            let mut q = vec![0.0; robot.dof()];
+            q[j] = plan;
+            st.fit_change(&q, &last, |_| room);
+            assert!(
+                (st.offsets[0] - want).abs() < 1e-15,
+                "plan {plan}, correction {off}: {} not {want}",
+                st.offsets[0]
+            );
         }
     }
 

@@ -64,8 +64,13 @@ impl Guard {
         self.mode
     }
 
+    /// The time the rate rule allows between the last position let through and a first point
+    /// due at `t0`, with points `period` apart, s.
+    pub(crate) fn first_step_s(&self, t0: f64, period: f64) -> f64 {
+        (t0 - self.last_t).max(period)
+    }
+
     /// The last position let through.
-    #[cfg(test)]
     pub(crate) fn last(&self) -> &[f64] {
         &self.last
     }
@@ -80,7 +85,7 @@ impl Guard {
         period: f64,
         names: &[String],
     ) -> Option<String> {
-        let first_dt = (t0 - self.last_t).max(period);
+        let first_dt = self.first_step_s(t0, period);
         let mut prev: &[f64] = &self.last;
         for (k, p) in points.iter().enumerate() {
             let dt = if k == 0 { first_dt } else { period };

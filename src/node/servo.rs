@@ -787,7 +787,14 @@ impl Loop {
                 if jump {
                     self.ahead_sample.positions[self.jump.0] += self.jump.1;
                 }
-                if let Some(st) = self.s.stabiliser.as_ref() {
+                if let Some(st) = self.s.stabiliser.as_mut() {
+                    if i == k + 1 {
+                        let dt = self.guard.first_step_s(t0, self.period_s);
+                        let limits = &self.s.limits;
+                        st.fit_change(&self.ahead_sample.positions, self.guard.last(), |j| {
+                            limits[j].velocity * dt
+                        });
+                    }
                     st.apply_within(&mut self.ahead_sample.positions, &self.s.limits);
                 }
                 clamped += fill_point(point, &self.ahead_sample, &self.s.limits);
