@@ -179,7 +179,13 @@ fn apply_gait(domain: u16) {
 /// The simulated robot in real time with the node: stand on the node's stream, then walk the
 /// gait `/optimize_gait` applies. `sim_args` are extra options (disturbances).
 fn real_time_walk(dir: &TempDir, sim_args: &[&str]) -> Value {
-    let params = dir.file("params.yaml", &node_params("      servo_rate_hz: 100\n"));
+    real_time_walk_with(dir, "", sim_args)
+}
+
+/// [`real_time_walk`] with `node` more lines of the params file's `node:` section.
+fn real_time_walk_with(dir: &TempDir, node: &str, sim_args: &[&str]) -> Value {
+    let body = format!("      servo_rate_hz: 100\n{node}");
+    let params = dir.file("params.yaml", &node_params(&body));
     let domain = free_domain(RCLPY_DOMAINS);
     let node = Proc::spawn(node_command(domain, &params), dir, "node");
     let trace = dir.join("trace.csv");
@@ -305,6 +311,48 @@ fn the_stabiliser_keeps_a_robot_with_soft_servos_walking() {
             worst(&closed),
             worst(&open)
         );
+    });
+}
+
+/// `use_sim_time` changes when the node computes, not what: the same gait walked by the robot
+/// lock-stepped with the node on `/clock` and in real time puts every foot down at the same
+/// place, within 5 mm in x and y, touchdown for touchdown (the same feet, in the same order).
+#[test]
+#[ignore = "needs the peers: bash tests/run_all.sh"]
+fn lock_stepped_and_real_time_walks_put_the_feet_down_within_5_mm() {
+    ros_python();
+    let _one = serial();
+    with_timeout(Duration::from_secs(400), || {
+        let dir = TempDir::new("same_footsteps");
+        let open = "      stabiliser:\n        enabled: false\n";
+        let real = real_time_walk_with(&dir, open, &[]);
+        let lock = lockstep_node_walk(&dir, "lockstep", &["node.stabiliser.enabled:=false"], &[]);
+        println!("real time: {}", figures(&real));
+        println!("lock-step: {}", figures(&lock));
+        for (name, s) in [("real time", &real), ("lock-step", &lock)] {
+            let failures = walk_failures(s, STEPS, STEP_M, 0.98);
+            assert!(
+                failures.is_empty(),
+                "{name}, not a walk: {}",
+                failures.join("; ")
+            );
+        }
+        let steps = |s: &Value| s["footsteps"].as_array().cloned().unwrap_or_default();
+        let (a, b) = (steps(&real), steps(&lock));
+        let n = a.len().min(b.len());
+        assert!(n >= STEPS, "{} and {} touchdowns", a.len(), b.len());
+        let mut worst: f64 = 0.0;
+        for (k, (x, y)) in a.iter().zip(&b).take(n).enumerate() {
+            assert_eq!(x["side"], y["side"], "touchdown {k}: {x} against {y}");
+            for axis in ["x_m", "y_m"] {
+                worst = worst.max((f(x, &[axis]) - f(y, &[axis])).abs());
+            }
+        }
+        println!(
+            "largest footstep difference {:.2} mm over {n} touchdowns",
+            worst * 1e3
+        );
+        assert!(worst <= 0.005, "footsteps {:.2} mm apart", worst * 1e3);
     });
 }
 
