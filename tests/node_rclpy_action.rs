@@ -111,10 +111,15 @@ fn feedback_every_iteration_and_the_result_is_the_services() {
         check_feedback(raw, 20, 8);
         let last = &raw[raw.len() - 1];
         assert_eq!(last["evaluations"], result["evaluations"]);
-        assert_eq!(
-            num(&last["best_cost"], "best_cost").to_bits(),
-            num(&result["cost"], "cost").to_bits(),
-            "the last feedback's best is the result"
+        // The search scores one step of the cycle (the robot is mirror symmetric), the result
+        // is the whole cycle's evaluation of the same gait: equal to rounding.
+        let (fed, got) = (
+            num(&last["best_cost"], "best_cost"),
+            num(&result["cost"], "cost"),
+        );
+        assert!(
+            (fed - got).abs() <= 1e-9 * got.abs(),
+            "the last feedback's best {fed} is not the result {got}"
         );
         // What a user's callback sees: the same messages, a prefix of them (rclpy drops a goal's
         // feedback callback once its result is in).
@@ -237,10 +242,13 @@ fn cancel_returns_the_best_so_far_unapplied_and_a_busy_goal_is_rejected() {
         let raw = long["raw_feedback"].as_array().expect("feedback");
         assert_eq!(raw.len() as u64, done, "one feedback per iteration run");
         check_feedback(raw, 20, 200);
-        assert_eq!(
-            num(&raw[raw.len() - 1]["best_cost"], "best").to_bits(),
-            num(&result["cost"], "cost").to_bits(),
-            "the best so far"
+        let (fed, got) = (
+            num(&raw[raw.len() - 1]["best_cost"], "best"),
+            num(&result["cost"], "cost"),
+        );
+        assert!(
+            (fed - got).abs() <= 1e-9 * got.abs(),
+            "the best so far {fed} is not the result {got} (equal to rounding: see above)"
         );
         assert_eq!(
             result["key_poses"].as_array().map(Vec::len),
