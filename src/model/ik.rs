@@ -57,6 +57,8 @@ const MAX_JOINTS: usize = 12;
 const MEET_TOLERANCE_M: f64 = 1e-9;
 /// Smallest sine of the angle between two axes that must not be parallel.
 const MIN_AXIS_SINE: f64 = 1e-3;
+/// Largest sine of the angle between two axes that count as parallel (a planar leg's).
+const PARALLEL_SINE: f64 = 1e-9;
 /// Smallest distance (m) of the knee axis from the hip and the ankle points.
 const MIN_KNEE_OFFSET_M: f64 = 1e-4;
 
@@ -272,9 +274,7 @@ impl PlanarLeg {
     /// on one line.
     fn detect(robot: &Robot, links: &[usize], joints: &[usize]) -> Option<PlanarLeg> {
         let (w, r, home) = zero_pose_axes::<3>(robot, links, joints)?;
-        let parallel = w[1..]
-            .iter()
-            .all(|v| w[0].cross(v).norm() < MEET_TOLERANCE_M);
+        let parallel = w[1..].iter().all(|v| w[0].cross(v).norm() < PARALLEL_SINE);
         let apart = line_distance(&r[1], &r[0], &w[0]) >= MIN_KNEE_OFFSET_M
             && line_distance(&r[2], &r[1], &w[0]) >= MIN_KNEE_OFFSET_M;
         if !(parallel && apart) {
