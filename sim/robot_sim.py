@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """The simulated robot as a ROS 2 peer: MuJoCo (the model of sim/robot_model.py, the same as the
 offline check tests/peers/mujoco_walk.py) driven by /joint_trajectory, publishing the sensors a
-real robot's drivers would. See sim/README.md for the topics, frames, options and the summary.
+real robot's drivers would, and offers /robot_sim/stand_up (std_srvs/Trigger: a handler stands
+a fallen robot up). See sim/README.md for the topics, frames, options and the summary.
 
     robot_sim.py [--urdf URDF] [--lockstep] [--control-rate HZ] [--duration S | --max-steps N]
                  [--trace CSV] [disturbances] [IMU options]
@@ -134,6 +135,12 @@ def args_parser():
     d.add_argument("--floor-tile", type=float, default=0.1, help="tile size of --floor-steps, m (default 0.1)")
     d.add_argument("--floor-seed", type=int, default=1, help="seed of the tile heights (default 1)")
     d.add_argument("--friction", type=float, default=1.0, help="floor sliding friction (default 1.0; e.g. 0.5)")
+    fl = ap.add_argument_group("falls")
+    fl.add_argument("--fall-tilt-rad", type=float, default=0.5,
+                    help="the true torso tilt the summary's `past_fall_thresholds` times, rad "
+                    "(default 0.5, the node's node.fall.tilt_rad)")
+    fl.add_argument("--fall-rate-rad-s", type=float, default=3.0,
+                    help="... and the true roll/pitch rate, rad/s (default 3.0, node.fall.rate_rad_s)")
     i = ap.add_argument_group("IMU (defaults: an MPU-6050's white noise, no bias)")
     i.add_argument("--imu-noise", choices=("mpu6050", "none"), default="mpu6050",
                    help="white noise: the MPU-6050's densities at the publishing rate, or none")
@@ -180,6 +187,10 @@ def check_args(a):
             fail(f"--{name.replace('_', '-')} = {v} is out of bounds: must be in [0, 100]")
     if not (0 <= a.imu_orientation_noise <= 1):
         fail(f"--imu-orientation-noise = {a.imu_orientation_noise} rad is out of bounds: must be in [0, 1] rad")
+    if not (0 < a.fall_tilt_rad <= math.pi):
+        fail(f"--fall-tilt-rad = {a.fall_tilt_rad} rad is out of bounds: must be in (0, pi] rad")
+    if not (0 < a.fall_rate_rad_s <= 1000):
+        fail(f"--fall-rate-rad-s = {a.fall_rate_rad_s} rad/s is out of bounds: must be in (0, 1000] rad/s")
     a.pushes = [parse_push(p) for p in a.push]
 
 
@@ -288,6 +299,7 @@ class Sim:
         self.phase_stamps, self.phases = [], []  # from /zmp, stamps increasing
         self.wrench = {s: (np.zeros(3), np.zeros(3)) for s in SOLES}
         self.trace = [] if a.trace else None
+        self.stand_request = False  # set by /robot_sim/stand_up, taken by the loop
         self._init_stats()
 
     # ------------------------------------------------------------------ placement and stepping
@@ -308,6 +320,56 @@ class Sim:
         self.placed = True
         self.start_xy = d.xpos[self.pelvis][:2].copy()
         self.sole_start = {s: d.xpos[self.sole_body[s]][:2].copy() for s in SOLES}
+
+    def stand_up(self):
+        """A handler puts the robot back on its feet where it lies, as one does with a fallen
+        kid-size robot: pelvis level, heading kept, the joints as they are, the lowest sole corner
+        on the floor, at rest. The record says how far the joints were from the streamed setpoint
+        and how far below its standing height the pelvis is put (the crouch's drop, if the joints
+        are at a crouch)."""
+        m, d = self.model, self.data
+        q = d.qpos[self.qadr].copy()
+        err = float(np.max(np.abs(q - self.last_setpoint))) if self.last_setpoint is not None else None
+        # The heading: the pelvis's orientation with its tilt taken out (the least rotation that
+        # brings its z axis up), which is defined however it lies.
+        R = d.xmat[self.pelvis].reshape(3, 3)
+        b = R[:, 2]
+        axis = np.cross(b, [0.0, 0.0, 1.0])
+        sn, cs = float(np.linalg.norm(axis)), float(b[2])
+        if sn > 1e-9:
+            k = axis / sn
+            K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+            Ru = (np.eye(3) + sn * K + (1.0 - cs) * K @ K) @ R
+        else:
+            Ru = R if cs > 0 else np.diag([1.0, -1.0, -1.0]) @ R
+        yaw = math.atan2(Ru[1, 0], Ru[0, 0])
+        x, y = float(d.qpos[0]), float(d.qpos[1])
+        d.qpos[3:7] = [math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)]
+        d.qpos[2] = 1.0
+        mujoco.mj_kinematics(m, d)
+        low = min(lowest_corner(d, m, self.feet[s]) for s in SOLES)
+        floor_z = self.floor_steps.height_at(x, y) if self.floor_steps else 0.0
+        d.qpos[2] = 1.0 - low + floor_z
+        d.qvel[:] = 0
+        mujoco.mj_forward(m, d)
+        self.down = False
+        self.crossed = False
+        self.in_air = {s: 0 for s in SOLES}
+        self.anchor = {}
+        z = float(d.xpos[self.pelvis][2]) - floor_z
+        self.stand_ups.append({
+            "t_s": round(self.t_s(), 4), "stamp_s": self.t_ns() * 1e-9, "joint_error_rad": err,
+            "pelvis_below_stand_m": (self.stand_z - z) if self.stand_z is not None else None,
+            "setpoint": self.last_setpoint.tolist() if self.last_setpoint is not None else None})
+
+    def take_stand_request(self):
+        """Stand the robot up if /robot_sim/stand_up asked; True when it did."""
+        with self.lock:
+            asked, self.stand_request = self.stand_request, False
+        if asked and self.placed:
+            self.stand_up()
+            return True
+        return False
 
     def t_ns(self):
         return self.t0_ns + int(round(self.k * DT * 1e9))
@@ -357,6 +419,12 @@ class Sim:
         self.worst_tilt = (0.0, 0.0)
         self.min_height = (1.0, 0.0)
         self.fell, self.fall_t, self.fall_reason = False, None, None
+        self.down = False  # fallen and not stood up since
+        self.falls = []  # every fall: when, why
+        self.crossed = False  # past the node's fall thresholds since the last placement
+        self.crossings = []  # when the true state first passed them, after each placement
+        self.stand_ups = []
+        self.node_falls = []  # the node's reports of falls on /diagnostics
         self.in_air = {s: 0 for s in SOLES}
         self.footsteps = []
         self.cop_samples = 0
@@ -463,10 +531,25 @@ class Sim:
                 self.worst_tilt = (tilt, t)
             if z / self.stand_z < self.min_height[0]:
                 self.min_height = (z / self.stand_z, t)
-            if not self.fell and (tilt > TILT_FALL_DEG or z < HEIGHT_FALL_RATIO * self.stand_z):
-                self.fell, self.fall_t = True, t
-                self.fall_reason = (f"tilt {tilt:.1f} deg" if tilt > TILT_FALL_DEG
-                                    else f"height {z / self.stand_z:.2f} of standing")
+            if not self.down and (tilt > TILT_FALL_DEG or z < HEIGHT_FALL_RATIO * self.stand_z):
+                self.down = True
+                reason = (f"tilt {tilt:.1f} deg" if tilt > TILT_FALL_DEG
+                          else f"height {z / self.stand_z:.2f} of standing")
+                self.falls.append({"t_s": round(t, 4), "reason": reason})
+                if not self.fell:
+                    self.fell, self.fall_t, self.fall_reason = True, t, reason
+            if not self.crossed:
+                # The true state against the node's fall thresholds (the noise-free gyro at the
+                # IMU's site, pelvis axes): when a perfect detector would see the fall.
+                g = d.sensordata[self.sens["imu_gyro"][0]: self.sens["imu_gyro"][0] + 3]
+                rate = math.hypot(g[0], g[1])
+                tilt_rad = math.radians(tilt)
+                if tilt_rad > self.a.fall_tilt_rad or rate > self.a.fall_rate_rad_s:
+                    self.crossed = True
+                    self.crossings.append({
+                        "t_s": round(t, 4), "stamp_s": self.t_ns() * 1e-9,
+                        "cause": "tilt" if tilt_rad > self.a.fall_tilt_rad else "rate",
+                        "tilt_rad": tilt_rad, "rate_rad_s": rate})
         if self.trace is not None:
             nan2 = [math.nan, math.nan]
             self.trace.append([t, *d.xpos[self.pelvis], tilt, *(cop if cop is not None else nan2),
@@ -558,6 +641,11 @@ class Sim:
             "max_stance_slip_m": self.max_slip,
             "pushes": pushes,
             "largest_push_survived_Ns": survived,
+            "falls": self.falls,
+            "past_fall_thresholds": self.crossings,
+            "fall_thresholds": {"tilt_rad": self.a.fall_tilt_rad, "rate_rad_s": self.a.fall_rate_rad_s},
+            "node_falls": self.node_falls,
+            "stand_ups": self.stand_ups,
             "walk_start_s": self.walk_start_s(),
             "trajectories": {"accepted": self.follower.accepted, "rejected": self.follower.rejected,
                              "last_error": self.follower.last_error},
@@ -586,7 +674,9 @@ class Peer:
         from rosgraph_msgs.msg import Clock
         from sensor_msgs.msg import Imu as ImuMsg
         from sensor_msgs.msg import JointState
+        from std_srvs.srv import Trigger
         from trajectory_msgs.msg import JointTrajectory
+        from diagnostic_msgs.msg import DiagnosticArray
 
         self.sim, self.a = sim, a
         self.types = {"JointState": JointState, "Imu": ImuMsg, "WrenchStamped": WrenchStamped, "Clock": Clock}
@@ -612,6 +702,10 @@ class Peer:
         }
         if a.lockstep:
             self.pub["clock"] = self.node.create_publisher(Clock, "/clock", qos)
+        # The node's reports of falls, and a handler's hands.
+        self.node_down = False
+        self.node.create_subscription(DiagnosticArray, "/diagnostics", self.on_diagnostics, qos)
+        self.node.create_service(Trigger, "/robot_sim/stand_up", self.on_stand_up)
         self.first_positions = None
         self.rejections_logged = 0
         self.executor = SingleThreadedExecutor()
@@ -647,6 +741,34 @@ class Peer:
                 p[[s.follower.index[n] for n in msg.joint_names]] = pts[0][1]
                 self.first_positions = (stamp, p)
             self.cond.notify_all()
+
+    def on_diagnostics(self, msg):
+        """Note each fall the node reports (`fallen` turning true): when it arrived (simulated
+        time) and the tick stamp the node gives (`fall_stamp`)."""
+        for st in msg.status:
+            kv = {v.key: v.value for v in st.values}
+            if "fallen" not in kv:
+                continue
+            down = kv["fallen"] == "true"
+            if down and not self.node_down:
+                try:
+                    stamp = float(kv.get("fall_stamp", "nan"))
+                except ValueError:
+                    stamp = math.nan
+                s = self.sim
+                with s.lock:
+                    s.node_falls.append({"received_s": round(s.t_s(), 4), "fall_stamp_s": stamp,
+                                         "level": int.from_bytes(st.level, "little") if isinstance(st.level, bytes) else int(st.level),
+                                         "message": st.message})
+            self.node_down = down
+
+    def on_stand_up(self, _request, response):
+        """/robot_sim/stand_up: stand the robot up at the next control period."""
+        with self.sim.lock:
+            self.sim.stand_request = True
+        response.success = True
+        response.message = "the robot is stood up at the next control period"
+        return response
 
     def on_zmp(self, msg):
         stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
@@ -807,6 +929,8 @@ def run(a):
                     sim.t0_ns = t
                     sim.place(peer.first_positions[1])
                     log(f"placed the robot at t = {t / 1e9:.3f} s")
+                if sim.take_stand_request():
+                    log(f"stood the robot up at {sim.t_s():.3f} s")
                 advance()
                 t = sim.t_ns()
                 reason = done()
@@ -830,6 +954,8 @@ def run(a):
                 wall0 = time.perf_counter()
                 n = 0
                 while True:
+                    if sim.take_stand_request():
+                        log(f"stood the robot up at {sim.t_s():.3f} s")
                     advance()
                     n += 1
                     peer.publish_sensors(sim.t_ns(), imu)

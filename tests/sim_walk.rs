@@ -16,6 +16,9 @@
 //! * Lock-step with the node itself (`use_sim_time`), servos 30 % softer than the model: open
 //!   loop the centre of pressure leaves the planned support, with the stabiliser it stays in at
 //!   >= 99 % of the time and the 12 steps are made.
+//! * Lock-step with the node, a push that topples the robot: the fall detected within 200 ms of
+//!   the true torso state passing the node's thresholds, the safe pose reached, `/walk true`
+//!   refused until the robot is stood up and `/reset` is called, then walking again.
 //! * `sim/test_trajectory.py`: the trajectory following's known answers (no ROS).
 //!
 //! Needs the ROS 2 venv: `RE_GAIT_ROS_PYTHON=$(bash tests/peers/setup_ros.sh | tail -n1) cargo
@@ -353,6 +356,167 @@ fn lock_stepped_and_real_time_walks_put_the_feet_down_within_5_mm() {
             worst * 1e3
         );
         assert!(worst <= 0.005, "footsteps {:.2} mm apart", worst * 1e3);
+    });
+}
+
+/// A push that topples the robot mid-walk (5 N s forward on the torso, 50 N for 0.1 s, 3 s into
+/// the walk), lock-stepped with the node on `/clock`, and what a user does next, from rclpy
+/// (`tests/peers/fall_session.py`):
+///
+/// * the node detects the fall within 200 ms of the moment the true torso state (the simulator's
+///   noise-free pelvis attitude and rate) passes its thresholds (`node.fall.tilt_rad` 0.5 rad,
+///   `node.fall.rate_rad_s` 3 rad/s), and not before the push: the tick stamp it reports
+///   (`fall_stamp` on `/diagnostics`, ERROR) against the simulator's clock;
+/// * it streams the safe pose: when the simulator's handler stands the robot up, its joints are
+///   within 0.1 rad of the streamed setpoint, and that pose is the crouch, the pelvis
+///   `node.fall.crouch_drop_m` = 0.06 m below the stand (MuJoCo's kinematics of the measured
+///   joints against the height the robot stood at, less the few millimetres the stand sagged
+///   under its weight: 45 to 70 mm);
+/// * `/walk true` is refused while the robot is down, `/reset` too while it lies, `/reset` is
+///   accepted once it stands, and then `/walk true`: the robot walks again, at least 6
+///   touchdowns in the 8 s after, without another fall.
+#[test]
+#[ignore = "needs the peers: bash tests/run_all.sh"]
+fn a_toppling_push_is_detected_within_200_ms_and_the_walk_waits_for_a_reset() {
+    ros_python();
+    let _one = serial();
+    with_timeout(Duration::from_secs(400), || {
+        let dir = TempDir::new("fall");
+        let params = dir.file("params.yaml", &node_params("      servo_rate_hz: 100\n"));
+        let domain = free_domain(RCLPY_DOMAINS);
+        let mut cmd = node_command(domain, &params);
+        cmd.args(["--ros-args", "-p", "use_sim_time:=true"]);
+        let node = Proc::spawn(cmd, &dir, "node");
+        let args = [
+            "--lockstep",
+            "--no-stop-on-fall",
+            "--duration",
+            "600",
+            "--push-from",
+            "walk",
+            "--push",
+            "50,forward,3.0,0.1",
+        ];
+        let mut sim = Proc::spawn(robot_sim(domain, &args), &dir, "sim");
+        apply_gait(domain);
+        let mut session = Proc::spawn(rclpy_peer("fall_session.py", domain), &dir, "session");
+        let code = session.wait(Duration::from_secs(300));
+        let out = session.stdout();
+        let report: Value = serde_json::from_str(out.trim()).unwrap_or_else(|e| {
+            panic!(
+                "fall_session ({code:?}): {e}\nstdout: {out}\nstderr: {}\nsim: {}\nnode: {}",
+                session.stderr(),
+                sim.stderr(),
+                node.stderr()
+            )
+        });
+        sim.signal(libc::SIGINT);
+        let s = sim.json(Duration::from_secs(30), Some(&node));
+        assert!(!node.stderr().contains("panicked"), "{}", node.stderr());
+        assert_eq!(
+            code,
+            Some(Some(0)),
+            "fall_session: {report}\nsim: {}",
+            sim.stderr()
+        );
+        println!("fall session: {report}");
+        println!(
+            "sim: falls {}, past the thresholds {}, node's reports {}, stand-ups {}",
+            s["falls"],
+            s["past_fall_thresholds"],
+            s["node_falls"],
+            s["stand_ups"][0]["joint_error_rad"]
+        );
+
+        // The push toppled it, and the node saw it in time.
+        let push_at = f(&s["pushes"][0], &["at_s"]);
+        let falls = s["falls"].as_array().cloned().unwrap_or_default();
+        assert_eq!(falls.len(), 1, "one fall, the push's: {}", s["falls"]);
+        assert!(f(&falls[0], &["t_s"]) > push_at, "{}", s["falls"]);
+        let truth = &s["past_fall_thresholds"][0];
+        let stamp_of = |t_s: f64| t_s + f(truth, &["stamp_s"]) - f(truth, &["t_s"]);
+        let seen: f64 = report["fall"]["fall_stamp"]
+            .as_str()
+            .and_then(|x| x.parse().ok())
+            .unwrap_or_else(|| panic!("no fall_stamp in {}", report["fall"]));
+        assert_eq!(report["fall"]["level"], 2, "not ERROR: {}", report["fall"]);
+        let latency = seen - f(truth, &["stamp_s"]);
+        println!(
+            "push at {push_at:.3} s; true state past the thresholds ({}) {:.3} s after it; the \
+             node detected the fall {:.0} ms after that",
+            truth["cause"],
+            f(truth, &["t_s"]) - push_at,
+            latency * 1e3
+        );
+        assert!(
+            seen >= stamp_of(push_at),
+            "the node reported a fall at {seen} s, before the push at {} s",
+            stamp_of(push_at)
+        );
+        assert!(
+            (-0.02..=0.2).contains(&latency),
+            "the node detected the fall {:.0} ms after the true state passed its thresholds \
+             (goal: within 200 ms)",
+            latency * 1e3
+        );
+
+        // The calls, in order.
+        let calls = report["calls"].as_array().cloned().unwrap_or_default();
+        let what = |i: usize| -> (&str, bool, &str) {
+            let c = &calls[i];
+            (
+                c["service"].as_str().unwrap_or(""),
+                c["success"].as_bool().unwrap_or(false),
+                c["message"].as_str().unwrap_or(""),
+            )
+        };
+        assert_eq!(calls.len(), 5, "{report}");
+        let (_, ok, msg) = what(0);
+        assert!(
+            !ok && msg.contains("fallen"),
+            "/walk true while down: {msg}"
+        );
+        let (_, ok, msg) = what(1);
+        assert!(
+            !ok && msg.contains("not upright"),
+            "/reset while lying: {msg}"
+        );
+        assert!(what(2).1, "/robot_sim/stand_up: {}", what(2).2);
+        assert!(what(3).1 && what(4).1, "{report}");
+
+        // The safe pose.
+        let up = &s["stand_ups"][0];
+        let err = f(up, &["joint_error_rad"]);
+        assert!(
+            err <= 0.1,
+            "the joints were {err:.3} rad from the streamed pose when stood up"
+        );
+        let below = f(up, &["pelvis_below_stand_m"]);
+        assert!(
+            (0.045..=0.07).contains(&below),
+            "the streamed pose puts the pelvis {:.1} mm below the stand, not the crouch's 60 mm",
+            below * 1e3
+        );
+
+        // Walking again.
+        let up_t = f(up, &["t_s"]);
+        let after = s["footsteps"]
+            .as_array()
+            .map(|a| a.iter().filter(|x| f(x, &["t_s"]) > up_t).count())
+            .unwrap_or(0);
+        println!(
+            "stood up {:.3} s after the push, {:.1} mm below the stand, joints {:.3} rad from the \
+             stream; walking again at {} s: {after} touchdowns",
+            up_t - push_at,
+            below * 1e3,
+            err,
+            report["walk_accepted_ros_s"]
+        );
+        assert!(
+            after >= 6,
+            "{after} touchdowns after the reset (walk accepted at {} s)",
+            report["walk_accepted_ros_s"]
+        );
     });
 }
 

@@ -1,5 +1,5 @@
-//! `re-gait call optimize [--step-length M ...] [--apply] [--service]` and `re-gait call walk
-//! true|false`: clients of the node's `/optimize_gait` action and its services for machines
+//! `re-gait call optimize [--step-length M ...] [--apply] [--service]`, `re-gait call walk
+//! true|false` and `re-gait call reset`: clients of the node's `/optimize_gait` action and its services for machines
 //! without the ROS 2 command line, in either service mapping. `optimize` sends a goal to the
 //! action and shows its feedback as the progress of `re-gait optimize` (a bar on a terminal, a
 //! line per iteration elsewhere); Ctrl-C (SIGINT or SIGTERM) cancels the goal, and the best so far
@@ -14,6 +14,7 @@ use re_gait::exec::block_on_until;
 use re_gait::msgs::{
     OptimizeGait, OptimizeGaitAction, OptimizeGaitFeedback, OptimizeGaitGoal, OptimizeGaitRequest,
     OptimizeGaitResponse, OptimizeGaitResult, RosAction, RosService, SetBool, SetBoolRequest,
+    Trigger, TriggerRequest,
 };
 use re_gait::node::{self, Mapping, ServiceMappingParam, config};
 use re_gait::optim::{IterationReport, Observer};
@@ -36,7 +37,8 @@ pub struct CallArgs {
     /// RMW_IMPLEMENTATION=rmw_cyclonedds_cpp).
     #[arg(long, global = true, default_value = "auto", value_parser = parse_mapping)]
     pub mapping: ServiceMappingParam,
-    /// How long to wait for the server and its answer, s (default 10 for walk, 600 for optimize).
+    /// How long to wait for the server and its answer, s (default 10 for walk and reset, 600 for
+    /// optimize).
     #[arg(long, global = true, value_name = "S")]
     pub timeout_s: Option<f64>,
 }
@@ -53,6 +55,9 @@ pub enum CallService {
         #[arg(value_parser = parse_bool, action = clap::ArgAction::Set)]
         walk: bool,
     },
+    /// /reset: after a fall, once the robot stands again, leave the fallen state (the stream
+    /// returns to the stand and /walk true is accepted again).
+    Reset,
 }
 
 /// The fields of an OptimizeGait request.
@@ -151,6 +156,13 @@ pub fn run(args: CallArgs) -> Result<()> {
             print!("{}", serde_yaml::to_string(&resp)?);
             if !resp.success {
                 bail!("/walk answered success = false: {}", resp.message);
+            }
+        }
+        CallService::Reset => {
+            let resp = call::<Trigger>("reset", &args, TriggerRequest::default(), timeout(10.0)?)?;
+            print!("{}", serde_yaml::to_string(&resp)?);
+            if !resp.success {
+                bail!("/reset answered success = false: {}", resp.message);
             }
         }
         CallService::Optimize(o) => {
@@ -394,10 +406,20 @@ mod tests {
     }
 
     #[test]
+    fn reset_takes_no_argument() {
+        assert!(matches!(
+            parse(&["call", "reset", "--timeout-s", "3"]).service,
+            CallService::Reset
+        ));
+        let cmd = CallArgs::augment_args(clap::Command::new("call"));
+        assert!(cmd.try_get_matches_from(["call", "reset", "now"]).is_err());
+    }
+
+    #[test]
     fn optimize_takes_the_action_unless_told_the_service() {
         let pick = |v: &[&str]| match parse(v).service {
             CallService::Optimize(o) => (o.service, o.quiet),
-            CallService::Walk { .. } => panic!("optimize expected"),
+            _ => panic!("optimize expected"),
         };
         assert_eq!(pick(&["call", "optimize"]), (false, false));
         assert_eq!(pick(&["call", "optimize", "--service"]), (true, false));

@@ -55,6 +55,8 @@ pub(crate) struct FallCounts {
     pub(crate) fallen: bool,
     /// The last fall's cause.
     pub(crate) cause: String,
+    /// The stamp of the tick that detected it, ns of ROS time (0: no fall yet).
+    pub(crate) stamp_ns: i64,
     /// The last tilt, rad (NaN: no reading).
     pub(crate) tilt_rad: f64,
     /// The IMU's readings are trusted.
@@ -83,6 +85,7 @@ impl FallCounts {
                 .lock()
                 .map(|c| c.clone())
                 .unwrap_or_default(),
+            stamp_ns: stats.fall_stamp_ns.load(Ordering::Relaxed),
             tilt_rad: f64::from_bits(stats.tilt_bits.load(Ordering::Relaxed)),
             loop_closed: stats.loop_closed.load(Ordering::Relaxed),
             loop_reason: stats
@@ -343,6 +346,14 @@ pub(crate) fn status(prev: &Snapshot, now: &Snapshot, ctx: &Context) -> Diagnost
         kv("sensor_faults", fl.sensor_faults.to_string()),
         kv("fallen", fl.fallen.to_string()),
         kv("falls", fl.falls.to_string()),
+        kv(
+            "fall_stamp",
+            if fl.falls > 0 {
+                stamp_text(fl.stamp_ns)
+            } else {
+                "none".into()
+            },
+        ),
         kv("imu_readings", fl.imu_readings.to_string()),
         kv(
             "torso_tilt_rad",
@@ -416,6 +427,13 @@ fn clock_values(prev: &Snapshot, now: &Snapshot, ctx: &Context) -> Vec<KeyValue>
         kv("real_time_factor", factor),
         kv("clock_resets", now.clock.resets.to_string()),
     ]
+}
+
+/// A ROS time as seconds with all nine digits of its nanoseconds (`12.340000000`), as
+/// `ros2 topic echo` shows a stamp.
+fn stamp_text(ns: i64) -> String {
+    let (sec, nsec) = (ns.div_euclid(1_000_000_000), ns.rem_euclid(1_000_000_000));
+    format!("{sec}.{nsec:09}")
 }
 
 /// Add the recorder's state to `status` (when the node records): `recording` is `ok`, or, once a
@@ -743,6 +761,9 @@ mod tests {
         now.fall.fallen = true;
         now.fall.falls = 1;
         now.fall.cause = "torso tilt 0.510 rad past node.fall.tilt_rad = 0.5 rad".into();
+        now.fall.stamp_ns = 12_340_000_000;
+        let before = status(&snap(t0, 0), &snap(t0, 0), &ctx());
+        assert_eq!(value(&before, "fall_stamp"), "none");
         let s = status(&snap(t0, 0), &now, &ctx());
         assert_eq!(s.level, DiagnosticStatus::ERROR);
         assert!(
@@ -752,5 +773,6 @@ mod tests {
         );
         assert!(!s.message.contains(" Hz of "), "{}", s.message);
         assert_eq!(value(&s, "fallen"), "true");
+        assert_eq!(value(&s, "fall_stamp"), "12.340000000");
     }
 }

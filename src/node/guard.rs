@@ -6,8 +6,9 @@
 //! each point of a message to the next. A message that breaks the rule, or a tick the walker has
 //! no setpoint for (its kinematics failed), trips the guard: the loop streams the last good
 //! position, still, stops the walker, and reports ERROR. Once the walker stands and
-//! [`HOLD_S`] have passed, the guard brings the stream back to the walker's stand at
-//! [`RETURN_SHARE`] of each velocity limit and then lets the walker's setpoints through again.
+//! [`HOLD_S`] have passed, the guard brings the stream back to the walker's stand, all joints
+//! together along the straight line in joint space, the tightest at [`RETURN_SHARE`] of its
+//! velocity limit, and then lets the walker's setpoints through again.
 //! A continuous joint (no position limits) is held to the same rate rule.
 
 use crate::model::JointLimits;
@@ -145,9 +146,15 @@ impl Guard {
     }
 
     /// One message of the return: each point moves from the one before towards `target(k)` (the
-    /// walker's setpoint for point `k`, written into the point's positions by the caller) by at
-    /// most [`RETURN_SHARE`] of the velocity limit times `period`. When the first point has
-    /// reached its target the guard lets the walker's setpoints through again (true).
+    /// walker's setpoint for point `k`, written into the point's positions by the caller) along
+    /// the straight line in joint space, as far as the joint that has the furthest to go (for
+    /// its limit) may move in `period` at [`RETURN_SHARE`] of its velocity limit: all joints move
+    /// together and arrive together. A joint moving alone at its own rate would bend the pose
+    /// on the way (a knee still straightening after the hip and ankle have arrived pitches the
+    /// torso); on the straight line every relation linear in the angles holds throughout when it
+    /// holds at both ends, as a sole parallel to the pelvis does (the sum of a leg's parallel
+    /// pitch joints, and of its roll joints). When the first point has reached its target the
+    /// guard lets the walker's setpoints through again (true).
     pub(crate) fn fill_return(
         &mut self,
         points: &mut [JointTrajectoryPoint],
@@ -159,13 +166,21 @@ impl Guard {
         let mut arrived = true;
         for (k, p) in points.iter_mut().enumerate() {
             let dt = if k == 0 { first_dt } else { period };
-            for (j, from) in prev.iter_mut().enumerate() {
+            // The share of the way left that this point covers: 1, or what the tightest joint
+            // allows.
+            let mut share: f64 = 1.0;
+            for (j, from) in prev.iter().enumerate() {
+                let gap = (p.positions[j] - from).abs();
                 let step = RETURN_SHARE * self.rate[j] * dt;
-                let want = p.positions[j];
-                let d = (want - *from).clamp(-step, step);
-                if k == 0 && (want - *from).abs() > step {
-                    arrived = false;
+                if gap > step {
+                    share = share.min(step / gap);
                 }
+            }
+            if k == 0 && share < 1.0 {
+                arrived = false;
+            }
+            for (j, from) in prev.iter_mut().enumerate() {
+                let d = (p.positions[j] - *from) * share;
                 *from += d;
                 p.positions[j] = *from;
                 p.velocities[j] = d / dt;
@@ -284,6 +299,13 @@ mod tests {
             assert!((p[0].positions[0] - before[0]).abs() <= 0.005 + 1e-12);
             assert!((p[0].positions[1] - before[1]).abs() <= 0.0025 + 1e-12);
             assert!((p[1].positions[0] - p[0].positions[0]).abs() <= 0.005 + 1e-12);
+            // On the straight line from (0.3, 0) to (0, 0.1): the wheel is at a third of a's way.
+            for q in [&p[0].positions, &p[1].positions] {
+                assert!(
+                    (q[1] - (0.3 - q[0]) / 3.0).abs() < 1e-12,
+                    "{q:?} off the line"
+                );
+            }
             if done {
                 break;
             }
@@ -292,7 +314,7 @@ mod tests {
         assert_eq!(g.mode(), Mode::Pass);
         assert!((g.last()[0]).abs() < 1e-12 && (g.last()[1] - 0.1).abs() < 1e-12);
         // 0.3 rad at 0.005 rad a tick: 60 ticks (61 if rounding leaves a sliver); the wheel's
-        // 0.1 rad at 0.0025 takes 40.
+        // 0.1 rad, which alone would take 40 at 0.0025, goes at a's pace and arrives with it.
         assert!((60..=61).contains(&ticks), "{ticks} ticks");
     }
 }

@@ -138,6 +138,8 @@ pub(crate) struct ServoStats {
     pub(crate) fallen: AtomicBool,
     /// The last fall's cause, in words.
     pub(crate) fall_cause: Mutex<String>,
+    /// The stamp of the tick that detected the last fall, ns of ROS time (0: none yet).
+    pub(crate) fall_stamp_ns: AtomicI64,
     /// The torso's tilt at the last tick, rad (f64 bits; NaN without an IMU reading).
     pub(crate) tilt_bits: AtomicU64,
     /// The IMU's readings are trusted: closed loop.
@@ -726,6 +728,10 @@ impl Loop {
             std::thread::sleep(Duration::from_secs(2));
         }
         if self.s.fall.tick(t, &self.s.stats) {
+            self.s
+                .stats
+                .fall_stamp_ns
+                .store(self.stamp(k).to_nanos(), Ordering::Relaxed);
             self.s.walker.halt();
             (self.s.on_fall)();
         }
