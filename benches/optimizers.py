@@ -251,7 +251,9 @@ def run_ours(binary, urdf, budgets, seed, name, has_algorithm):
     final = float(sections["evaluation"]["cost"])
     if int(opt["evaluations"]) != max(budgets) + 1:
         raise RuntimeError(f"{cmd}: {opt['evaluations']} evaluations, not {max(budgets) + 1}")
-    if history and not math.isclose(history[-1][1], final, rel_tol=1e-12):
+    # On a mirror-symmetric robot the search scores one step and the answer is the whole cycle's
+    # evaluation: the same cost up to rounding (a few parts in 1e11), not to the bit.
+    if history and not math.isclose(history[-1][1], final, rel_tol=1e-9):
         raise RuntimeError(f"{cmd}: final cost {final} != last best_so_far {history[-1][1]}")
     out = {}
     for b in budgets:
