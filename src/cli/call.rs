@@ -1,6 +1,6 @@
 //! `re-gait call optimize [--step-length M ...] [--apply] [--service]`, `re-gait call walk
-//! true|false` and `re-gait call reset`: clients of the node's `/optimize_gait` action and its services for machines
-//! without the ROS 2 command line, in either service mapping. `optimize` sends a goal to the
+//! true|false` and `re-gait call reset`: clients of the node's `/optimize_gait` action and its
+//! services for machines without the ROS 2 command line, in either service mapping. `optimize` sends a goal to the
 //! action and shows its feedback as the progress of `re-gait optimize` (a bar on a terminal, a
 //! line per iteration elsewhere); Ctrl-C (SIGINT or SIGTERM) cancels the goal, and the best so far
 //! is printed; `--service` calls the service instead (one answer at the end).
