@@ -43,7 +43,11 @@ walk() {
     local tag="$1" step="$2" mode="$3"
     shift 3
     local extra=()
-    [[ "$mode" == open ]] && extra=(-p node.stabiliser.enabled:=false)
+    case "$mode" in
+    open) extra=(-p node.stabiliser.enabled:=false) ;;
+    # The stabiliser without the ankle compliance (the torso's attitude only).
+    attitude) extra=(-p node.stabiliser.cop.roll_gain_rad_s_per_m:=0 -p node.stabiliser.cop.pitch_gain_rad_s_per_m:=0) ;;
+    esac
     export ROS_DOMAIN_ID=$((100 + RANDOM % 100))
     # shellcheck disable=SC2086
     env -u RMW_IMPLEMENTATION "$bin" --ros-args -p use_sim_time:=true "${extra[@]}" $node_args \
@@ -62,6 +66,13 @@ walk() {
     wait "$sim" || true
     kill -INT "$node" 2>/dev/null || true
     wait "$node" 2>/dev/null || true
+}
+
+label() {
+    case "$1" in
+    attitude) echo "closed loop, attitude only" ;;
+    *) echo "$1 loop" ;;
+    esac
 }
 
 row() {
@@ -90,15 +101,17 @@ for step in $steps_m; do
         for mode in $modes; do
             tag="s${step}_k${k}_$mode"
             walk "$tag" "$step" "$mode" --max-steps 12 --stiffness "$k"
-            row "$step m, stiffness $k, $mode loop" "$work/$tag.json" "$work/$tag.optimize.log"
+            row "$step m, stiffness $k, $(label "$mode")" "$work/$tag.json" "$work/$tag.optimize.log"
         done
     done
 done
 # Other disturbances at 0.04 m (the tile heights, the IMU's noise and bias: sim/README.md).
-conditions="${CONDITIONS-floor friction imu_bias imu_dropout}"
+conditions="${CONDITIONS-floor floor2 floor3 friction imu_bias imu_dropout}"
 for c in $conditions; do
     case "$c" in
     floor) label="floor steps +-5 mm (seed 1)"; args=(--floor-steps 0.005) ;;
+    floor2) label="floor steps +-5 mm (seed 2)"; args=(--floor-steps 0.005 --floor-seed 2) ;;
+    floor3) label="floor steps +-5 mm (seed 3)"; args=(--floor-steps 0.005 --floor-seed 3) ;;
     friction) label="friction 0.5"; args=(--friction 0.5) ;;
     imu_bias) label="an uncalibrated MPU-6050's bias and noise"; args=(--imu-bias mpu6050) ;;
     imu_dropout) label="the IMU silent for 1 s mid-walk (from 12 s)"; args=(--imu-dropout-at 12 --imu-dropout-for 1) ;;
@@ -107,7 +120,7 @@ for c in $conditions; do
     for mode in $modes; do
         tag="c_${c}_$mode"
         walk "$tag" 0.04 "$mode" --max-steps 12 "${args[@]}"
-        row "0.04 m, $label, $mode loop" "$work/$tag.json" "$work/$tag.optimize.log"
+        row "0.04 m, $label, $(label "$mode")" "$work/$tag.json" "$work/$tag.optimize.log"
     done
 done
 for dir in $pushes; do
@@ -122,6 +135,6 @@ for dir in $pushes; do
     for mode in $modes; do
         tag="push_${dir}_$mode"
         walk "$tag" 0.04 "$mode" --max-steps 60 --push-from walk "${args[@]}"
-        row "0.04 m, pushes $dir (0.5 to 4.0 N s), $mode loop" "$work/$tag.json" "$work/$tag.optimize.log"
+        row "0.04 m, pushes $dir (0.5 to 4.0 N s), $(label "$mode")" "$work/$tag.json" "$work/$tag.optimize.log"
     done
 done

@@ -83,6 +83,8 @@ re_gait:
       imu_timeout_s: 0.1         # [0.005, 10] no reading this long: the IMU stopped, open loop
       imu_max_rate_rad_s: 20.0   # [1, 1000] orientation turning faster between readings: a jump, open loop
       imu_recover_s: 1.0         # [0, 60] trusted readings this long after a fault: closed loop again
+      left_foot_wrench_topic: left_foot/wrench    # the feet's contact wrenches (geometry_msgs/WrenchStamped,
+      right_foot_wrench_topic: right_foot/wrench  # sole frames); "": none, no centre-of-pressure feedback
       fall:
         tilt_rad: 0.5            # [0.05, 1.5] torso tilt past which the robot has fallen
         rate_rad_s: 3.0          # [0.1, 50] roll/pitch rate past which it has fallen
@@ -104,3 +106,10 @@ re_gait:
         max_correction_rad: 0.1  # [0, 0.5] largest correction of one joint
         max_rate_rad_s: 1.0      # [0.01, 5] fastest change of a correction
         deadband_rad: 0.02       # [0, 0.2] attitude errors within this are left uncorrected
+        cop:                     # the stance ankle's compliance to the feet's measured centre of pressure
+          roll_gain_rad_s_per_m: 0.0   # [0, 200] sole roll rate per m of CoP beside the plan's (0: off; 40 tried)
+          pitch_gain_rad_s_per_m: 0.0  # [0, 200] sole pitch rate per m of CoP ahead of the plan's
+          deadband_m: 0.01       # [0, 0.05] CoP differences within this are not fed back
+          leak_s: 0.5            # [0.01, 10] time constant of the return to no turn
+          max_rad: 0.1           # [0, 0.5] largest turn
+          min_force_n: 5.0       # [0.1, 1000] a stance foot carrying less is not fed back

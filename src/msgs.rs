@@ -504,6 +504,25 @@ pub(crate) struct Imu {
     pub(crate) linear_acceleration_covariance: [f64; 9],
 }
 
+/// `geometry_msgs/msg/Wrench`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub(crate) struct Wrench {
+    /// N.
+    pub(crate) force: Vector3,
+    /// N m.
+    pub(crate) torque: Vector3,
+}
+
+/// `geometry_msgs/msg/WrenchStamped`: a foot's contact wrench on `/left_foot/wrench` or
+/// `/right_foot/wrench`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub(crate) struct WrenchStamped {
+    /// When it was measured; the frame it is given in (the sole's).
+    pub(crate) header: Header,
+    /// The floor's force on the foot and its moment about the frame's origin, in its axes.
+    pub(crate) wrench: Wrench,
+}
+
 /// `std_srvs/srv/Trigger` request: no field; CDR carries rosidl's one placeholder byte of an
 /// empty structure.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -542,6 +561,8 @@ message!(Clock, CLOCK);
 message!(Quaternion, QUATERNION);
 message!(Vector3, VECTOR3);
 message!(Imu, IMU);
+message!(Wrench, WRENCH);
+message!(WrenchStamped, WRENCH_STAMPED);
 
 // ros2-client makes its builtin types messages itself.
 impl RosMessage for Time {
@@ -990,6 +1011,11 @@ mod schema_test {
             angular_velocity_covariance: [0.0; 9],
             linear_acceleration: Vector3::default(),
             linear_acceleration_covariance: [0.0; 9],
+        });
+        check_message(&Wrench::default());
+        check_message(&WrenchStamped {
+            header: header(),
+            wrench: Wrench::default(),
         });
         check_service::<Trigger>(&TriggerRequest::default(), &TriggerResponse::default());
     }

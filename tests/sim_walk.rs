@@ -16,6 +16,8 @@
 //! * Lock-step with the node itself (`use_sim_time`), servos 30 % softer than the model: open
 //!   loop the centre of pressure leaves the planned support, with the stabiliser it stays in at
 //!   >= 99 % of the time and the 12 steps are made.
+//! * Lock-step with the node on a floor of +-5 mm steps: the attitude feedback alone falls; with
+//!   the ankle compliance to the feet's measured centre of pressure switched on it walks.
 //! * Lock-step with the node, a push that topples the robot: the fall detected within 200 ms of
 //!   the true torso state passing the node's thresholds, the safe pose reached, `/walk true`
 //!   refused until the robot is stood up and `/reset` is called, then walking again.
@@ -313,6 +315,59 @@ fn the_stabiliser_keeps_a_robot_with_soft_servos_walking() {
             "closed loop's worst margin {} against open loop's {}",
             worst(&closed),
             worst(&open)
+        );
+    });
+}
+
+/// The ankle compliance (`node.stabiliser.cop`, off by default) is wired from the simulator's
+/// `/left_foot/wrench` and `/right_foot/wrench` to the stance ankle and acts: on the floor of
+/// +-5 mm tiles of seed 1 (sim/README.md), whose edges run under the feet (tile centres every
+/// 0.1 m, the feet at y = +-0.045 m), the attitude feedback alone lets the robot roll out over a
+/// stance foot's outer edge and fall; with the compliance in roll at 40 rad/s/m it makes its 12
+/// touchdowns without falling and advances, the pelvis at least 9 step lengths on. One floor, so
+/// a check that the feedback reaches the joints, not of how well it does: over three tile seeds
+/// it walks two, as the attitude feedback alone does (a different two; the README's table), and
+/// it is not a clean walk by `walk_failures` (a foot can land on a step's edge, lift and land
+/// again). The same gait, the same floor, lock-stepped.
+#[test]
+#[ignore = "needs the peers: bash tests/run_all.sh"]
+fn the_ankle_compliance_reads_the_feet_and_walks_a_floor_the_attitude_alone_falls_on() {
+    ros_python();
+    let _one = serial();
+    with_timeout(Duration::from_secs(400), || {
+        let dir = TempDir::new("floor_steps");
+        let floor = ["--floor-steps", "0.005", "--floor-seed", "1"];
+        let attitude = lockstep_node_walk(&dir, "attitude", &[], &floor);
+        println!(
+            "floor steps +-5 mm, attitude feedback only: {}",
+            figures(&attitude)
+        );
+        let compliant = lockstep_node_walk(
+            &dir,
+            "compliant",
+            &["node.stabiliser.cop.roll_gain_rad_s_per_m:=40"],
+            &floor,
+        );
+        println!(
+            "floor steps +-5 mm, with the ankle compliance: {}",
+            figures(&compliant)
+        );
+        assert_eq!(
+            attitude["fell"], true,
+            "the attitude feedback alone walked the floor: the test floor shows nothing"
+        );
+        assert_eq!(
+            compliant["fell"],
+            false,
+            "with the ankle compliance: {}",
+            figures(&compliant)
+        );
+        let touchdowns = compliant["footsteps"].as_array().map_or(0, Vec::len);
+        assert!(touchdowns >= STEPS, "{}", figures(&compliant));
+        let progress = f(&compliant, &["progress_m"]);
+        assert!(
+            progress >= 9.0 * STEP_M,
+            "the pelvis advanced {progress:.3} m in {touchdowns} touchdowns of {STEP_M} m"
         );
     });
 }

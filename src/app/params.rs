@@ -661,6 +661,13 @@ pub struct NodeParams {
     /// Trusted IMU readings for this long after a fault close the loop again, s. Default 1,
     /// bounds [0, 60].
     pub imu_recover_s: f64,
+    /// The left foot's contact wrench (`geometry_msgs/WrenchStamped`, in the left sole's frame),
+    /// resolved like the node's other names, read while the ankle compliance
+    /// (`node.stabiliser.cop`) has a gain; empty: none (no centre-of-pressure feedback).
+    /// Default `left_foot/wrench`.
+    pub left_foot_wrench_topic: String,
+    /// The right foot's. Default `right_foot/wrench`.
+    pub right_foot_wrench_topic: String,
     /// What a fall is and what the node does then.
     pub fall: FallParams,
     /// The stabiliser: the torso's attitude from the IMU fed back through the ankles and hips.
@@ -685,6 +692,46 @@ pub struct StabiliserParams {
     /// Attitude errors within this are not corrected (the excess of a larger one is), rad.
     /// Default 0.02, bounds [0, 0.2].
     pub deadband_rad: f64,
+    /// The stance ankle's compliance to the measured centre of pressure (with the foot wrench
+    /// topics).
+    pub cop: CopParams,
+}
+
+/// The stance ankle's compliance: the sole turned away from where the measured centre of
+/// pressure is ahead of the plan's, at `gain_rad_s_per_m` per metre of difference, leaking back
+/// with `leak_s`, at most `max_rad`; only while the stance foot carries `min_force_n`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CopParams {
+    /// rad/s of sole turn (roll) per m of centre-of-pressure difference sideways. Default 0
+    /// (off: over three floors of steps it did not walk more of them than the attitude feedback
+    /// alone; docs/interface.md), bounds [0, 200].
+    pub roll_gain_rad_s_per_m: f64,
+    /// The same in pitch, per m forward or back. Default 0 (off), bounds [0, 200].
+    pub pitch_gain_rad_s_per_m: f64,
+    /// Differences within this are not fed back (the excess of a larger one is), m. Default
+    /// 0.01, bounds [0, 0.05].
+    pub deadband_m: f64,
+    /// Time constant of the return to no turn, s. Default 0.5, bounds [0.01, 10].
+    pub leak_s: f64,
+    /// Largest turn, rad. Default 0.1, bounds [0, 0.5].
+    pub max_rad: f64,
+    /// Normal force under which the stance foot's reading is not used, N. Default 5, bounds
+    /// [0.1, 1000].
+    pub min_force_n: f64,
+}
+
+impl Default for CopParams {
+    fn default() -> Self {
+        CopParams {
+            roll_gain_rad_s_per_m: 0.0,
+            pitch_gain_rad_s_per_m: 0.0,
+            deadband_m: 0.01,
+            leak_s: 0.5,
+            max_rad: 0.1,
+            min_force_n: 5.0,
+        }
+    }
 }
 
 /// The gains of one axis: rad of joint correction per rad of attitude error (`_p`) and per
@@ -722,6 +769,7 @@ impl Default for StabiliserParams {
             max_correction_rad: 0.1,
             max_rate_rad_s: 1.0,
             deadband_rad: 0.02,
+            cop: CopParams::default(),
         }
     }
 }
@@ -742,6 +790,40 @@ impl StabiliserParams {
             Real(
                 Bound::closed("node.stabiliser.deadband_rad", 0.0, 0.2, "rad"),
                 self.deadband_rad,
+            ),
+            Real(
+                Bound::closed(
+                    "node.stabiliser.cop.roll_gain_rad_s_per_m",
+                    0.0,
+                    200.0,
+                    "rad/s/m",
+                ),
+                self.cop.roll_gain_rad_s_per_m,
+            ),
+            Real(
+                Bound::closed(
+                    "node.stabiliser.cop.pitch_gain_rad_s_per_m",
+                    0.0,
+                    200.0,
+                    "rad/s/m",
+                ),
+                self.cop.pitch_gain_rad_s_per_m,
+            ),
+            Real(
+                Bound::closed("node.stabiliser.cop.deadband_m", 0.0, 0.05, "m"),
+                self.cop.deadband_m,
+            ),
+            Real(
+                Bound::closed("node.stabiliser.cop.leak_s", 0.01, 10.0, "s"),
+                self.cop.leak_s,
+            ),
+            Real(
+                Bound::closed("node.stabiliser.cop.max_rad", 0.0, 0.5, "rad"),
+                self.cop.max_rad,
+            ),
+            Real(
+                Bound::closed("node.stabiliser.cop.min_force_n", 0.1, 1000.0, "N"),
+                self.cop.min_force_n,
             ),
         ];
         for (names, g) in [
@@ -784,6 +866,11 @@ impl StabiliserParams {
             max_correction_rad: self.max_correction_rad,
             max_rate_rad_s: self.max_rate_rad_s,
             deadband_rad: self.deadband_rad,
+            cop_roll_gain_rad_s_per_m: self.cop.roll_gain_rad_s_per_m,
+            cop_pitch_gain_rad_s_per_m: self.cop.pitch_gain_rad_s_per_m,
+            cop_deadband_m: self.cop.deadband_m,
+            cop_leak_s: self.cop.leak_s,
+            cop_max_rad: self.cop.max_rad,
         }
     }
 }
@@ -905,6 +992,8 @@ impl Default for NodeParams {
             imu_timeout_s: 0.1,
             imu_max_rate_rad_s: 20.0,
             imu_recover_s: 1.0,
+            left_foot_wrench_topic: "left_foot/wrench".into(),
+            right_foot_wrench_topic: "right_foot/wrench".into(),
             fall: FallParams::default(),
             stabiliser: StabiliserParams::default(),
         }

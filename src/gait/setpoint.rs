@@ -41,6 +41,9 @@ pub struct Setpoint {
     /// rates (the base's angular velocity about its own x and y, rad/s); what the stabiliser
     /// compares the IMU with ([`super::stabilise`]).
     pub base_attitude: super::stabilise::Attitude,
+    /// In single support, the planned ZMP in the planned stance sole's frame (x, y on the sole),
+    /// m: what the stance foot's measured centre of pressure is compared with.
+    pub stance_zmp: Option<[f64; 2]>,
 }
 
 impl Setpoint {
@@ -57,6 +60,7 @@ impl Setpoint {
             phase: Phase::DoubleStance,
             gait_time: 0.0,
             base_attitude: super::stabilise::Attitude::default(),
+            stance_zmp: None,
         }
     }
 }

@@ -57,6 +57,27 @@ pub struct StabiliserSettings {
     /// Attitude errors within this are not corrected (the rest of a larger one is), rad: the
     /// plan and the robot always differ a little, and a walk that is going well is left alone.
     pub deadband_rad: f64,
+    /// The stance ankle's compliance in roll: rad/s of sole turn per m of the measured centre
+    /// of pressure beside the plan's (0: none).
+    pub cop_roll_gain_rad_s_per_m: f64,
+    /// In pitch: per m ahead of the plan's.
+    pub cop_pitch_gain_rad_s_per_m: f64,
+    /// Differences within this are not fed back (the excess of a larger one is), m.
+    pub cop_deadband_m: f64,
+    /// Its return to no turn: time constant, s.
+    pub cop_leak_s: f64,
+    /// Its largest turn, rad.
+    pub cop_max_rad: f64,
+}
+
+/// The stance foot's centre of pressure, measured and planned, in its sole's frame (x forward,
+/// y left, on the sole), m.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CopReading {
+    /// From the foot's contact wrench: (-My / Fz, Mx / Fz).
+    pub measured: [f64; 2],
+    /// The plan's ZMP in the planned stance sole's frame.
+    pub planned: [f64; 2],
 }
 
 /// Roll and pitch of the base and their rates.
@@ -126,6 +147,8 @@ pub struct Stabiliser {
     entries: Vec<Entry>,
     /// The correction of each entry, rad.
     offsets: Vec<f64>,
+    /// The compliance's sole turn of each entry about its axis, rad (ankles only).
+    turns: Vec<f64>,
     /// The gyro's roll and pitch bias, rad/s.
     gyro_bias: [f64; 2],
 }
@@ -141,6 +164,8 @@ pub struct Reading {
     pub phase: Phase,
     /// The robot stands still (the walker stands): the gyro's bias is learnt.
     pub standing: bool,
+    /// The stance foot's centre of pressure in single support, when its wrench is read.
+    pub cop: Option<CopReading>,
 }
 
 /// Time constant of the gyro bias estimate while standing, s: a standing robot's rates are
@@ -191,6 +216,7 @@ impl Stabiliser {
             settings,
             entries,
             offsets: vec![0.0; n],
+            turns: vec![0.0; n],
             gyro_bias: [0.0; 2],
         }
     }
@@ -216,31 +242,67 @@ impl Stabiliser {
             }
         }
         let band = |x: f64| x.signum() * (x.abs() - s.deadband_rad).max(0.0);
-        for (e, off) in self.entries.iter().zip(self.offsets.iter_mut()) {
-            let target = match reading {
-                Some(r) if on_floor(e.side, r.phase) => {
-                    let (m, p) = (r.measured, r.planned);
-                    let (err, rate) = match e.axis {
-                        Axis::Roll => (
-                            m.roll - p.roll,
-                            m.roll_rate - self.gyro_bias[0] - p.roll_rate,
-                        ),
-                        Axis::Pitch => (
-                            m.pitch - p.pitch,
-                            m.pitch_rate - self.gyro_bias[1] - p.pitch_rate,
-                        ),
-                    };
-                    let g = match (e.axis, e.hip) {
-                        (Axis::Pitch, false) => s.pitch_ankle,
-                        (Axis::Pitch, true) => s.pitch_hip,
-                        (Axis::Roll, false) => s.roll_ankle,
-                        (Axis::Roll, true) => s.roll_hip,
-                    };
-                    let u = g.p * band(err) + g.d * rate;
-                    (u * e.factor).clamp(-s.max_correction_rad, s.max_correction_rad)
+        let dt = dt.max(0.0);
+        for ((e, off), turn) in self
+            .entries
+            .iter()
+            .zip(self.offsets.iter_mut())
+            .zip(self.turns.iter_mut())
+        {
+            // The stance ankle's compliance: where the measured centre of pressure is ahead of
+            // the plan's (towards the toes, or an edge), that side of the sole carries more than
+            // planned; turning the sole to lift it (toes up: a turn about -y; the left edge up: a
+            // turn about +x) lets the sole follow the floor and moves the pressure back. It
+            // integrates the difference and leaks back to none.
+            let turn_rate = match reading.and_then(|r| r.cop.map(|c| (r.phase, c))) {
+                Some((phase, c)) if !e.hip && stance_side(phase) == Some(e.side) => {
+                    let band = |x: f64| x.signum() * (x.abs() - s.cop_deadband_m).max(0.0);
+                    let d = [
+                        band(c.measured[0] - c.planned[0]),
+                        band(c.measured[1] - c.planned[1]),
+                    ];
+                    match e.axis {
+                        Axis::Pitch => -s.cop_pitch_gain_rad_s_per_m * d[0],
+                        Axis::Roll => s.cop_roll_gain_rad_s_per_m * d[1],
+                    }
                 }
                 _ => 0.0,
             };
+            let next = *turn + (turn_rate - *turn / s.cop_leak_s) * dt;
+            *turn = if next.is_finite() {
+                next.clamp(-s.cop_max_rad, s.cop_max_rad)
+            } else {
+                0.0
+            };
+            // A joint turned by `d` about its axis turns the sole by `d a_k` about the base's
+            // axis k: the sole's turn is `turn * factor` of the joint.
+            let compliance = *turn * e.factor;
+            let target = compliance
+                + match reading {
+                    Some(r) if on_floor(e.side, r.phase) => {
+                        let (m, p) = (r.measured, r.planned);
+                        let (err, rate) = match e.axis {
+                            Axis::Roll => (
+                                m.roll - p.roll,
+                                m.roll_rate - self.gyro_bias[0] - p.roll_rate,
+                            ),
+                            Axis::Pitch => (
+                                m.pitch - p.pitch,
+                                m.pitch_rate - self.gyro_bias[1] - p.pitch_rate,
+                            ),
+                        };
+                        let g = match (e.axis, e.hip) {
+                            (Axis::Pitch, false) => s.pitch_ankle,
+                            (Axis::Pitch, true) => s.pitch_hip,
+                            (Axis::Roll, false) => s.roll_ankle,
+                            (Axis::Roll, true) => s.roll_hip,
+                        };
+                        let u = g.p * band(err) + g.d * rate;
+                        u * e.factor
+                    }
+                    _ => 0.0,
+                };
+            let target = target.clamp(-s.max_correction_rad, s.max_correction_rad);
             // A non-finite target (never from trusted readings) is no target.
             let target = if target.is_finite() { target } else { 0.0 };
             *off += (target - *off).clamp(-step, step);
@@ -304,6 +366,16 @@ impl Stabiliser {
     /// learnt is kept.
     pub fn reset(&mut self) {
         self.offsets.fill(0.0);
+        self.turns.fill(0.0);
+    }
+}
+
+/// The stance foot of a single support.
+fn stance_side(phase: Phase) -> Option<Side> {
+    match phase {
+        Phase::LeftStance => Some(Side::Left),
+        Phase::RightStance => Some(Side::Right),
+        Phase::DoubleStance => None,
     }
 }
 
@@ -337,6 +409,11 @@ mod tests {
         max_correction_rad: 0.1,
         max_rate_rad_s: 1.0,
         deadband_rad: 0.0,
+        cop_roll_gain_rad_s_per_m: 20.0,
+        cop_pitch_gain_rad_s_per_m: 20.0,
+        cop_deadband_m: 0.0,
+        cop_leak_s: 0.5,
+        cop_max_rad: 0.1,
     };
 
     fn reading(measured: Attitude, phase: Phase) -> Option<Reading> {
@@ -345,6 +422,7 @@ mod tests {
             planned: Attitude::default(),
             phase,
             standing: false,
+            cop: None,
         })
     }
 
@@ -370,6 +448,93 @@ mod tests {
         let sole_in_base: Placement = robot.pose_in_root(sole, q);
         // World = the sole's frame: the base is the sole's pose inverted.
         sole_in_base.rot.transpose()
+    }
+
+    /// The stance ankle's compliance lifts the side of the sole that carries more than planned:
+    /// with the measured centre of pressure 20 mm ahead of the plan's (towards the toes, the
+    /// heel, the left or the right edge), the sole's point on that side rises relative to the
+    /// base (the kinematics of the corrected joints), the swing foot's ankle and the hips are not
+    /// moved, the turn grows at the gain (20 rad/s/m x 0.02 m = 0.4 rad/s, less its leak) up to
+    /// its bound, and leaks back with its time constant once the difference is gone.
+    #[test]
+    fn the_compliance_lifts_the_loaded_side_of_the_stance_sole() {
+        let (robot, roles, stand) = robot();
+        let no_attitude = StabiliserSettings {
+            pitch_ankle: Gains::default(),
+            pitch_hip: Gains::default(),
+            roll_ankle: Gains::default(),
+            roll_hip: Gains::default(),
+            ..SETTINGS
+        };
+        let cop = |d: [f64; 2]| CopReading {
+            measured: [0.01 + d[0], -0.005 + d[1]],
+            planned: [0.01, -0.005],
+        };
+        for side in Side::BOTH {
+            let phase = match side {
+                Side::Left => Phase::LeftStance,
+                Side::Right => Phase::RightStance,
+            };
+            let sole = roles.sole_link(&robot, side).expect("sole");
+            for (d, point) in [
+                ([0.02, 0.0], [0.05, 0.0]),
+                ([-0.02, 0.0], [-0.05, 0.0]),
+                ([0.0, 0.02], [0.0, 0.03]),
+                ([0.0, -0.02], [0.0, -0.03]),
+            ] {
+                let mut st = Stabiliser::new(&robot, &roles, &stand, no_attitude);
+                let held = Reading {
+                    measured: Attitude::default(),
+                    planned: Attitude::default(),
+                    phase,
+                    standing: false,
+                    cop: Some(cop(d)),
+                };
+                let r = Some(held);
+                // 0.1 s: the turn is 0.4 rad/s integrated with its leak, 0.04 rad at most.
+                for _ in 0..10 {
+                    st.step(r, 0.01);
+                }
+                let mut q = stand.clone();
+                st.apply(&mut q);
+                let p = nalgebra::Point3::new(point[0], point[1], 0.0);
+                let rise = robot.pose_in_root(sole, &q).transform_point(&p).z
+                    - robot.pose_in_root(sole, &stand).transform_point(&p).z;
+                // A turn of about 0.037 rad lifts a point 50 (30) mm out by about 1.9 (1.1) mm.
+                let arm = point[0].abs().max(point[1].abs());
+                assert!(
+                    rise > 0.03 * arm && rise < 0.045 * arm,
+                    "{side:?} stance, CoP {d:?} off: the sole at {point:?} rose {:.2} mm",
+                    rise * 1e3
+                );
+                for (e, off) in st.entries.iter().zip(&st.offsets) {
+                    if e.hip || e.side != side {
+                        assert_eq!(*off, 0.0, "{e:?} moved");
+                    }
+                }
+                // Held: the turn saturates at the bound, 0.1 rad (the rate limit of 1 rad/s and
+                // the correction bound of 0.1 rad let it through).
+                for _ in 0..300 {
+                    st.step(r, 0.01);
+                }
+                assert!((st.largest() - 0.1).abs() < 1e-9, "bound: {}", st.largest());
+                // Gone (double support: no reading of a stance foot): the turn leaks back.
+                let gone = Some(Reading {
+                    cop: None,
+                    phase: Phase::DoubleStance,
+                    ..held
+                });
+                for _ in 0..50 {
+                    st.step(gone, 0.01);
+                }
+                let want = 0.1 * (1.0 - 0.01 / 0.5_f64).powi(50);
+                assert!(
+                    (st.largest() - want).abs() < 1e-9,
+                    "leak: {} against {want}",
+                    st.largest()
+                );
+            }
+        }
     }
 
     /// With the sole on the floor, the correction turns the base against its error: the sign of
@@ -591,6 +756,7 @@ mod tests {
                 planned: Attitude::default(),
                 phase: Phase::DoubleStance,
                 standing: true,
+                cop: None,
             })
         };
         for _ in 0..100 {

@@ -127,6 +127,9 @@ pub(crate) const SET_BOOL: Definition = standard!(Srv, "std_srvs", "SetBool", "s
 pub(crate) const QUATERNION: Definition = standard!(Msg, "geometry_msgs", "Quaternion", "msg");
 pub(crate) const VECTOR3: Definition = standard!(Msg, "geometry_msgs", "Vector3", "msg");
 pub(crate) const IMU: Definition = standard!(Msg, "sensor_msgs", "Imu", "msg");
+pub(crate) const WRENCH: Definition = standard!(Msg, "geometry_msgs", "Wrench", "msg");
+pub(crate) const WRENCH_STAMPED: Definition =
+    standard!(Msg, "geometry_msgs", "WrenchStamped", "msg");
 pub(crate) const TRIGGER: Definition = standard!(Srv, "std_srvs", "Trigger", "srv");
 pub(crate) const CLOCK: Definition = standard!(Msg, "rosgraph_msgs", "Clock", "msg");
 pub(crate) const ZMP_STATE: Definition = own!(Msg, "ZmpState", "msg");
@@ -147,6 +150,8 @@ pub(crate) const MESSAGES: &[&Definition] = &[
     &QUATERNION,
     &VECTOR3,
     &IMU,
+    &WRENCH,
+    &WRENCH_STAMPED,
     &ZMP_STATE,
 ];
 

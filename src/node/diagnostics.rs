@@ -49,6 +49,10 @@ pub(crate) struct FallCounts {
     pub(crate) imu_readings: u64,
     /// IMU messages that could not be read.
     pub(crate) bad_imu: u64,
+    /// Foot wrench readings received (both feet).
+    pub(crate) foot_wrenches: u64,
+    /// Foot wrench messages that could not be read.
+    pub(crate) bad_foot_wrenches: u64,
     /// Falls detected.
     pub(crate) falls: u64,
     /// Down now.
@@ -78,6 +82,8 @@ impl FallCounts {
         FallCounts {
             imu_readings: stats.imu_readings.load(Ordering::Relaxed),
             bad_imu: stats.bad_imu.load(Ordering::Relaxed),
+            foot_wrenches: stats.foot_wrenches.load(Ordering::Relaxed),
+            bad_foot_wrenches: stats.bad_foot_wrenches.load(Ordering::Relaxed),
             falls: stats.falls.load(Ordering::Relaxed),
             fallen: stats.fallen.load(Ordering::Relaxed),
             cause: stats
@@ -355,6 +361,8 @@ pub(crate) fn status(prev: &Snapshot, now: &Snapshot, ctx: &Context) -> Diagnost
             },
         ),
         kv("imu_readings", fl.imu_readings.to_string()),
+        kv("foot_wrench_readings", fl.foot_wrenches.to_string()),
+        kv("foot_wrench_unreadable", fl.bad_foot_wrenches.to_string()),
         kv(
             "torso_tilt_rad",
             if fl.tilt_rad.is_finite() {

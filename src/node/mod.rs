@@ -21,6 +21,7 @@ pub mod config;
 pub(crate) mod diagnostics;
 mod fall;
 mod feed;
+mod feet;
 mod guard;
 mod parameters;
 mod recording;
@@ -36,10 +37,11 @@ use crate::app::params::{SharedParams, StreamReliability};
 use crate::exec;
 use crate::gait::fall::FallLimits;
 use crate::gait::{GaitPlan, WalkState, Walker};
+use crate::model::Side;
 use crate::msgs::{
     Clock, DiagnosticArray, Imu, JointTrajectory, OptimizeGait, OptimizeGaitRequest,
     OptimizeGaitResponse, RosMessage, RosService, SetBool, SetBoolRequest, SetBoolResponse, Time,
-    Trigger, TriggerRequest, TriggerResponse, ZmpState,
+    Trigger, TriggerRequest, TriggerResponse, WrenchStamped, ZmpState,
 };
 use ros2_client::dds::rustdds::mio1::{Events, Interest, Poll, Token, Waker};
 use ros2_client::qos::{Durability, History, WhenFull};
@@ -584,6 +586,21 @@ pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
         "" => None,
         topic => Some(sensor_subscription::<Imu>(&mut node, names, topic)?),
     };
+    // The feet's wrenches are read only for the ankle compliance: while it is off they would
+    // cost the node a reader and a thread each for nothing.
+    let cop = &setup.params.stabiliser.cop;
+    let compliance = setup.stabiliser.is_some()
+        && (cop.roll_gain_rad_s_per_m > 0.0 || cop.pitch_gain_rad_s_per_m > 0.0);
+    let mut foot_subs = Vec::new();
+    for (side, topic) in [
+        (Side::Left, &setup.params.left_foot_wrench_topic),
+        (Side::Right, &setup.params.right_foot_wrench_topic),
+    ] {
+        if compliance && !topic.is_empty() {
+            let sub = sensor_subscription::<WrenchStamped>(&mut node, names, topic)?;
+            foot_subs.push((side, sub, Arc::new(feet::FootSlot::default())));
+        }
+    }
     let spinner = node.spinner().map_err(dds("the spinner"))?;
     std::thread::Builder::new()
         .name("re_gait spinner".into())
@@ -644,6 +661,16 @@ pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
             crouch,
             imu_sub.as_ref().map(|_| Arc::clone(&imu_slot)),
         ),
+        feet: feet::FeetWatch::new(
+            Side::BOTH.map(|side| {
+                foot_subs
+                    .iter()
+                    .find(|(s, _, _)| *s == side)
+                    .map(|(_, _, slot)| Arc::clone(slot))
+            }),
+            setup.params.imu_timeout_s,
+            setup.params.stabiliser.cop.min_force_n,
+        ),
         stabiliser: setup.stabiliser,
         on_fall: {
             let w = Arc::clone(&waker);
@@ -665,6 +692,12 @@ pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
         }
         None => None,
     };
+    let mut foot_feeds = Vec::new();
+    for (side, sub, slot) in foot_subs {
+        foot_feeds.push(
+            feet::feed(side, sub, slot, Arc::clone(&stats)).map_err(dds("a foot wrench thread"))?,
+        );
+    }
     let clock_feed = match clock_sub {
         Some(sub) => Some(
             clock::feed(sub, commands.clone(), Arc::clone(&stats))
@@ -807,6 +840,9 @@ pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
         f.stop();
     }
     if let Some(f) = imu_feed {
+        f.stop();
+    }
+    for f in foot_feeds {
         f.stop();
     }
     drop(commands);

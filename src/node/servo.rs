@@ -14,11 +14,12 @@
 
 use super::clock::{Due, Schedule};
 use super::guard::{Guard, Mode as GuardMode};
-use crate::gait::stabilise::{Attitude, Reading};
+use crate::gait::setpoint::Phase;
+use crate::gait::stabilise::{Attitude, CopReading, Reading};
 use crate::gait::walk::Walk;
 use crate::gait::walker::{TickSamples, shift_duration};
 use crate::gait::{GaitPlan, Setpoint, WalkState, Walker};
-use crate::model::JointLimits;
+use crate::model::{JointLimits, Side};
 use crate::msgs::{
     Duration as WireDuration, JointTrajectory, JointTrajectoryPoint, Time, ZmpState,
 };
@@ -132,6 +133,10 @@ pub(crate) struct ServoStats {
     pub(crate) imu_readings: AtomicU64,
     /// IMU messages that could not be read.
     pub(crate) bad_imu: AtomicU64,
+    /// Foot wrench readings received (both feet).
+    pub(crate) foot_wrenches: AtomicU64,
+    /// Foot wrench messages that could not be read.
+    pub(crate) bad_foot_wrenches: AtomicU64,
     /// Falls detected.
     pub(crate) falls: AtomicU64,
     /// The robot is down (fallen, not yet reset).
@@ -300,6 +305,8 @@ pub(crate) struct Servo {
     pub(crate) inject: Injection,
     /// Falls: the IMU's slot, the thresholds and the safe pose.
     pub(crate) fall: super::fall::FallWatch,
+    /// The feet's contact wrenches, for the stabiliser's ankle compliance.
+    pub(crate) feet: super::feet::FeetWatch,
     /// The stabiliser (`None`: `node.stabiliser.enabled` false, open loop always).
     pub(crate) stabiliser: Option<crate::gait::stabilise::Stabiliser>,
     /// Called on the servo thread when a fall is detected (wakes the node's thread, which
@@ -771,11 +778,22 @@ impl Loop {
             let mut trouble = (!sampled).then(|| format!("no setpoint at {t:.3} s"));
             if let Some(st) = self.s.stabiliser.as_mut() {
                 let standing = walker.state() == WalkState::Standing;
+                self.s.feet.observe(t);
+                let stance = match self.now_sample.phase {
+                    Phase::LeftStance => Some(Side::Left),
+                    Phase::RightStance => Some(Side::Right),
+                    Phase::DoubleStance => None,
+                };
+                let cop = stance
+                    .and_then(|side| self.s.feet.cop(side, t))
+                    .zip(self.now_sample.stance_zmp)
+                    .map(|(measured, planned)| CopReading { measured, planned });
                 let reading = self.s.fall.feedback().filter(|_| sampled).map(|r| Reading {
                     measured: Attitude::of_quaternion(r.orientation, [r.rate[0], r.rate[1]]),
                     planned: self.now_sample.base_attitude,
                     phase: self.now_sample.phase,
                     standing,
+                    cop,
                 });
                 st.step(reading, self.period_s);
             }
