@@ -14,6 +14,17 @@ pub enum Phase {
     DoubleStance = 2,
 }
 
+impl Phase {
+    /// The foot the robot stands on alone, in single support.
+    pub fn stance(self) -> Option<crate::model::Side> {
+        match self {
+            Phase::LeftStance => Some(crate::model::Side::Left),
+            Phase::RightStance => Some(crate::model::Side::Right),
+            Phase::DoubleStance => None,
+        }
+    }
+}
+
 /// One sample of the streamed motion.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Setpoint {

@@ -226,7 +226,8 @@ impl Stabiliser {
     /// within `max_correction_rad`.
     pub fn step(&mut self, reading: Option<Reading>, dt: f64) {
         let s = self.settings;
-        let step = s.max_rate_rad_s * dt.max(0.0);
+        let dt = dt.max(0.0);
+        let step = s.max_rate_rad_s * dt;
         // The gyro's bias, learnt while the robot stands still (its rates are then the plan's,
         // zero), kept while it walks.
         if let Some(r) = reading.filter(|r| r.standing) {
@@ -242,7 +243,6 @@ impl Stabiliser {
             }
         }
         let band = |x: f64| x.signum() * (x.abs() - s.deadband_rad).max(0.0);
-        let dt = dt.max(0.0);
         for ((e, off), turn) in self
             .entries
             .iter()
@@ -255,7 +255,7 @@ impl Stabiliser {
             // turn about +x) lets the sole follow the floor and moves the pressure back. It
             // integrates the difference and leaks back to none.
             let turn_rate = match reading.and_then(|r| r.cop.map(|c| (r.phase, c))) {
-                Some((phase, c)) if !e.hip && stance_side(phase) == Some(e.side) => {
+                Some((phase, c)) if !e.hip && phase.stance() == Some(e.side) => {
                     let band = |x: f64| x.signum() * (x.abs() - s.cop_deadband_m).max(0.0);
                     let d = [
                         band(c.measured[0] - c.planned[0]),
@@ -370,22 +370,9 @@ impl Stabiliser {
     }
 }
 
-/// The stance foot of a single support.
-fn stance_side(phase: Phase) -> Option<Side> {
-    match phase {
-        Phase::LeftStance => Some(Side::Left),
-        Phase::RightStance => Some(Side::Right),
-        Phase::DoubleStance => None,
-    }
-}
-
 /// Whether the leg of `side` is on the floor in `phase`.
 fn on_floor(side: Side, phase: Phase) -> bool {
-    match phase {
-        Phase::DoubleStance => true,
-        Phase::LeftStance => side == Side::Left,
-        Phase::RightStance => side == Side::Right,
-    }
+    phase.stance().is_none_or(|s| s == side)
 }
 
 /// The axis of actuated joint `joint`, in the root link's frame at joint positions `q`.

@@ -548,20 +548,19 @@ impl Walker {
         out.gait_time = u.max(0.0);
         let w = smp.base.twist.angular;
         out.base_attitude = Attitude::of_rotation(&smp.base.pose.rot, [w.x, w.y]);
-        let stance = match smp.phase {
-            Phase::LeftStance => Some(Side::Left),
-            Phase::RightStance => Some(Side::Right),
-            Phase::DoubleStance => None,
-        };
-        out.stance_zmp = stance.zip(self.ctx.as_deref()).map(|(side, ctx)| {
-            let sole = smp
-                .base
-                .pose
-                .compose(&self.robot.pose_in_root(ctx.feet.get(side).sole, &smp.q));
-            let on_floor = nalgebra::Point3::new(d.zmp[0], d.zmp[1], sole.pos.z);
-            let p = sole.inverse().transform_point(&on_floor);
-            [p.x, p.y]
-        });
+        out.stance_zmp = smp
+            .phase
+            .stance()
+            .zip(self.ctx.as_deref())
+            .map(|(side, ctx)| {
+                let sole = smp
+                    .base
+                    .pose
+                    .compose(&self.robot.pose_in_root(ctx.feet.get(side).sole, &smp.q));
+                let on_floor = nalgebra::Point3::new(d.zmp[0], d.zmp[1], sole.pos.z);
+                let p = sole.inverse().transform_point(&on_floor);
+                [p.x, p.y]
+            });
         true
     }
 

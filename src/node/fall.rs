@@ -7,16 +7,16 @@
 //! again (tilt under `node.fall.upright_rad`) and `/reset` (`std_srvs/Trigger`) is called; the
 //! stream then returns to the stand through the same guard.
 
-use super::feed::Feed;
+use super::feed::{Feed, Latest};
 use super::services::{SERVO_ANSWER_TIMEOUT, wait_servo};
 use super::servo::{ServoCommand, ServoStats};
 use crate::app::params::FallResponse;
 use crate::gait::fall::{FallCause, FallLimits, SensorFault, reading_fault, tilt_rad};
 use crate::msgs::{Imu, TriggerResponse};
 use ros2_client::Subscription;
+use std::sync::Arc;
 use std::sync::atomic::Ordering;
 use std::sync::mpsc::{self, Sender};
-use std::sync::{Arc, Mutex, PoisonError};
 use std::time::Instant;
 
 /// One IMU reading, as the loop uses it.
@@ -32,23 +32,7 @@ pub(crate) struct ImuReading {
 
 /// The latest reading and its number, written by the IMU's feed and read by the servo loop
 /// without waiting.
-#[derive(Debug, Default)]
-pub(crate) struct ImuSlot {
-    latest: Mutex<(u64, Option<ImuReading>)>,
-}
-
-impl ImuSlot {
-    fn put(&self, r: ImuReading) {
-        let mut g = self.latest.lock().unwrap_or_else(PoisonError::into_inner);
-        *g = (g.0 + 1, Some(r));
-    }
-
-    /// The latest reading and its number, unless the feed holds the lock this instant.
-    fn try_get(&self) -> Option<(u64, ImuReading)> {
-        let g = self.latest.try_lock().ok()?;
-        g.1.map(|r| (g.0, r))
-    }
-}
+pub(crate) type ImuSlot = Latest<ImuReading>;
 
 /// Read the IMU's topic into `slot` on a thread of its own, counting in `stats`.
 pub(crate) fn feed(
@@ -160,10 +144,11 @@ impl FallWatch {
         }
     }
 
-    /// A tick at loop time `t`: [`Self::check`], and what it found put into `stats` (the
+    /// A tick at loop time `t`, stamped `stamp_ns` (ROS time; a fall records it): [`Self::check`],
+    /// and what it found put into `stats` (the
     /// messages only when their lock is free this instant, else at a later tick). True when
     /// the robot has just fallen: the caller stops the walk.
-    pub(crate) fn tick(&mut self, t: f64, stats: &ServoStats) -> bool {
+    pub(crate) fn tick(&mut self, t: f64, stamp_ns: i64, stats: &ServoStats) -> bool {
         let seen = self.check(t);
         if let Some(fault) = seen.fault {
             if let Ok(mut f) = stats.sensor_fault.try_lock() {
@@ -188,6 +173,7 @@ impl FallWatch {
         };
         stats.falls.fetch_add(1, Ordering::Relaxed);
         stats.fallen.store(true, Ordering::Relaxed);
+        stats.fall_stamp_ns.store(stamp_ns, Ordering::Relaxed);
         if let Ok(mut c) = stats.fall_cause.try_lock() {
             *c = cause.to_string();
         }

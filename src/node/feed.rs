@@ -6,8 +6,8 @@
 use ros2_client::Subscription;
 use ros2_client::dds::rustdds::mio1::{Events, Interest, Poll, Token, Waker};
 use serde::de::DeserializeOwned;
-use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex, PoisonError};
 use std::thread::JoinHandle;
 use std::time::Duration;
 
@@ -16,6 +16,37 @@ const WAKE: Token = Token(1);
 
 /// How long the feed waits for a message before it looks at its stop flag again.
 const POLL_PERIOD: Duration = Duration::from_millis(100);
+
+/// The latest value a feed read and its number, written by the feed's thread and read by the
+/// servo loop without waiting: the loop only tries the lock, and a reading it cannot take this
+/// tick is taken at the next.
+#[derive(Debug)]
+pub(crate) struct Latest<T> {
+    latest: Mutex<(u64, Option<T>)>,
+}
+
+impl<T> Default for Latest<T> {
+    fn default() -> Self {
+        Latest {
+            latest: Mutex::new((0, None)),
+        }
+    }
+}
+
+impl<T: Copy> Latest<T> {
+    /// A new value: it replaces the last one and counts.
+    pub(crate) fn put(&self, v: T) {
+        let mut g = self.latest.lock().unwrap_or_else(PoisonError::into_inner);
+        *g = (g.0 + 1, Some(v));
+    }
+
+    /// The latest value and its number (none before the first), unless the feed holds the
+    /// lock this instant.
+    pub(crate) fn try_get(&self) -> Option<(u64, T)> {
+        let g = self.latest.try_lock().ok()?;
+        g.1.map(|v| (g.0, v))
+    }
+}
 
 /// The running thread.
 pub(crate) struct Feed {

@@ -5,13 +5,13 @@
 //! the loop takes the stance foot's centre of pressure from them ([`FeetWatch`]) for the
 //! stabiliser's ankle compliance ([`crate::gait::stabilise`]).
 
-use super::feed::Feed;
+use super::feed::{Feed, Latest};
 use super::servo::ServoStats;
 use crate::model::Side;
 use crate::msgs::WrenchStamped;
 use ros2_client::Subscription;
+use std::sync::Arc;
 use std::sync::atomic::Ordering;
-use std::sync::{Arc, Mutex, PoisonError};
 
 /// One foot's reading.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -37,22 +37,7 @@ impl FootReading {
 
 /// The latest reading of one foot and its number (`None` inside: the foot is unloaded or the
 /// reading unusable).
-#[derive(Debug, Default)]
-pub(crate) struct FootSlot {
-    latest: Mutex<(u64, Option<FootReading>)>,
-}
-
-impl FootSlot {
-    fn put(&self, r: Option<FootReading>) {
-        let mut g = self.latest.lock().unwrap_or_else(PoisonError::into_inner);
-        *g = (g.0 + 1, r);
-    }
-
-    /// The latest reading's number and reading, unless the feed holds the lock this instant.
-    fn try_get(&self) -> Option<(u64, Option<FootReading>)> {
-        self.latest.try_lock().ok().map(|g| *g)
-    }
-}
+pub(crate) type FootSlot = Latest<Option<FootReading>>;
 
 /// Read one foot's topic into `slot` on a thread of its own, counting in `stats`.
 pub(crate) fn feed(

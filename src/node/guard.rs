@@ -161,7 +161,7 @@ impl Guard {
         t0: f64,
         period: f64,
     ) -> bool {
-        let first_dt = (t0 - self.last_t).max(period);
+        let first_dt = self.first_step_s(t0, period);
         let mut prev = self.last.clone();
         let mut arrived = true;
         for (k, p) in points.iter_mut().enumerate() {

@@ -14,12 +14,11 @@
 
 use super::clock::{Due, Schedule};
 use super::guard::{Guard, Mode as GuardMode};
-use crate::gait::setpoint::Phase;
 use crate::gait::stabilise::{Attitude, CopReading, Reading};
 use crate::gait::walk::Walk;
 use crate::gait::walker::{TickSamples, shift_duration};
 use crate::gait::{GaitPlan, Setpoint, WalkState, Walker};
-use crate::model::{JointLimits, Side};
+use crate::model::JointLimits;
 use crate::msgs::{
     Duration as WireDuration, JointTrajectory, JointTrajectoryPoint, Time, ZmpState,
 };
@@ -734,11 +733,7 @@ impl Loop {
             self.s.inject.freeze_at = None;
             std::thread::sleep(Duration::from_secs(2));
         }
-        if self.s.fall.tick(t, &self.s.stats) {
-            self.s
-                .stats
-                .fall_stamp_ns
-                .store(self.stamp(k).to_nanos(), Ordering::Relaxed);
+        if self.s.fall.tick(t, self.stamp(k).to_nanos(), &self.s.stats) {
             self.s.walker.halt();
             (self.s.on_fall)();
         }
@@ -779,12 +774,7 @@ impl Loop {
             if let Some(st) = self.s.stabiliser.as_mut() {
                 let standing = walker.state() == WalkState::Standing;
                 self.s.feet.observe(t);
-                let stance = match self.now_sample.phase {
-                    Phase::LeftStance => Some(Side::Left),
-                    Phase::RightStance => Some(Side::Right),
-                    Phase::DoubleStance => None,
-                };
-                let cop = stance
+                let cop = (self.now_sample.phase.stance())
                     .and_then(|side| self.s.feet.cop(side, t))
                     .zip(self.now_sample.stance_zmp)
                     .map(|(measured, planned)| CopReading { measured, planned });
