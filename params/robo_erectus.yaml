@@ -113,3 +113,12 @@ re_gait:
           leak_s: 0.5            # [0.01, 10] time constant of the return to no turn
           max_rad: 0.1           # [0, 0.5] largest turn
           min_force_n: 5.0       # [0.1, 1000] a stance foot carrying less is not fed back
+      touchdown:                 # early and late footfalls (the foot wrench topics) shift the walk's phase
+        enabled: false           # true: read the feet's wrenches and retime the walk at each footfall
+        contact_force_n: 10.0    # [0.1, 1000] a foot carrying this is on the floor
+        early_window_s: 0.1      # [0, 1] a contact this close before the planned touchdown is an early one
+        on_time_s: 0.02          # [0, 0.5] a footfall this close to the planned one is on time; later is late
+        max_delay_s: 0.1         # [0, 1] longest wait for a late foot (the walk's clock stopped)
+        extend_rate_m_s: 0.05    # [0, 0.5] a late foot is lowered this fast while the walk waits
+        max_extension_m: 0.008   # [0, 0.03] largest offset of a sole (lowered late, held up early)
+        max_speedup: 1.0         # [0, 3] the clock runs at most 1 + this to catch up an early footfall

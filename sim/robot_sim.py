@@ -425,6 +425,7 @@ class Sim:
         self.crossings = []  # when the true state first passed them, after each placement
         self.stand_ups = []
         self.node_falls = []  # the node's reports of falls on /diagnostics
+        self.node_touchdown = {}  # the node's last touchdown timing counts on /diagnostics
         self.in_air = {s: 0 for s in SOLES}
         self.footsteps = []
         self.cop_samples = 0
@@ -645,6 +646,7 @@ class Sim:
             "past_fall_thresholds": self.crossings,
             "fall_thresholds": {"tilt_rad": self.a.fall_tilt_rad, "rate_rad_s": self.a.fall_rate_rad_s},
             "node_falls": self.node_falls,
+            "node_touchdown": self.node_touchdown,
             "stand_ups": self.stand_ups,
             "walk_start_s": self.walk_start_s(),
             "trajectories": {"accepted": self.follower.accepted, "rejected": self.follower.rejected,
@@ -749,6 +751,12 @@ class Peer:
             kv = {v.key: v.value for v in st.values}
             if "fallen" not in kv:
                 continue
+            touchdown = {k: kv[k] for k in ("touchdown", "touchdowns_early", "touchdowns_late",
+                                            "touchdown_shift_s", "touchdown_unreachable")
+                         if k in kv}
+            if touchdown:
+                with self.sim.lock:
+                    self.sim.node_touchdown = touchdown
             down = kv["fallen"] == "true"
             if down and not self.node_down:
                 try:

@@ -328,10 +328,12 @@ fn the_stabiliser_keeps_a_robot_with_soft_servos_walking() {
 /// a check that the feedback reaches the joints, not of how well it does: over three tile seeds
 /// it walks two, as the attitude feedback alone does (a different two; the README's table), and
 /// it is not a clean walk by `walk_failures` (a foot can land on a step's edge, lift and land
-/// again). The same gait, the same floor, lock-stepped.
+/// again). The same gait, the same floor, lock-stepped. The touchdown timing (`node.touchdown`)
+/// reads the same topics: on this floor it finds early footfalls and runs the walk's clock
+/// ahead.
 #[test]
 #[ignore = "needs the peers: bash tests/run_all.sh"]
-fn the_ankle_compliance_reads_the_feet_and_walks_a_floor_the_attitude_alone_falls_on() {
+fn the_feet_feedback_reads_the_feet_and_walks_a_floor_the_attitude_alone_falls_on() {
     ros_python();
     let _one = serial();
     with_timeout(Duration::from_secs(400), || {
@@ -369,6 +371,33 @@ fn the_ankle_compliance_reads_the_feet_and_walks_a_floor_the_attitude_alone_fall
             progress >= 9.0 * STEP_M,
             "the pelvis advanced {progress:.3} m in {touchdowns} touchdowns of {STEP_M} m"
         );
+        // The touchdown timing (node.touchdown, off by default) on the same floor, without the
+        // compliance: feet land early on the raised tiles and the walk's clock is run ahead
+        // (its lead on /diagnostics), every sole offset within the leg's reach. Whether it
+        // then walks this floor is not asserted: over three tile seeds it walks two, as the
+        // attitude feedback alone does, and on one floor the outcome changes with the walk's
+        // start (the README's table).
+        let timed = lockstep_node_walk(&dir, "timed", &["node.touchdown.enabled:=true"], &floor);
+        println!(
+            "floor steps +-5 mm, with the touchdown timing: {} {}",
+            figures(&timed),
+            timed["node_touchdown"]
+        );
+        let td = &timed["node_touchdown"];
+        assert_eq!(td["touchdown"], "on", "{td}");
+        let count = |k: &str| td[k].as_str().and_then(|v| v.parse::<u64>().ok());
+        assert!(
+            count("touchdowns_early").is_some_and(|n| n >= 1),
+            "no early footfall on raised tiles: {td}"
+        );
+        let lead = td["touchdown_shift_s"]
+            .as_str()
+            .and_then(|v| v.parse::<f64>().ok());
+        assert!(
+            lead.is_some_and(|s| s > 0.0),
+            "the clock was not run ahead: {td}"
+        );
+        assert_eq!(count("touchdown_unreachable"), Some(0), "{td}");
     });
 }
 

@@ -672,6 +672,104 @@ pub struct NodeParams {
     pub fall: FallParams,
     /// The stabiliser: the torso's attitude from the IMU fed back through the ankles and hips.
     pub stabiliser: StabiliserParams,
+    /// Touchdown timing from the feet's contact wrenches: early and late footfalls shift the
+    /// walk's phase.
+    pub touchdown: TouchdownParams,
+}
+
+/// Touchdown timing (see [`crate::gait::touchdown`]): with the foot wrench topics, a foot that
+/// lands early runs the walk's clock ahead by the time it was early and is held where it met the
+/// floor; one still in the air after its planned footfall stops the clock and is lowered until
+/// it lands.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TouchdownParams {
+    /// Shift the phase at early and late footfalls (reads the foot wrench topics). Default
+    /// false.
+    pub enabled: bool,
+    /// A foot carrying this normal force is on the floor, N. Default 10, bounds [0.1, 1000].
+    pub contact_force_n: f64,
+    /// A swing foot's contact is an early footfall only this close to the planned touchdown, s.
+    /// Default 0.1, bounds [0, 1].
+    pub early_window_s: f64,
+    /// A footfall within this of the planned one is on time (before it: early; a foot unloaded
+    /// this long after it: late), s. Default 0.02, bounds [0, 0.5].
+    pub on_time_s: f64,
+    /// Longest wait for a late foot, s. Default 0.1, bounds [0, 1].
+    pub max_delay_s: f64,
+    /// Speed a late foot is lowered at while the walk waits, m/s. Default 0.05, bounds
+    /// [0, 0.5].
+    pub extend_rate_m_s: f64,
+    /// Largest offset of a sole (lowered for a late footfall, held up after an early one), m.
+    /// Default 0.008, bounds [0, 0.03].
+    pub max_extension_m: f64,
+    /// The clock runs at most 1 + this while it catches up an early footfall (and never faster
+    /// than 0.9 of the joints' velocity limits allow). Default 1, bounds [0, 3].
+    pub max_speedup: f64,
+}
+
+impl Default for TouchdownParams {
+    fn default() -> Self {
+        TouchdownParams {
+            enabled: false,
+            contact_force_n: 10.0,
+            early_window_s: 0.1,
+            on_time_s: 0.02,
+            max_delay_s: 0.1,
+            extend_rate_m_s: 0.05,
+            max_extension_m: 0.008,
+            max_speedup: 1.0,
+        }
+    }
+}
+
+impl TouchdownParams {
+    fn rules(&self) -> Vec<Rule> {
+        use Rule::Real;
+        vec![
+            Real(
+                Bound::closed("node.touchdown.contact_force_n", 0.1, 1000.0, "N"),
+                self.contact_force_n,
+            ),
+            Real(
+                Bound::closed("node.touchdown.early_window_s", 0.0, 1.0, "s"),
+                self.early_window_s,
+            ),
+            Real(
+                Bound::closed("node.touchdown.on_time_s", 0.0, 0.5, "s"),
+                self.on_time_s,
+            ),
+            Real(
+                Bound::closed("node.touchdown.max_delay_s", 0.0, 1.0, "s"),
+                self.max_delay_s,
+            ),
+            Real(
+                Bound::closed("node.touchdown.extend_rate_m_s", 0.0, 0.5, "m/s"),
+                self.extend_rate_m_s,
+            ),
+            Real(
+                Bound::closed("node.touchdown.max_extension_m", 0.0, 0.03, "m"),
+                self.max_extension_m,
+            ),
+            Real(
+                Bound::closed("node.touchdown.max_speedup", 0.0, 3.0, ""),
+                self.max_speedup,
+            ),
+        ]
+    }
+
+    /// The timing's settings.
+    pub fn settings(&self) -> crate::gait::touchdown::TouchdownSettings {
+        crate::gait::touchdown::TouchdownSettings {
+            contact_force_n: self.contact_force_n,
+            early_window_s: self.early_window_s,
+            on_time_s: self.on_time_s,
+            max_delay_s: self.max_delay_s,
+            extend_rate_m_s: self.extend_rate_m_s,
+            max_extension_m: self.max_extension_m,
+            max_speedup: self.max_speedup,
+        }
+    }
 }
 
 /// The stabiliser's settings (see [`crate::gait::stabilise`]): gains per axis and place,
@@ -996,6 +1094,7 @@ impl Default for NodeParams {
             right_foot_wrench_topic: "right_foot/wrench".into(),
             fall: FallParams::default(),
             stabiliser: StabiliserParams::default(),
+            touchdown: TouchdownParams::default(),
         }
     }
 }
@@ -1055,6 +1154,7 @@ impl NodeParams {
         .into_iter()
         .chain(self.fall.rules())
         .chain(self.stabiliser.rules())
+        .chain(self.touchdown.rules())
         .collect()
     }
 }

@@ -17,6 +17,7 @@ pub mod spec;
 pub mod spline;
 pub mod stabilise;
 pub mod stand;
+pub mod touchdown;
 pub mod walk;
 pub mod walker;
 
@@ -26,7 +27,7 @@ pub use footsteps::{SET_DOWN_RATIO, StepFrame, SwingPath};
 pub use key_poses::KeyPoses;
 pub use plan::GaitPlan;
 pub use sampling::{GaitSample, PoseSample, SampleScratch};
-pub use setpoint::{Phase, Setpoint};
+pub use setpoint::{Landing, Phase, Setpoint};
 pub use spec::GaitSpec;
 pub use stand::{Legs, StandPose};
 pub use walker::{WalkState, Walker};

@@ -25,6 +25,17 @@ impl Phase {
     }
 }
 
+/// The foot a step lands, from its lift-off to the end of the double support after it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Landing {
+    /// Which foot.
+    pub side: crate::model::Side,
+    /// The planned time left to its footfall (the end of its set-down), s; negative after it.
+    pub left_s: f64,
+    /// Its sole's planned height above the floor (the footprints' plane), m.
+    pub height_m: f64,
+}
+
 /// One sample of the streamed motion.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Setpoint {
@@ -55,6 +66,10 @@ pub struct Setpoint {
     /// In single support, the planned ZMP in the planned stance sole's frame (x, y on the sole),
     /// m: what the stance foot's measured centre of pressure is compared with.
     pub stance_zmp: Option<[f64; 2]>,
+    /// While walking, the foot this step lands and where it is in the plan: what the feet's
+    /// contacts are timed against ([`super::touchdown`]). `None` while standing, starting or
+    /// stopping.
+    pub landing: Option<Landing>,
 }
 
 impl Setpoint {
@@ -72,6 +87,7 @@ impl Setpoint {
             gait_time: 0.0,
             base_attitude: super::stabilise::Attitude::default(),
             stance_zmp: None,
+            landing: None,
         }
     }
 }

@@ -13,7 +13,7 @@ use super::context::GaitContext;
 use super::evaluate::{CostSettings, EvalScratch, Evaluation, Sampler, diagnose, record};
 use super::plan::GaitPlan;
 use super::sampling::{GaitSample, SampleScratch};
-use super::setpoint::{Phase, Setpoint};
+use super::setpoint::{Landing, Phase, Setpoint};
 use super::stabilise::Attitude;
 use super::stand::StandPose;
 use super::walk::{Stage, Walk};
@@ -354,6 +354,18 @@ impl Walker {
         }
     }
 
+    /// Move the walk's clock `du` s ahead (behind when negative) of where it would be at the
+    /// same time: the touchdown timing's phase shift ([`super::touchdown`]). Nothing while
+    /// standing.
+    pub fn retime(&mut self, du: f64) {
+        if let Mode::Walking { t0, .. } = &mut self.mode
+            && du != 0.0
+        {
+            *t0 -= du;
+            self.generation += 1;
+        }
+    }
+
     /// Stand at once, without a closing step: for when the stream no longer follows the walk
     /// (the servo loop's guard holds it after a fault). A pending gait becomes the gait; a
     /// pending restart is forgotten.
@@ -548,6 +560,22 @@ impl Walker {
         out.gait_time = u.max(0.0);
         let w = smp.base.twist.angular;
         out.base_attitude = Attitude::of_rotation(&smp.base.pose.rot, [w.x, w.y]);
+        out.landing = self
+            .ctx
+            .as_deref()
+            .filter(|_| motion.stage(u) == Stage::Walking)
+            .map(|ctx| {
+                let spec = motion.plan().spec();
+                let ss = spec.single_support_s();
+                let footfall = ss + super::SET_DOWN_RATIO * (spec.step_period_s - ss);
+                let side = smp.stance.other();
+                let sole = self.robot.pose_in_root(ctx.feet.get(side).sole, &smp.q);
+                Landing {
+                    side,
+                    left_s: footfall - smp.tau,
+                    height_m: smp.base.pose.compose(&sole).pos.z,
+                }
+            });
         out.stance_zmp = smp
             .phase
             .stance()

@@ -75,6 +75,15 @@ pub(crate) struct FallCounts {
     pub(crate) correction_rad: f64,
     /// Its largest since the start, rad.
     pub(crate) max_correction_rad: f64,
+    /// Early and late footfalls the touchdown timing answered.
+    pub(crate) touchdowns_early: u64,
+    pub(crate) touchdowns_late: u64,
+    /// The walk clock's lead over real time from them, s.
+    pub(crate) touchdown_shift_s: f64,
+    /// The larger sole offset now (lowered or raised), m.
+    pub(crate) touchdown_extension_m: f64,
+    /// Points streamed without their lowering (the leg could not reach it).
+    pub(crate) touchdown_unreachable: u64,
 }
 
 impl FallCounts {
@@ -107,6 +116,13 @@ impl FallCounts {
                 .unwrap_or_default(),
             correction_rad: f64::from_bits(stats.correction_bits.load(Ordering::Relaxed)),
             max_correction_rad: f64::from_bits(stats.max_correction_bits.load(Ordering::Relaxed)),
+            touchdowns_early: stats.touchdowns_early.load(Ordering::Relaxed),
+            touchdowns_late: stats.touchdowns_late.load(Ordering::Relaxed),
+            touchdown_shift_s: f64::from_bits(stats.touchdown_shift_bits.load(Ordering::Relaxed)),
+            touchdown_extension_m: f64::from_bits(
+                stats.touchdown_extension_bits.load(Ordering::Relaxed),
+            ),
+            touchdown_unreachable: stats.touchdown_unreachable.load(Ordering::Relaxed),
         }
     }
 }
@@ -205,6 +221,8 @@ pub(crate) struct Context {
     pub(crate) sim_time: bool,
     /// The stabiliser is enabled (`node.stabiliser.enabled`).
     pub(crate) stabiliser: bool,
+    /// The touchdown timing runs (`node.touchdown.enabled`, with foot topics).
+    pub(crate) touchdown: bool,
 }
 
 /// Achieved rate over a window, Hz.
@@ -348,6 +366,26 @@ pub(crate) fn status(prev: &Snapshot, now: &Snapshot, ctx: &Context) -> Diagnost
         kv(
             "stabiliser_max_correction_rad",
             format!("{:.4}", fl.max_correction_rad),
+        ),
+        kv(
+            "touchdown",
+            if ctx.touchdown {
+                "on"
+            } else {
+                "off (node.touchdown.enabled false, or no foot wrench topics)"
+            }
+            .into(),
+        ),
+        kv("touchdowns_early", fl.touchdowns_early.to_string()),
+        kv("touchdowns_late", fl.touchdowns_late.to_string()),
+        kv("touchdown_shift_s", format!("{:.4}", fl.touchdown_shift_s)),
+        kv(
+            "touchdown_extension_m",
+            format!("{:.4}", fl.touchdown_extension_m),
+        ),
+        kv(
+            "touchdown_unreachable",
+            fl.touchdown_unreachable.to_string(),
         ),
         kv("sensor_faults", fl.sensor_faults.to_string()),
         kv("fallen", fl.fallen.to_string()),
@@ -525,6 +563,7 @@ mod tests {
             realtime: true,
             sim_time: false,
             stabiliser: true,
+            touchdown: false,
         }
     }
 

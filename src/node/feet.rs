@@ -104,6 +104,13 @@ impl FeetWatch {
         }
     }
 
+    /// The normal force on the foot of `side` at loop time `t`, N (0 when its last reading
+    /// found it unloaded), when its last reading is recent; `None` without one.
+    pub(crate) fn load(&self, side: Side, t: f64) -> Option<f64> {
+        let (_, at, r) = self.seen[side as usize];
+        (t - at? <= self.timeout_s).then(|| r.map_or(0.0, |r| r.fz))
+    }
+
     /// The centre of pressure of the foot of `side` at loop time `t`, when its last reading
     /// is recent and the foot carries at least the minimum force.
     pub(crate) fn cop(&self, side: Side, t: f64) -> Option<[f64; 2]> {
@@ -161,8 +168,19 @@ mod tests {
         assert!(w.cop(Side::Left, 1.05).is_some());
         assert_eq!(w.cop(Side::Left, 1.2), None, "older than the timeout");
         assert_eq!(w.cop(Side::Right, 1.05), None, "no topic");
+        assert_eq!(w.load(Side::Left, 1.05), Some(40.0));
+        assert_eq!(w.load(Side::Left, 1.2), None, "older than the timeout");
+        assert_eq!(w.load(Side::Right, 1.05), None, "no topic");
         left.put(FootReading::of(&wrench([0.0, 0.0, 2.0], [0.0; 3])));
         w.observe(2.0);
         assert_eq!(w.cop(Side::Left, 2.0), None, "under the minimum force");
+        assert_eq!(w.load(Side::Left, 2.0), Some(2.0));
+        left.put(FootReading::of(&wrench([0.0; 3], [0.0; 3])));
+        w.observe(3.0);
+        assert_eq!(
+            w.load(Side::Left, 3.0),
+            Some(0.0),
+            "a fresh reading of no load"
+        );
     }
 }

@@ -586,11 +586,12 @@ pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
         "" => None,
         topic => Some(sensor_subscription::<Imu>(&mut node, names, topic)?),
     };
-    // The feet's wrenches are read only for the ankle compliance: while it is off they would
-    // cost the node a reader and a thread each for nothing.
+    // The feet's wrenches are read only for the ankle compliance and the touchdown timing:
+    // while both are off they would cost the node a reader and a thread each for nothing.
     let cop = &setup.params.stabiliser.cop;
     let compliance = setup.stabiliser.is_some()
-        && (cop.roll_gain_rad_s_per_m > 0.0 || cop.pitch_gain_rad_s_per_m > 0.0);
+        && (cop.roll_gain_rad_s_per_m > 0.0 || cop.pitch_gain_rad_s_per_m > 0.0)
+        || setup.params.touchdown.enabled;
     let mut foot_subs = Vec::new();
     for (side, topic) in [
         (Side::Left, &setup.params.left_foot_wrench_topic),
@@ -672,6 +673,8 @@ pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
             setup.params.stabiliser.cop.min_force_n,
         ),
         stabiliser: setup.stabiliser,
+        touchdown: (setup.params.touchdown.enabled && !foot_subs.is_empty())
+            .then(|| crate::gait::touchdown::Touchdown::new(setup.params.touchdown.settings())),
         on_fall: {
             let w = Arc::clone(&waker);
             Box::new(move || {
@@ -765,6 +768,9 @@ pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
             realtime: realtime.is_ok() && setup.params.servo_priority > 0,
             sim_time: setup.use_sim_time,
             stabiliser: setup.params.stabiliser.enabled,
+            touchdown: setup.params.touchdown.enabled
+                && !(setup.params.left_foot_wrench_topic.is_empty()
+                    && setup.params.right_foot_wrench_topic.is_empty()),
         },
         prev: diagnostics::Snapshot::take(&stats),
         stats,

@@ -15,10 +15,11 @@
 use super::clock::{Due, Schedule};
 use super::guard::{Guard, Mode as GuardMode};
 use crate::gait::stabilise::{Attitude, CopReading, Reading};
+use crate::gait::touchdown::{TouchdownInput, lower_sole};
 use crate::gait::walk::Walk;
 use crate::gait::walker::{TickSamples, shift_duration};
 use crate::gait::{GaitPlan, Setpoint, WalkState, Walker};
-use crate::model::JointLimits;
+use crate::model::{JointLimits, Side};
 use crate::msgs::{
     Duration as WireDuration, JointTrajectory, JointTrajectoryPoint, Time, ZmpState,
 };
@@ -158,6 +159,15 @@ pub(crate) struct ServoStats {
     pub(crate) correction_bits: AtomicU64,
     /// Its largest since the start, rad (f64 bits).
     pub(crate) max_correction_bits: AtomicU64,
+    /// Early and late footfalls the touchdown timing answered.
+    pub(crate) touchdowns_early: AtomicU64,
+    pub(crate) touchdowns_late: AtomicU64,
+    /// The walk clock's total lead over real time from the touchdown timing, s (f64 bits).
+    pub(crate) touchdown_shift_bits: AtomicU64,
+    /// The larger sole offset now (lowered or raised), m (f64 bits).
+    pub(crate) touchdown_extension_bits: AtomicU64,
+    /// Look-ahead points whose sole lowering the leg could not reach (streamed without it).
+    pub(crate) touchdown_unreachable: AtomicU64,
 }
 
 impl ServoStats {
@@ -308,6 +318,8 @@ pub(crate) struct Servo {
     pub(crate) feet: super::feet::FeetWatch,
     /// The stabiliser (`None`: `node.stabiliser.enabled` false, open loop always).
     pub(crate) stabiliser: Option<crate::gait::stabilise::Stabiliser>,
+    /// The touchdown timing (`None`: `node.touchdown.enabled` false or no foot topics).
+    pub(crate) touchdown: Option<crate::gait::touchdown::Touchdown>,
     /// Called on the servo thread when a fall is detected (wakes the node's thread, which
     /// reports it at once).
     pub(crate) on_fall: Box<dyn Fn() + Send>,
@@ -425,6 +437,8 @@ struct Loop {
     walk_began: Option<f64>,
     /// The injected jump: which joint, by how much (rad).
     jump: (usize, f64),
+    /// A point's positions before its soles are lowered (kept when the leg cannot reach).
+    unlowered: Vec<f64>,
 }
 
 /// Commands taken in one tick at most (the rest wait for the next).
@@ -478,6 +492,7 @@ impl Loop {
             });
         Loop {
             jump,
+            unlowered: vec![0.0; dof],
             guard: Guard::new(&s.limits, &first.positions, 0.0),
             now_sample: first.clone(),
             ahead_sample: first,
@@ -771,9 +786,21 @@ impl Loop {
             self.guard.fill_return(&mut traj.points, t0, self.period_s);
         } else if mode == GuardMode::Pass {
             let mut trouble = (!sampled).then(|| format!("no setpoint at {t:.3} s"));
+            self.s.feet.observe(t);
+            if let Some(td) = self.s.touchdown.as_mut() {
+                // Standing (no landing foot), the soles' offsets are taken back at their rate:
+                // a drop at once would jump the stream.
+                let force = td.settings().contact_force_n;
+                let input = TouchdownInput {
+                    landing: self.now_sample.landing.filter(|_| sampled),
+                    contact: Side::BOTH.map(|s| self.s.feet.load(s, t).map(|f| f >= force)),
+                    max_clock_rate: clock_room(&self.now_sample.velocities, &self.s.limits),
+                };
+                let rate = td.step(&input, self.period_s);
+                walker.retime((rate - 1.0) * self.period_s);
+            }
             if let Some(st) = self.s.stabiliser.as_mut() {
                 let standing = walker.state() == WalkState::Standing;
-                self.s.feet.observe(t);
                 let cop = (self.now_sample.phase.stance())
                     .and_then(|side| self.s.feet.cop(side, t))
                     .zip(self.now_sample.stance_zmp)
@@ -797,6 +824,21 @@ impl Loop {
                         "no setpoint at {tk:.3} s (the walk's kinematics failed)"
                     ));
                     break;
+                }
+                if let Some((td, ctx)) = self.s.touchdown.as_ref().zip(walker.context()) {
+                    for side in Side::BOTH {
+                        let dz = td.extension()[side as usize];
+                        if dz == 0.0 {
+                            continue;
+                        }
+                        let q = &mut self.ahead_sample.positions;
+                        self.unlowered.clone_from(q);
+                        if lower_sole(ctx, side, dz, q).is_err() {
+                            q.clone_from(&self.unlowered);
+                            let n = &self.s.stats.touchdown_unreachable;
+                            n.fetch_add(1, Ordering::Relaxed);
+                        }
+                    }
                 }
                 if jump {
                     self.ahead_sample.positions[self.jump.0] += self.jump.1;
@@ -858,6 +900,21 @@ impl Loop {
             if let Some(st) = self.s.stabiliser.as_mut() {
                 st.reset();
             }
+            // Nor a retiming or a sole lowering.
+            if let Some(td) = self.s.touchdown.as_mut() {
+                td.reset();
+            }
+        }
+        if let Some(td) = self.s.touchdown.as_ref() {
+            let st = &self.s.stats;
+            let (early, late) = td.counts();
+            st.touchdowns_early.store(early, Ordering::Relaxed);
+            st.touchdowns_late.store(late, Ordering::Relaxed);
+            st.touchdown_shift_bits
+                .store(td.shifted_s().to_bits(), Ordering::Relaxed);
+            let e = td.extension();
+            st.touchdown_extension_bits
+                .store(e[0].abs().max(e[1].abs()).to_bits(), Ordering::Relaxed);
         }
         if let Some(st) = self.s.stabiliser.as_ref() {
             // Non-negative floats order as their bits do.
@@ -899,6 +956,26 @@ const HELD: &str = "refused: the stream holds after a fault (see /diagnostics) a
 
 /// Copy a setpoint into a trajectory point, holding every value inside the URDF limits (a
 /// non-finite value keeps the previous tick's). Returns how many values had to be held.
+/// Share of the joints' velocity limits the touchdown timing may use when it runs the walk's
+/// clock faster.
+const CLOCK_ROOM_SHARE: f64 = 0.9;
+
+/// The fastest the walk's clock may run with the joints at `velocities` (the planned rates) for
+/// them to stay within [`CLOCK_ROOM_SHARE`] of their limits (at least 1: the plan itself is
+/// within them).
+fn clock_room(velocities: &[f64], limits: &[JointLimits]) -> f64 {
+    let used = velocities
+        .iter()
+        .zip(limits)
+        .map(|(v, l)| v.abs() / l.velocity)
+        .fold(0.0, f64::max);
+    if used > 0.0 {
+        (CLOCK_ROOM_SHARE / used).max(1.0)
+    } else {
+        f64::INFINITY
+    }
+}
+
 pub(crate) fn fill_point(
     point: &mut JointTrajectoryPoint,
     sp: &Setpoint,
