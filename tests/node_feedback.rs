@@ -595,3 +595,84 @@ fn the_stabiliser_turns_the_ankles_and_hips_against_the_torso_pitch() {
         }
     });
 }
+
+/// The touchdown timing (`node.touchdown`) at its extremes, with feet that lie: both feet
+/// always loaded (every landing foot is down before its footfall: an early footfall each step,
+/// the clock run ahead, the sole held up) and both never loaded (every footfall late: the clock
+/// waits `max_delay_s` each step and the sole is lowered). Either way the walk goes on, the
+/// stream never moves a joint faster than its URDF velocity limit nor out of its position
+/// limits, the guard never trips, and once the robot stands the soles' offsets are gone.
+#[test]
+#[ignore = "needs the peers: bash tests/run_all.sh"]
+fn the_touchdown_timing_never_trips_the_guard_whatever_the_feet_say() {
+    let _one = serial();
+    with_timeout(Duration::from_secs(300), || {
+        let robot = re_gait::model::Robot::from_urdf_str(
+            &fs::read_to_string(common::checked_in_urdf("robo_erectus.urdf")).expect("urdf"),
+        )
+        .expect("the checked-in URDF");
+        let limits: Vec<_> = robot.joints().iter().map(|j| j.limits).collect();
+        for (force, early) in [(100.0, true), (0.0, false)] {
+            let dir = TempDir::new(if early {
+                "feet_loaded"
+            } else {
+                "feet_unloaded"
+            });
+            let (node, domain) = imu_node(&dir, "      touchdown:\n        enabled: true\n");
+            let script = json!([
+                {"imu": {"tilt_rad": 0.0}},
+                {"feet": {"left_n": force, "right_n": force}},
+                {"record": 0.5},
+                {"optimize_gait": {"iterations": 20, "seed": 3, "apply": true}, "timeout": 90},
+                {"walk": true},
+                {"record": 4.0},
+                {"walk": false},
+                {"record": 3.0},
+            ]);
+            let r = imu_session(domain, &script, &node, &dir);
+            let value = |d: &Value, k: &str| d["values"][k].as_str().unwrap_or("").to_string();
+            let walking = diags_during(&r, 5, 5);
+            let last = walking.last().expect("a status while walking");
+            assert_eq!(value(last, "touchdown"), "on", "{last}");
+            assert_eq!(value(last, "state"), "walking", "{last}");
+            let (key, other) = if early {
+                ("touchdowns_early", "touchdowns_late")
+            } else {
+                ("touchdowns_late", "touchdowns_early")
+            };
+            let n: u64 = value(last, key).parse().expect(key);
+            assert!(n >= 3, "{n} {key} in 4 s of walking: {last}");
+            assert_eq!(value(last, other), "0", "{last}");
+            let lead: f64 = value(last, "touchdown_shift_s").parse().expect("lead");
+            assert!(
+                if early { lead > 0.0 } else { lead < 0.0 },
+                "clock lead {lead} s: {last}"
+            );
+            let end = diags_during(&r, 7, 7);
+            let end = end.last().expect("a status after the stop");
+            assert_eq!(value(end, "state"), "standing", "{end}");
+            assert_eq!(value(end, "guard_trips"), "0", "{end}");
+            assert_eq!(value(end, "touchdown_unreachable"), "0", "{end}");
+            assert_eq!(value(end, "touchdown_extension_m"), "0.0000", "{end}");
+            let share = r["max_rate_share"].as_f64().expect("max_rate_share");
+            assert!(share <= 1.0 + 1e-9, "a joint moved at {share} of its limit");
+            for i in 0..=7 {
+                for q in poses(&r, i) {
+                    for (j, (x, l)) in q.iter().zip(&limits).enumerate() {
+                        assert!(
+                            (l.lower - 1e-9..=l.upper + 1e-9).contains(x),
+                            "joint {j} at {x} outside [{}, {}]",
+                            l.lower,
+                            l.upper
+                        );
+                    }
+                }
+            }
+            println!(
+                "feet at {force} N: {n} {key}, clock lead {lead} s, fastest joint at {share:.3} \
+                 of its limit"
+            );
+            assert!(!node.stderr().contains("panicked"), "{}", node.stderr());
+        }
+    });
+}

@@ -14,6 +14,10 @@ SCRIPT is a JSON list of steps, run in order:
                                        the step's entry says when the first reading past b went
     {"imu": {"nan": true}}             the readings' orientation and rate are NaN
     {"imu": {"stop": true}}            publish nothing (a later "imu" step resumes)
+    {"feet": {"left_n": f, "right_n": g}}  from now on publish each foot's contact wrench
+                                       (geometry_msgs/WrenchStamped on rt/left_foot/wrench and
+                                       rt/right_foot/wrench, with the IMU) with that normal force
+                                       at the sole's origin, whatever the walk does
     {"walk": true|false}               call /walk
     {"reset": true}                    call /reset (std_srvs/Trigger)
     {"optimize_gait": {field: value}}  call /optimize_gait
@@ -36,7 +40,8 @@ from cyclonedds.topic import Topic
 from cyclonedds.util import duration
 
 from ddslib import (SERVICES, DiagnosticArray, Header, Imu, JointTrajectory, Quaternion,
-                    SetBoolRequest, Time, TriggerRequest, Vector3, argument_parser,
+                    SetBoolRequest, Time, TriggerRequest, Vector3, Wrench, WrenchStamped,
+                    argument_parser,
                     gait_request, new_client_id, reader, reliable, response_body,
                     service_endpoints, wait_set)
 from peerlib import stamp_ns, urdf_joints
@@ -56,6 +61,9 @@ def main():
 
     dp = DomainParticipant(args.domain)
     imu_w = DataWriter(dp, Topic(dp, "rt/imu", Imu), qos=reliable(10))
+    foot_w = [DataWriter(dp, Topic(dp, f"rt/{side}_foot/wrench", WrenchStamped), qos=reliable(10))
+              for side in ("left", "right")]
+    feet = None      # (left N, right N) while the feet are published
     traj_r = reader(dp, "rt/joint_trajectory", JointTrajectory, reliable(4000))
     diag_r = reader(dp, "rt/diagnostics", DiagnosticArray, reliable(100))
     srv = {s: service_endpoints(dp, s, reliable(10)) for s in SERVICES}
@@ -91,6 +99,11 @@ def main():
             q, w = Quaternion(math.nan, math.nan, math.nan, math.nan), Vector3(math.nan, 0.0, 0.0)
         imu_w.write(Imu(Header(Time(now // 1_000_000_000, now % 1_000_000_000), "imu"), q,
                         [0.0] * 9, w, [0.0] * 9, Vector3(0.0, 0.0, 9.81), [0.0] * 9))
+        if feet is not None:
+            for writer, fz, frame in zip(foot_w, feet, ("left_sole", "right_sole")):
+                writer.write(WrenchStamped(
+                    Header(Time(now // 1_000_000_000, now % 1_000_000_000), frame),
+                    Wrench(Vector3(0.0, 0.0, fz), Vector3(0.0, 0.0, 0.0))))
         if mark is not None and not nan and tilt > mark[0]:
             mark[1]["crossed"] = time.monotonic() - t0
             mark = None
@@ -156,6 +169,10 @@ def main():
                 mark = (float(i["mark_above"]), entry)
             next_imu = 0.0  # publish the new reading now
             entry["start"] = time.monotonic() - t0
+            pump()
+        elif "feet" in s:
+            feet = (float(s["feet"]["left_n"]), float(s["feet"]["right_n"]))
+            next_imu = 0.0
             pump()
         elif any(k in s for k in ("walk", "reset", "optimize_gait")):
             name = next(k for k in ("walk", "reset", "optimize_gait") if k in s)
