@@ -398,8 +398,39 @@ pub fn stream_qos(reliable: bool) -> QosProfile {
         })
 }
 
-/// Say how the streams are offered, and warn when a stopped reliable reader could stall them.
-fn log_reliability(log: &Log, choice: StreamReliability, rate: f64) {
+/// Serialized size of one `/joint_trajectory` message for joints named `names` with `points`
+/// points, as the servo loop fills it, bytes (its CDR encoding and encapsulation header).
+pub(crate) fn trajectory_bytes(names: &[String], points: usize) -> usize {
+    let point = crate::msgs::JointTrajectoryPoint {
+        positions: vec![0.0; names.len()],
+        velocities: vec![0.0; names.len()],
+        accelerations: vec![0.0; names.len()],
+        ..Default::default()
+    };
+    let msg = JointTrajectory {
+        joint_names: names.to_vec(),
+        points: vec![point; points],
+        ..Default::default()
+    };
+    let mut buf = Vec::new();
+    match ros2_client::dds::rustdds::cdr_encoding::to_writer::<_, byteorder::LittleEndian, _>(
+        &mut buf, &msg,
+    ) {
+        Ok(()) => buf.len() + 4,
+        Err(_) => 0,
+    }
+}
+
+/// A reliable writer retaining this much or more is warned about, bytes.
+const RETAINED_WARN_BYTES: f64 = 64.0 * 1024.0 * 1024.0;
+
+/// Say how the streams are offered, and warn when a stopped reliable reader could stall them,
+/// or when what a reliable writer may hold for its readers is large. RustDDS 0.15.1 keeps every
+/// sample of a reliable transient-local writer that no matched reliable reader has acknowledged,
+/// up to its window, also while no reader is matched at all; it cleans acknowledged ones every
+/// few seconds. So a node nobody reliable listens to holds a window of messages (measured at 100
+/// Hz: RSS from 21 to 60 MB over the first 82 s with 4 look-ahead points, then flat).
+fn log_reliability(log: &Log, choice: StreamReliability, rate: f64, message_bytes: usize) {
     let window_s = StreamReliability::RELIABLE_WINDOW / rate;
     let reliable = choice.reliable_at(rate);
     let how = if reliable { "reliable" } else { "best-effort" };
@@ -423,6 +454,16 @@ fn log_reliability(log: &Log, choice: StreamReliability, rate: f64) {
         ));
     } else {
         log.info(&msg);
+    }
+    let held = StreamReliability::RELIABLE_WINDOW * message_bytes as f64;
+    if reliable && held >= RETAINED_WARN_BYTES {
+        log.warn(&format!(
+            "/joint_trajectory messages are {message_bytes} bytes: while no reliable reader \
+             acknowledges them the writer keeps up to {} of them, {:.0} MB or more (fewer \
+             node.lookahead_points, or node.stream_reliability best_effort, hold less)",
+            StreamReliability::RELIABLE_WINDOW,
+            held / 1e6
+        ));
     }
 }
 
@@ -729,7 +770,12 @@ pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
             1e3 / rate
         ));
     }
-    log_reliability(&log, setup.params.stream_reliability, rate);
+    log_reliability(
+        &log,
+        setup.params.stream_reliability,
+        rate,
+        trajectory_bytes(&robot.joint_names(), setup.params.lookahead_points as usize),
+    );
     if let Some(r) = &recorder {
         log.info(&format!(
             "recording /joint_trajectory, /zmp and /diagnostics to {} ({} chunks of {} KiB)",
@@ -1184,5 +1230,21 @@ mod tests {
         assert!(fit_one_datagram(&mut big).is_some());
         assert_eq!(big.message, "");
         assert_eq!(big.joint_names.len(), 60);
+    }
+
+    /// The Robo-Erectus' 23 joints: 4 look-ahead points make a message of under 3 KB, whose
+    /// reliable window (8192 of them) is not warned about; 100 points make one of over 55 KB,
+    /// a window of over 450 MB, which is.
+    #[test]
+    fn a_large_reliable_window_is_told_by_the_message_size() {
+        let robot =
+            crate::model::Robot::from_urdf_str(include_str!("../../urdf/robo_erectus.urdf"))
+                .expect("the checked-in URDF");
+        let names = robot.joint_names();
+        let (small, large) = (trajectory_bytes(&names, 4), trajectory_bytes(&names, 100));
+        assert!(small > 4 * 3 * 8 * 23 && small < 3000, "{small}");
+        assert!(large > 100 * 3 * 8 * 23 && large < 60_000, "{large}");
+        let held = |b: usize| StreamReliability::RELIABLE_WINDOW * b as f64;
+        assert!(held(small) < RETAINED_WARN_BYTES && held(large) > 450e6);
     }
 }
