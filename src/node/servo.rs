@@ -954,8 +954,6 @@ impl Loop {
 const HELD: &str = "refused: the stream holds after a fault (see /diagnostics) and returns to \
                     the stand by itself; ask again when it stands";
 
-/// Copy a setpoint into a trajectory point, holding every value inside the URDF limits (a
-/// non-finite value keeps the previous tick's). Returns how many values had to be held.
 /// Share of the joints' velocity limits the touchdown timing may use when it runs the walk's
 /// clock faster.
 const CLOCK_ROOM_SHARE: f64 = 0.9;
@@ -976,6 +974,8 @@ fn clock_room(velocities: &[f64], limits: &[JointLimits]) -> f64 {
     }
 }
 
+/// Copy a setpoint into a trajectory point, holding every value inside the URDF limits (a
+/// non-finite value keeps the previous tick's). Returns how many values had to be held.
 pub(crate) fn fill_point(
     point: &mut JointTrajectoryPoint,
     sp: &Setpoint,
