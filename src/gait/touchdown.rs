@@ -21,7 +21,7 @@
 //! `extend_rate_m_s` while it is in the air again, or while the robot stands.
 //!
 //! Every streamed pose is still a pose of the checked walk (played at another pace), plus the
-//! sole lowering; the node sends both through the same limit clamp and rate guard as every
+//! soles' offsets; the node sends both through the same limit clamp and rate guard as every
 //! setpoint. Without readings of the feet (no topic, or none recent) the clock runs at 1.
 
 use super::context::GaitContext;
@@ -52,7 +52,7 @@ pub struct TouchdownSettings {
     pub max_delay_s: f64,
     /// Speed the late foot's sole is lowered at while the clock waits, and taken back at, m/s.
     pub extend_rate_m_s: f64,
-    /// Largest lowering of a sole, m.
+    /// Largest offset of a sole, lowered or raised, m.
     pub max_extension_m: f64,
     /// While an early footfall is paid back the clock runs at most `1 + max_speedup` times.
     pub max_speedup: f64,
@@ -106,7 +106,7 @@ pub struct Touchdown {
     state: State,
     /// Walk time still owed to the clock for early footfalls, s.
     owed_s: f64,
-    /// Each sole's lowering, m (left, right).
+    /// Each sole's offset, m (left, right; positive lowered, negative raised).
     extension: [f64; 2],
     /// Early and late footfalls seen.
     early: u64,
@@ -129,7 +129,7 @@ impl Touchdown {
         }
     }
 
-    /// Forget what is pending and drop the lowerings at once: for a stream that no longer
+    /// Forget what is pending and drop the soles' offsets at once: for a stream that no longer
     /// follows the walker (held, returning, or down), which streams none of it.
     pub fn reset(&mut self) {
         self.state = State::Idle;
@@ -137,7 +137,7 @@ impl Touchdown {
         self.extension = [0.0; 2];
     }
 
-    /// How much each sole (left, right) is to be lowered now, m.
+    /// How much each sole (left, right) is to be lowered now, m (negative: raised).
     pub fn extension(&self) -> [f64; 2] {
         self.extension
     }
