@@ -211,8 +211,7 @@ impl Touchdown {
             State::Landed { floor_m, .. } => {
                 self.extension[i] = (l.height_m - floor_m).clamp(-lim, lim);
             }
-            State::Down { .. } | State::Idle => {}
-            State::Waiting { .. } => {}
+            State::Down { .. } | State::Idle | State::Waiting { .. } => {}
         }
         if let State::Waiting { side, waited_s } = &mut self.state {
             if contact == Some(false) && *waited_s < s.max_delay_s - 1e-9 {

@@ -107,16 +107,21 @@ impl FeetWatch {
     /// The normal force on the foot of `side` at loop time `t`, N (0 when its last reading
     /// found it unloaded), when its last reading is recent; `None` without one.
     pub(crate) fn load(&self, side: Side, t: f64) -> Option<f64> {
-        let (_, at, r) = self.seen[side as usize];
-        (t - at? <= self.timeout_s).then(|| r.map_or(0.0, |r| r.fz))
+        self.recent(side, t).map(|r| r.map_or(0.0, |r| r.fz))
     }
 
     /// The centre of pressure of the foot of `side` at loop time `t`, when its last reading
     /// is recent and the foot carries at least the minimum force.
     pub(crate) fn cop(&self, side: Side, t: f64) -> Option<[f64; 2]> {
+        let r = self.recent(side, t)??;
+        (r.fz >= self.min_force_n).then_some(r.cop)
+    }
+
+    /// The last reading of the foot of `side` (`None` inside: unloaded), when it was taken
+    /// within the timeout of loop time `t`.
+    fn recent(&self, side: Side, t: f64) -> Option<Option<FootReading>> {
         let (_, at, r) = self.seen[side as usize];
-        let r = r?;
-        (t - at? <= self.timeout_s && r.fz >= self.min_force_n).then_some(r.cop)
+        (t - at? <= self.timeout_s).then_some(r)
     }
 }
 
