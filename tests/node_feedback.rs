@@ -626,8 +626,10 @@ fn the_touchdown_timing_never_trips_the_guard_whatever_the_feet_say() {
                 {"optimize_gait": {"iterations": 20, "seed": 3, "apply": true}, "timeout": 90},
                 {"walk": true},
                 {"record": 4.0},
+                // The stop (the next double support, a closing step, the shift onto both feet)
+                // took 2.4 to 3.1 s here, the late footfalls' waits included.
                 {"walk": false},
-                {"record": 3.0},
+                {"record": 5.0},
             ]);
             let r = imu_session(domain, &script, &node, &dir);
             let value = |d: &Value, k: &str| d["values"][k].as_str().unwrap_or("").to_string();
