@@ -624,8 +624,9 @@ fn the_touchdown_timing_never_trips_the_guard_whatever_the_feet_say() {
                 {"feet": {"left_n": force, "right_n": force}},
                 {"record": 0.5},
                 {"optimize_gait": {"iterations": 20, "seed": 3, "apply": true}, "timeout": 90},
+                // Diagnostics come once a second: the last one while walking is up to 1 s old.
                 {"walk": true},
-                {"record": 4.0},
+                {"record": 5.0},
                 // The stop (the next double support, a closing step, the shift onto both feet)
                 // took 2.4 to 3.1 s here, the late footfalls' waits included.
                 {"walk": false},
@@ -643,7 +644,7 @@ fn the_touchdown_timing_never_trips_the_guard_whatever_the_feet_say() {
                 ("touchdowns_late", "touchdowns_early")
             };
             let n: u64 = value(last, key).parse().expect(key);
-            assert!(n >= 3, "{n} {key} in 4 s of walking: {last}");
+            assert!(n >= 3, "{n} {key} in 5 s of walking: {last}");
             assert_eq!(value(last, other), "0", "{last}");
             let lead: f64 = value(last, "touchdown_shift_s").parse().expect("lead");
             assert!(
