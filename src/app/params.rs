@@ -498,11 +498,12 @@ pub enum ServiceMappingParam {
 /// The reliability the node offers on `/joint_trajectory` and `/zmp`.
 ///
 /// A reliable writer (ros2-client 0.12 over RustDDS 0.15) holds every sample a matched reliable
-/// reader has not acknowledged, up to a window of [`Self::RELIABLE_WINDOW`] samples, and then
+/// reader has not acknowledged, up to its window ([`Self::window`]: a lease's worth of samples,
+/// at most [`Self::RELIABLE_WINDOW`]), and then
 /// refuses every publish, for every reader, until that reader acknowledges or is dropped. A reader
 /// that stops acknowledging without leaving (its process stopped, its machine off the network) is
 /// dropped only when its participant's lease runs out (10 s for Cyclone DDS, 20 s for Fast DDS by
-/// default). So a reliable stream at rate R can be stalled once `RELIABLE_WINDOW / R` is shorter
+/// default). So a reliable stream at rate R can be stalled once `window(R) / R` is shorter
 /// than such a lease; a best-effort one never.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -521,11 +522,26 @@ pub enum StreamReliability {
 }
 
 impl StreamReliability {
-    /// The reliable writer's window, samples (RustDDS's default resource limit, which
-    /// ros2-client's QoS profile cannot change).
+    /// The largest window a reliable writer of the node has, samples (RustDDS's default resource
+    /// limit; the node sets a smaller one where a lease's worth is less, see [`Self::window`]).
     pub const RELIABLE_WINDOW: f64 = 8192.0;
+    /// The smallest window, samples: room for the events a slow writer (`/diagnostics` at its
+    /// period) publishes between periods.
+    pub const MIN_WINDOW: f64 = 64.0;
     /// The longest participant lease a reliable stream must outlast, s.
     pub const LEASE_S: f64 = 30.0;
+
+    /// The window (the writer's `max_samples` resource limit) of a writer publishing at
+    /// `rate_hz`: a lease's worth of samples, `LEASE_S x rate_hz`, within [`Self::MIN_WINDOW`,
+    /// `Self::RELIABLE_WINDOW`]. RustDDS holds that many samples at most: those a reliable reader
+    /// has not acknowledged, and, while no reliable reader acknowledges (none matched, or only
+    /// best-effort ones), the newest that many; a lease's worth is all a reader that stops
+    /// acknowledging could be sent before it is dropped. At 100 Hz 3,000 samples, not 8,192.
+    pub fn window(rate_hz: f64) -> usize {
+        (Self::LEASE_S * rate_hz)
+            .ceil()
+            .clamp(Self::MIN_WINDOW, Self::RELIABLE_WINDOW) as usize
+    }
 
     /// Whether the streams are offered reliable at `rate_hz`.
     pub fn reliable_at(self, rate_hz: f64) -> bool {
@@ -1732,10 +1748,16 @@ mod tests {
         assert!(domain_id(Some("x")).is_err());
     }
 
-    /// `auto` is reliable exactly while RustDDS's 8192-sample window outlasts a 30 s lease:
-    /// 8192 / 30 = 273.07 Hz.
+    /// `auto` is reliable exactly while the largest window, 8192 samples, outlasts a 30 s lease:
+    /// 8192 / 30 = 273.07 Hz; the window is a lease's worth up to there, 8192 above, 64 at least.
     #[test]
     fn auto_reliability_follows_the_window() {
+        assert_eq!(StreamReliability::window(100.0), 3000);
+        assert_eq!(StreamReliability::window(273.0), 8190);
+        assert_eq!(StreamReliability::window(274.0), 8192);
+        assert_eq!(StreamReliability::window(1000.0), 8192);
+        assert_eq!(StreamReliability::window(1.0), 64);
+        assert_eq!(StreamReliability::window(10.0), 300);
         let auto = StreamReliability::Auto;
         assert!(auto.reliable_at(100.0) && auto.reliable_at(273.0));
         assert!(!auto.reliable_at(274.0) && !auto.reliable_at(1000.0));

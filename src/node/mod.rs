@@ -43,8 +43,10 @@ use crate::msgs::{
     OptimizeGaitResponse, RosMessage, RosService, SetBool, SetBoolRequest, SetBoolResponse, Time,
     Trigger, TriggerRequest, TriggerResponse, WrenchStamped, ZmpState,
 };
+use ros2_client::dds::rustdds::TopicKind;
 use ros2_client::dds::rustdds::mio1::{Events, Interest, Poll, Token, Waker};
 use ros2_client::qos::{Durability, History, WhenFull};
+use ros2_client::ros2::{QosPolicies, QosPolicyBuilder, policy};
 use ros2_client::{
     Context, ContextOptions, MessageTypeName, Name, Node, NodeLoggingHandle, NodeName, NodeOptions,
     Publisher, QosProfile, RosoutRaw, Server, ServiceMapping, ServiceTypeName,
@@ -429,16 +431,18 @@ const RETAINED_WARN_BYTES: f64 = 64.0 * 1024.0 * 1024.0;
 /// sample of a reliable transient-local writer that no matched reliable reader has acknowledged,
 /// up to its window, also while no reader is matched at all; it cleans acknowledged ones every
 /// few seconds. So a node nobody reliable listens to holds a window of messages (measured at 100
-/// Hz: RSS from 21 to 60 MB over the first 82 s with 4 look-ahead points, then flat).
+/// Hz with 4 look-ahead points: RSS from 21 MB to 60 MB, flat from 82 s, with RustDDS's default
+/// window of 8192; 35 MB, flat from 40 s, with the lease's worth, 3000, that
+/// [`stream_policies`] sets).
 fn log_reliability(log: &Log, choice: StreamReliability, rate: f64, message_bytes: usize) {
-    let window_s = StreamReliability::RELIABLE_WINDOW / rate;
+    let window = StreamReliability::window(rate);
+    let window_s = window as f64 / rate;
     let reliable = choice.reliable_at(rate);
     let how = if reliable { "reliable" } else { "best-effort" };
     let msg = format!(
         "/joint_trajectory and /zmp are {how} (node.stream_reliability {}): a reliable \
-         writer's window of {} samples lasts {window_s:.1} s at {rate} Hz",
+         writer's window of {window} samples lasts {window_s:.1} s at {rate} Hz",
         choice.name(),
-        StreamReliability::RELIABLE_WINDOW
     );
     if reliable && window_s < StreamReliability::LEASE_S {
         log.warn(&format!(
@@ -455,13 +459,12 @@ fn log_reliability(log: &Log, choice: StreamReliability, rate: f64, message_byte
     } else {
         log.info(&msg);
     }
-    let held = StreamReliability::RELIABLE_WINDOW * message_bytes as f64;
+    let held = window as f64 * message_bytes as f64;
     if reliable && held >= RETAINED_WARN_BYTES {
         log.warn(&format!(
             "/joint_trajectory messages are {message_bytes} bytes: while no reliable reader \
-             acknowledges them the writer keeps up to {} of them, {:.0} MB or more (fewer \
-             node.lookahead_points, or node.stream_reliability best_effort, hold less)",
-            StreamReliability::RELIABLE_WINDOW,
+             acknowledges them the writer keeps up to {window} of them, {:.0} MB or more \
+             (fewer node.lookahead_points, or node.stream_reliability best_effort, hold less)",
             held / 1e6
         ));
     }
@@ -530,20 +533,47 @@ pub fn root_name(base: &str) -> Result<Name, NodeError> {
     Name::new("/", base).map_err(dds("a name"))
 }
 
-/// A publisher of `M` (or of a wrapper `T` that serialises as `M`) on `/topic`.
+/// The DDS QoS of a stream's topic and writer: [`stream_qos`] with a resource limit of `window`
+/// samples, which ros2-client's [`QosProfile`] cannot express. RustDDS bounds both a reliable
+/// writer's send window and what its cache keeps by it (see [`StreamReliability::window`]).
+pub(crate) fn stream_policies(reliable: bool, window: usize) -> QosPolicies {
+    let window = i32::try_from(window).unwrap_or(i32::MAX);
+    QosPolicies::from(&stream_qos(reliable)).modify_by(
+        &QosPolicyBuilder::new()
+            .resource_limits(policy::ResourceLimits {
+                max_samples: window,
+                max_instances: 1,
+                max_samples_per_instance: window,
+            })
+            .build(),
+    )
+}
+
+/// A publisher of `M` (or of a wrapper `T` that serialises as `M`) on `/topic`, publishing at
+/// about `rate_hz` (which sizes its window, [`StreamReliability::window`]). Its topic is made
+/// on the DDS participant itself, so that it carries the resource limit; the writer takes the
+/// topic's QoS and is registered with the node as ros2-client's own are.
 fn publisher<M: RosMessage, T: serde::Serialize>(
+    ctx: &Context,
     node: &mut Node,
     names: &RosNames,
     topic: &str,
     reliable: bool,
+    rate_hz: f64,
 ) -> Result<Publisher<T>, NodeError> {
-    let qos = stream_qos(reliable);
     let ty = M::DEFINITION;
-    let t = node
+    let name = names.name(topic)?;
+    let node_name = NodeName::new(&names.namespace, &names.node).map_err(|e| NodeError::Dds {
+        what: "the node name",
+        message: format!("{e:?}"),
+    })?;
+    let t = ctx
+        .domain_participant()
         .create_topic(
-            &names.name(topic)?,
-            MessageTypeName::new(ty.package, ty.name),
-            &qos,
+            name.to_dds_name("rt", &node_name, ""),
+            MessageTypeName::new(ty.package, ty.name).dds_msg_type(),
+            &stream_policies(reliable, StreamReliability::window(rate_hz)),
+            TopicKind::NoKey,
         )
         .map_err(dds("a topic"))?;
     node.create_publisher::<T>(&t, None)
@@ -602,15 +632,24 @@ pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
     let rate = setup.params.servo_rate_hz;
     let reliable = setup.params.stream_reliability.reliable_at(rate);
     let traj = publisher::<JointTrajectory, Shared<JointTrajectory>>(
+        &ctx,
         &mut node,
         names,
         "joint_trajectory",
         reliable,
+        rate,
     )?;
-    let zmp = publisher::<ZmpState, Shared<ZmpState>>(&mut node, names, "zmp", reliable)?;
-    // Once a period: a reliable window of 8192 lasts hours.
-    let diag =
-        publisher::<DiagnosticArray, DiagnosticArray>(&mut node, names, "diagnostics", true)?;
+    let zmp =
+        publisher::<ZmpState, Shared<ZmpState>>(&ctx, &mut node, names, "zmp", reliable, rate)?;
+    // Once a period, and at once on a fall.
+    let diag = publisher::<DiagnosticArray, DiagnosticArray>(
+        &ctx,
+        &mut node,
+        names,
+        "diagnostics",
+        true,
+        1.0 / setup.params.diagnostics_period_s,
+    )?;
     // Before the spinner, whose own `/clock` reader then shares this topic's type.
     let clock_sub = match setup.use_sim_time {
         true => Some(clock_subscription(&mut node, names)?),
@@ -1232,9 +1271,31 @@ mod tests {
         assert_eq!(big.joint_names.len(), 60);
     }
 
+    /// A stream's DDS QoS is the profile's (reliability, transient-local, keep-last) with the
+    /// window as its resource limit, which is what RustDDS sizes the writer's cache by.
+    #[test]
+    fn a_stream_carries_its_window_as_a_resource_limit() {
+        for reliable in [true, false] {
+            let p = stream_policies(reliable, 3000);
+            let limits = p.resource_limits().expect("resource limits");
+            assert_eq!(
+                (limits.max_samples, limits.max_samples_per_instance),
+                (3000, 3000)
+            );
+            assert_eq!(p.is_reliable(), reliable);
+            assert_eq!(p.durability(), Some(policy::Durability::TransientLocal));
+            assert_eq!(
+                p.history(),
+                Some(policy::History::KeepLast {
+                    depth: STREAM_DEPTH as i32
+                })
+            );
+        }
+    }
+
     /// The Robo-Erectus' 23 joints: 4 look-ahead points make a message of under 3 KB, whose
-    /// reliable window (8192 of them) is not warned about; 100 points make one of over 55 KB,
-    /// a window of over 450 MB, which is.
+    /// reliable window at 100 Hz (3000 of them) is not warned about, nor the largest (8192);
+    /// 100 points make one of over 55 KB, a window of over 165 MB at 100 Hz, which is.
     #[test]
     fn a_large_reliable_window_is_told_by_the_message_size() {
         let robot =
@@ -1244,7 +1305,8 @@ mod tests {
         let (small, large) = (trajectory_bytes(&names, 4), trajectory_bytes(&names, 100));
         assert!(small > 4 * 3 * 8 * 23 && small < 3000, "{small}");
         assert!(large > 100 * 3 * 8 * 23 && large < 60_000, "{large}");
-        let held = |b: usize| StreamReliability::RELIABLE_WINDOW * b as f64;
-        assert!(held(small) < RETAINED_WARN_BYTES && held(large) > 450e6);
+        let held = |b: usize| StreamReliability::window(100.0) as f64 * b as f64;
+        assert!(held(small) < RETAINED_WARN_BYTES && held(large) > 165e6);
+        assert!(StreamReliability::RELIABLE_WINDOW * (small as f64) < RETAINED_WARN_BYTES);
     }
 }
