@@ -16,6 +16,8 @@ pub use pbilc::{Pbilc, PbilcSettings};
 
 use rand::SeedableRng;
 use rand::rngs::StdRng;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Mutex, PoisonError};
 
 /// What an optimiser needs of an evaluation: lower cost is better; feasible means every
 /// constraint is met.
@@ -175,8 +177,9 @@ pub struct RunResult<E = Score> {
     pub evaluations: u32,
 }
 
-/// `f(item, scratch)` for each of `items` on up to `threads` threads (each with its own
-/// scratch, each taking a contiguous share), the results in order.
+/// `f(item, scratch)` for each of `items` on up to `threads` threads (this one and `threads - 1`
+/// spawned, each with its own scratch, each taking the next item not yet taken, so that a thread
+/// whose items were quick takes more), the results in order.
 fn map_parallel<P: Problem, T: Send, R: Send>(
     problem: &P,
     items: Vec<T>,
@@ -188,32 +191,38 @@ fn map_parallel<P: Problem, T: Send, R: Send>(
         let mut s = problem.scratch();
         return items.into_iter().map(|x| f(x, &mut s)).collect();
     }
-    let chunk = items.len().div_ceil(threads);
-    let mut parts: Vec<Vec<T>> = Vec::with_capacity(threads);
-    let mut items = items.into_iter().peekable();
-    while items.peek().is_some() {
-        parts.push(items.by_ref().take(chunk).collect());
-    }
-    let mut out: Vec<R> = Vec::new();
-    let f = &f;
+    let slots: Vec<Mutex<Option<T>>> = items.into_iter().map(|x| Mutex::new(Some(x))).collect();
+    let results: Vec<Mutex<Option<R>>> = slots.iter().map(|_| Mutex::new(None)).collect();
+    let next = AtomicUsize::new(0);
+    let work = || {
+        let mut s = problem.scratch();
+        loop {
+            let i = next.fetch_add(1, Ordering::Relaxed);
+            let Some(slot) = slots.get(i) else { break };
+            let item = slot.lock().unwrap_or_else(PoisonError::into_inner).take();
+            if let Some(x) = item {
+                let r = f(x, &mut s);
+                *results[i].lock().unwrap_or_else(PoisonError::into_inner) = Some(r);
+            }
+        }
+    };
     std::thread::scope(|scope| {
-        let handles: Vec<_> = parts
-            .into_iter()
-            .map(|part| {
-                scope.spawn(move || {
-                    let mut s = problem.scratch();
-                    part.into_iter().map(|x| f(x, &mut s)).collect::<Vec<_>>()
-                })
-            })
-            .collect();
+        let handles: Vec<_> = (1..threads).map(|_| scope.spawn(work)).collect();
+        work();
         for h in handles {
-            match h.join() {
-                Ok(v) => out.extend(v),
-                Err(e) => std::panic::resume_unwind(e),
+            if let Err(e) = h.join() {
+                std::panic::resume_unwind(e);
             }
         }
     });
-    out
+    results
+        .into_iter()
+        .map(|r| {
+            r.into_inner()
+                .unwrap_or_else(PoisonError::into_inner)
+                .expect("every item is mapped once")
+        })
+        .collect()
 }
 
 /// Evaluate `xs` completely on up to `threads` threads, in order.
@@ -413,6 +422,22 @@ mod tests {
     /// scores) and the population's best are all confirmed, some others are not, and the result
     /// is the same on 1 and 2 threads. PBILc, which selects none, gets its best confirmed and
     /// nothing else; an optimiser without a selection rule gets every candidate confirmed.
+    #[test]
+    fn the_results_keep_the_items_order_whichever_thread_maps_them() {
+        // Every fifth item is slow, so the threads take the items unevenly.
+        let expected: Vec<usize> = (0..37).map(|i| i * i).collect();
+        for threads in 1..=4 {
+            let out = map_parallel(&Refusing, (0..37).collect(), threads, |i: usize, _| {
+                if i.is_multiple_of(5) {
+                    std::thread::sleep(std::time::Duration::from_millis(2));
+                }
+                i * i
+            });
+            assert_eq!(out, expected, "{threads} threads");
+        }
+        assert!(map_parallel(&Refusing, Vec::<usize>::new(), 2, |i, _| i).is_empty());
+    }
+
     #[test]
     fn the_selected_candidates_and_the_best_are_confirmed_and_only_they() {
         let mut opt = eda();
