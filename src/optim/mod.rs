@@ -418,10 +418,8 @@ mod tests {
         .expect("eda")
     }
 
-    /// The rule of `evaluate_selected`: after it, the candidates the EDA selects (from the final
-    /// scores) and the population's best are all confirmed, some others are not, and the result
-    /// is the same on 1 and 2 threads. PBILc, which selects none, gets its best confirmed and
-    /// nothing else; an optimiser without a selection rule gets every candidate confirmed.
+    /// `map_parallel` gives the results in the items' order on any number of threads, also when the
+    /// threads take the items unevenly.
     #[test]
     fn the_results_keep_the_items_order_whichever_thread_maps_them() {
         // Every fifth item is slow, so the threads take the items unevenly.
@@ -438,6 +436,10 @@ mod tests {
         assert!(map_parallel(&Refusing, Vec::<usize>::new(), 2, |i, _| i).is_empty());
     }
 
+    /// The rule of `evaluate_selected`: after it, the candidates the EDA selects (from the final
+    /// scores) and the population's best are all confirmed, some others are not, and the result
+    /// is the same on 1 and 2 threads. PBILc, which selects none, gets its best confirmed and
+    /// nothing else; an optimiser without a selection rule gets every candidate confirmed.
     #[test]
     fn the_selected_candidates_and_the_best_are_confirmed_and_only_they() {
         let mut opt = eda();
