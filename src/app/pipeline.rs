@@ -415,16 +415,30 @@ pub fn write_outputs(
     })?;
     let w = |name: &str, text: &str| write_file(&dir.join(name), text);
     w("gait.yaml", &file.to_yaml()?)?;
-    let dt = 0.001;
-    let count = (2.0 * plan.spec().cycle_s() / dt).round() as usize;
-    let (_, records) = record(plan, settings, 0.0, count, dt);
-    w(
-        "trajectory.csv",
-        &trajectory_csv(&file.joint_names, &records),
-    )?;
-    let (walk_eval, walk) = walk_records(plan, settings, WALK_STEPS)?;
-    w("walk.csv", &trajectory_csv(&file.joint_names, &walk))?;
-    w("animation.svg", &report::animation::walk_svg(plan, &walk))?;
+    // The walk and the cycle are recorded, and their files made, side by side: neither needs the
+    // other.
+    let (walk, cycle) = std::thread::scope(|scope| {
+        let walk = scope.spawn(|| {
+            walk_records(plan, settings, WALK_STEPS).map(|(eval, walk)| {
+                let csv = trajectory_csv(&file.joint_names, &walk);
+                (eval, csv, report::animation::walk_svg(plan, &walk))
+            })
+        });
+        let dt = 0.001;
+        let count = (2.0 * plan.spec().cycle_s() / dt).round() as usize;
+        let (_, records) = record(plan, settings, 0.0, count, dt);
+        let csv = trajectory_csv(&file.joint_names, &records);
+        let cycle = (csv, records);
+        match walk.join() {
+            Ok(walk) => (walk, cycle),
+            Err(panic) => std::panic::resume_unwind(panic),
+        }
+    });
+    let (walk_eval, walk_csv, animation) = walk?;
+    let (trajectory, records) = cycle;
+    w("trajectory.csv", &trajectory)?;
+    w("walk.csv", &walk_csv)?;
+    w("animation.svg", &animation)?;
     pictures(dir, file, plan, &records)?;
     Ok(walk_eval)
 }
