@@ -434,9 +434,10 @@ pub fn write_outputs(
             Err(panic) => std::panic::resume_unwind(panic),
         }
     });
-    let (walk_eval, walk_csv, animation) = walk?;
     let (trajectory, records) = cycle;
+    // As when they were made one after the other: the cycle's file even if the walk failed.
     w("trajectory.csv", &trajectory)?;
+    let (walk_eval, walk_csv, animation) = walk?;
     w("walk.csv", &walk_csv)?;
     w("animation.svg", &animation)?;
     pictures(dir, file, plan, &records)?;
