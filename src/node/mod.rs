@@ -556,21 +556,17 @@ pub(crate) fn stream_policies(reliable: bool, window: usize) -> QosPolicies {
 fn publisher<M: RosMessage, T: serde::Serialize>(
     ctx: &Context,
     node: &mut Node,
+    node_name: &NodeName,
     names: &RosNames,
     topic: &str,
     reliable: bool,
     rate_hz: f64,
 ) -> Result<Publisher<T>, NodeError> {
     let ty = M::DEFINITION;
-    let name = names.name(topic)?;
-    let node_name = NodeName::new(&names.namespace, &names.node).map_err(|e| NodeError::Dds {
-        what: "the node name",
-        message: format!("{e:?}"),
-    })?;
     let t = ctx
         .domain_participant()
         .create_topic(
-            name.to_dds_name("rt", &node_name, ""),
+            names.name(topic)?.to_dds_name("rt", node_name, ""),
             MessageTypeName::new(ty.package, ty.name).dds_msg_type(),
             &stream_policies(reliable, StreamReliability::window(rate_hz)),
             TopicKind::NoKey,
@@ -621,7 +617,9 @@ pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
     let options = NodeOptions::new()
         .enable_rosout(true)
         .start_parameter_services(setup.parameters.is_none());
-    let mut node = ctx.new_node(node_name, options).map_err(dds("the node"))?;
+    let mut node = ctx
+        .new_node(node_name.clone(), options)
+        .map_err(dds("the node"))?;
     let log = Log::new(&node, &names.node, setup.log_level);
     let param_log = Log::new(&node, &names.node, setup.log_level);
     let param_srv = setup
@@ -634,17 +632,20 @@ pub fn run(setup: NodeSetup) -> Result<(), NodeError> {
     let traj = publisher::<JointTrajectory, Shared<JointTrajectory>>(
         &ctx,
         &mut node,
+        &node_name,
         names,
         "joint_trajectory",
         reliable,
         rate,
     )?;
-    let zmp =
-        publisher::<ZmpState, Shared<ZmpState>>(&ctx, &mut node, names, "zmp", reliable, rate)?;
+    let zmp = publisher::<ZmpState, Shared<ZmpState>>(
+        &ctx, &mut node, &node_name, names, "zmp", reliable, rate,
+    )?;
     // Once a period, and at once on a fall.
     let diag = publisher::<DiagnosticArray, DiagnosticArray>(
         &ctx,
         &mut node,
+        &node_name,
         names,
         "diagnostics",
         true,
